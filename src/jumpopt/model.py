@@ -1,0 +1,298 @@
+"""The planar leg on its vertical guide, built once as CasADi SX expressions and Functions.
+
+Generalised coordinates (paper eq. 28): ``q = [x_G, z_G, phi, theta1, theta2]`` with (x_G, z_G) the
+centre of gravity of the whole model, phi the body angle, theta1 the hip and theta2 the knee angle
+(knee flexion positive; the shin points along phi + theta1 - theta2). The hip rides on a vertical
+guide at x = 0; the ground is z = 0.
+
+Kinematics follow eqs (6)-(17); the kinetic and potential energies of eq. (27) are differentiated
+symbolically (Euler-Lagrange) into ``M(q) ddq + H(q, dq) + G(q) = tau + E^T f`` (eq. 28). The spring's
+potential U_s (eq. 3) is part of U, so its generalised force is ``-dU_s/dq``. Joint-stop torques
+(eq. 31) enter as generalised forces on the joint rows.
+
+The robot model knows nothing about NLPs: it offers named ``casadi.Function`` objects and numpy-in,
+numpy-out methods.
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+
+import casadi as ca
+import numpy as np
+
+from .config import Posture, RobotParams
+
+LINKS = ("body", "thigh", "shin", "rl", "foot")
+POINTS = ("hip", "knee", "ankle", "toe") + tuple(f"cog_{n}" for n in LINKS) + ("cog",)
+PHASES = ("stance", "flight")
+Q_NAMES = ("x_G", "z_G", "phi", "theta1", "theta2")
+#: rows of the constraint force f: stance [f_x, f_z, f_guide], flight [f_guide]
+FORCE_NAMES = {"stance": ("f_x", "f_z", "f_guide"), "flight": ("f_guide",)}
+
+
+def _u(angle):
+    """Unit vector of a link that hangs down at ``angle`` (eqs 11-17: (sin a, -cos a))."""
+    return ca.vertcat(ca.sin(angle), -ca.cos(angle))
+
+
+def smooth_positive_part(x, width: float):
+    """max(x, 0), exact for ``width == 0``, else the C-infinity 0.5 (x + sqrt(x^2 + width^2))."""
+    if width <= 0:
+        return ca.fmax(x, 0)
+    return 0.5 * (x + ca.sqrt(x * x + width * width))
+
+
+class Robot:
+    """Symbolic model of the leg (one instance builds its functions once).
+
+    ``spring_width``: smoothing width [m] of the cable's slack/taut switch; ``None`` takes the
+    config's ``smoothing_width_mm``; ``0`` gives the paper's exact, piecewise eqs (2)-(3).
+    """
+
+    nq = 5
+
+    def __init__(self, params: RobotParams, spring_width: float | None = None):
+        self.params = params
+        p = params
+        self.masses = np.array([getattr(p.links, n).mass for n in LINKS])
+        self.inertias = np.array([getattr(p.links, n).inertia for n in LINKS])
+        self.total_mass = float(self.masses.sum())
+        self.g = p.gravity
+        self.mu = p.friction_coefficient
+        self.has_spring = p.spring is not None
+        if spring_width is None:
+            spring_width = p.spring.smoothing_width if p.spring is not None else 0.0
+        self.spring_width = float(spring_width)
+        self.joint_min = np.array([p.joints.hip.min, p.joints.knee.min])
+        self.joint_max = np.array([p.joints.hip.max, p.joints.knee.max])
+        self._build()
+
+    # ------------------------------------------------------------------------------------------
+    # symbolic construction
+    # ------------------------------------------------------------------------------------------
+    def _build(self) -> None:
+        p = self.params
+        L = p.links
+        q = ca.SX.sym("q", 5)
+        dq = ca.SX.sym("dq", 5)
+        tau = ca.SX.sym("tau", 2)
+        self.q_sym, self.dq_sym, self.tau_sym = q, dq, tau
+        xG, zG, phi, th1, th2 = (q[i] for i in range(5))
+
+        def lg_psi(link):
+            # eqs (8)-(9): arctan, not atan2 (the CoG is on the distal side of the proximal joint)
+            lg = float(np.hypot(link.cog_x, link.cog_z))
+            psi = float(np.arctan(link.cog_z / link.cog_x)) if link.cog_x != 0 else np.pi / 2
+            return lg, psi
+
+        lg0, psi0 = lg_psi(L.body)
+        lg1, psi1 = lg_psi(L.thigh)
+        lg2, psi2 = lg_psi(L.shin)
+        lg3, psi3 = lg_psi(L.rl)
+        lg4, psi4 = lg_psi(L.foot)
+        L5 = p.parallel_link_offset
+        a_th = phi + th1              # thigh and foot direction
+        a_sh = phi + th1 - th2        # shin and RL direction
+        # positions relative to the hip, eqs (10)-(17)
+        rel = {"hip": ca.vertcat(0, 0)}
+        rel["cog_body"] = lg0 * ca.vertcat(ca.cos(phi + psi0), ca.sin(phi + psi0))       # from (10)
+        rel["knee"] = L.thigh.length * _u(a_th)                                           # (11)
+        rel["ankle"] = rel["knee"] + L.shin.length * _u(a_sh)                            # (12)
+        rel["toe"] = rel["ankle"] + (L.foot.length - L5) * _u(a_th)                      # (13)
+        rel["cog_thigh"] = lg1 * _u(a_th + psi1)                                         # (14)
+        rel["cog_shin"] = rel["knee"] + lg2 * _u(a_sh + psi2)                            # (15)
+        rel["cog_rl"] = (L.thigh.length - L5) * _u(a_th) + lg3 * _u(a_sh + psi3)         # (16)
+        rel["cog_foot"] = rel["ankle"] + lg4 * _u(a_th + psi4)                           # (17)
+        cogs_rel = [rel[f"cog_{n}"] for n in LINKS]
+        c_rel = sum(m * r for m, r in zip(self.masses, cogs_rel)) / self.total_mass      # (6)
+        hip = ca.vertcat(xG, zG) - c_rel                                                 # (6)-(7)
+        pos = {k: hip + v for k, v in rel.items()}
+        pos["cog"] = ca.vertcat(xG, zG)
+        self._pos = pos
+        omega = [phi, a_th, a_sh, a_sh, a_th]      # link angles: body, thigh, shin, RL, foot
+        self._angles = ca.vertcat(*omega)
+
+        # spring, eqs (1)-(3)
+        if self.has_spring:
+            s = p.spring
+            dl = s.hip_pulley_radius * (s.hip_natural_angle - th1) + s.knee_pulley_radius * (
+                th2 - s.knee_natural_angle)                                                # (1)
+            dlp = smooth_positive_part(dl, self.spring_width)
+            Us = 0.5 * s.stiffness * dlp * dlp + s.pretension * dlp                         # (3)
+            # f_s = dU_s/d(dl): eq. (2), with the smooth max's slope where smoothed
+            w = self.spring_width
+            slope = 0.5 * (1 + dl / ca.sqrt(dl * dl + w * w)) if w > 0 else ca.if_else(dl >= 0, 1, 0)
+            fs = (s.stiffness * dlp + s.pretension) * slope                                 # (2)
+        else:
+            dl = ca.SX(0)
+            Us = ca.SX(0)
+            fs = ca.SX(0)
+        self._dl, self._Us, self._fs = dl, Us, fs
+
+        # energies, eq. (27)
+        angles_dot = ca.jtimes(self._angles, q, dq)
+        K = 0
+        Ug = 0
+        for i, n in enumerate(LINKS):
+            pc = pos[f"cog_{n}"]
+            v = ca.jtimes(pc, q, dq)
+            K += 0.5 * self.masses[i] * ca.dot(v, v) + 0.5 * self.inertias[i] * angles_dot[i] ** 2
+            Ug += self.masses[i] * self.g * pc[1]
+        U = Ug + Us
+        self._K, self._U = K, U
+        M = ca.hessian(K, dq)[0]
+        # Euler-Lagrange: d/dt dK/d(dq) - dK/dq + dU/dq = Q  =>  M ddq + H + G = Q
+        H = ca.jtimes(ca.gradient(K, dq), q, dq) - ca.gradient(K, q)
+        G = ca.gradient(U, q)
+        self._M, self._H, self._G = ca.simplify(M), H, G
+
+        # joint-stop reaction torque, eq. (31) (Table 2 coefficients); exact, non-smooth
+        tr = []
+        for i, jn in enumerate(("hip", "knee")):
+            j = getattr(p.joints, jn)
+            th, dth = q[3 + i], dq[3 + i]
+            em = j.min - th
+            eM = th - j.max
+            below = j.stop_kp * ca.fmax(em, 0) ** 1.2 - ca.if_else(dth < 0, j.stop_kd * dth, 0)
+            above = -j.stop_kp * ca.fmax(eM, 0) ** 1.2 - ca.if_else(dth >= 0, j.stop_kd * dth, 0)
+            tr.append(ca.if_else(th < j.min, below, ca.if_else(th > j.max, above, 0)))
+        self._tau_stop = ca.vertcat(*tr)
+
+        # holonomic constraints, eq. (29): stance [x_toe, z_toe, x_hip]; flight [x_hip]
+        self._g = {"stance": ca.vertcat(pos["toe"][0], pos["toe"][1], pos["hip"][0]),
+                   "flight": pos["hip"][0]}
+        self._E = {ph: ca.jacobian(self._g[ph], q) for ph in PHASES}
+        self._Edq = {ph: ca.jtimes(self._E[ph] @ dq, q, dq) for ph in PHASES}
+
+        B = ca.DM.zeros(5, 2)
+        B[3, 0] = 1
+        B[4, 1] = 1
+        self.B = np.array(B)
+        # constrained forward dynamics, eqs (32)-(34), solved as one KKT system
+        Q = B @ (tau + self._tau_stop)
+        self._fd = {}
+        for ph in PHASES:
+            E = self._E[ph]
+            nc = E.shape[0]
+            kkt = ca.blockcat([[M, -E.T], [E, ca.SX.zeros(nc, nc)]])
+            rhs = ca.vertcat(Q - H - G, -self._Edq[ph])
+            sol = ca.solve(kkt, rhs)
+            self._fd[ph] = (sol[:5], sol[5:])
+
+        # --- named Functions ------------------------------------------------------------------
+        F = ca.Function
+        self.f_positions = F("positions", [q], [pos[k] for k in POINTS], ["q"], list(POINTS))
+        self.f_link_angles = F("link_angles", [q], [self._angles], ["q"], ["angles"])
+        self.f_mass_matrix = F("M", [q], [self._M], ["q"], ["M"])
+        self.f_bias = F("bias", [q, dq], [H + G], ["q", "dq"], ["HG"])
+        self.f_coriolis = F("H", [q, dq], [H], ["q", "dq"], ["H"])
+        self.f_gravity = F("G", [q], [G], ["q"], ["G"])
+        self.f_energy = F("energy", [q, dq], [K, U, Us], ["q", "dq"], ["K", "U", "U_s"])
+        self.f_spring = F("spring", [q], [dl, fs, Us], ["q"], ["extension", "force", "energy"])
+        # toe Jacobians w.r.t. the joint angles: of the toe relative to the hip (a serial chain from
+        # a fixed hip, the paper's J of eq. 20-21) and of the toe relative to the model's CoG
+        rel_toe = rel["toe"]
+        self.f_toe_jacobian = F("J_toe", [q], [ca.jacobian(rel_toe, q)[:, 3:5],
+                                               ca.jacobian(rel_toe - c_rel, q)[:, 3:5]],
+                                ["q"], ["J_hip", "J_cog"])
+        self.f_spring_gradient = F("dUs_dq", [q], [ca.densify(ca.jacobian(Us, q).T)], ["q"], ["dUs_dq"])
+        self.f_stop = F("tau_stop", [q, dq], [self._tau_stop], ["q", "dq"], ["tau_stop"])
+        self.f_constraint = {ph: F(f"g_{ph}", [q], [self._g[ph]], ["q"], ["g"]) for ph in PHASES}
+        self.f_jacobian = {ph: F(f"E_{ph}", [q], [self._E[ph]], ["q"], ["E"]) for ph in PHASES}
+        self.f_forward = {
+            ph: F(f"fd_{ph}", [q, dq, tau], list(self._fd[ph]), ["q", "dq", "tau"], ["ddq", "f"])
+            for ph in PHASES}
+
+    # ------------------------------------------------------------------------------------------
+    # symbolic access for other layers (expressions of the given symbols)
+    # ------------------------------------------------------------------------------------------
+    def sym_positions(self, q) -> dict:
+        out = self.f_positions(q)
+        return {k: out[i] for i, k in enumerate(POINTS)} if isinstance(out, tuple) else {POINTS[0]: out}
+
+    def sym_spring(self, q):
+        """(extension, force, energy) as expressions of ``q``."""
+        return self.f_spring(q)
+
+    # ------------------------------------------------------------------------------------------
+    # numpy API
+    # ------------------------------------------------------------------------------------------
+    def positions(self, q) -> dict[str, np.ndarray]:
+        """Named 2-D points: hip, knee, ankle, toe, cog_<link> for each link, and cog (the model's)."""
+        out = self.f_positions(np.asarray(q, float))
+        return {k: np.array(v).ravel() for k, v in zip(POINTS, out)}
+
+    def link_angles(self, q) -> np.ndarray:
+        return np.array(self.f_link_angles(np.asarray(q, float))).ravel()
+
+    def mass_matrix(self, q) -> np.ndarray:
+        return np.array(self.f_mass_matrix(np.asarray(q, float)))
+
+    def spring_extension(self, q) -> float:
+        """Delta l of eq. (1) [m] (negative: the cable is slack)."""
+        return float(self.f_spring(np.asarray(q, float))[0])
+
+    def spring_force(self, q) -> float:
+        return float(self.f_spring(np.asarray(q, float))[1])
+
+    def spring_energy(self, q) -> float:
+        """U_s of eq. (3) [J]."""
+        return float(self.f_spring(np.asarray(q, float))[2])
+
+    def energy(self, q, dq) -> tuple[float, float]:
+        """(kinetic, potential incl. spring) energy [J]."""
+        K, U, _ = self.f_energy(np.asarray(q, float), np.asarray(dq, float))
+        return float(K), float(U)
+
+    def stop_torque(self, q, dq) -> np.ndarray:
+        return np.array(self.f_stop(np.asarray(q, float), np.asarray(dq, float))).ravel()
+
+    def constraint_jacobian(self, q, phase: str) -> np.ndarray:
+        return np.array(self.f_jacobian[phase](np.asarray(q, float)))
+
+    def forward_dynamics(self, q, dq, tau, phase: str) -> tuple[np.ndarray, np.ndarray]:
+        """(ddq, f) of eqs (33)-(34); tau = [tau1, tau2] actuator torques at the joints.
+
+        The spring and the joint stops are included; no actuator saturation is applied. f is the
+        force the ground and guide exert on the robot: stance [f_x, f_z, f_guide], flight [f_guide].
+        """
+        if phase not in PHASES:
+            raise ValueError(f"phase must be 'stance' or 'flight', not {phase!r}")
+        ddq, f = self.f_forward[phase](np.asarray(q, float), np.asarray(dq, float),
+                                       np.asarray(tau, float))
+        return np.array(ddq).ravel(), np.array(f).ravel()
+
+    # ------------------------------------------------------------------------------------------
+    # postures
+    # ------------------------------------------------------------------------------------------
+    def posture_q(self, body_angle: float, hip: float, knee: float) -> np.ndarray:
+        """q of a posture with the hip on the guide (x = 0) and the toe on the ground (z = 0)."""
+        q = np.array([0.0, 0.0, body_angle, hip, knee])
+        pts = self.positions(q)        # with x_G = z_G = 0
+        q[0] = -pts["hip"][0]
+        q[1] = -pts["toe"][1]
+        return q
+
+    def initial_q(self, posture: Posture) -> np.ndarray:
+        return self.posture_q(posture.body_angle, posture.hip, posture.knee)
+
+    @cached_property
+    def _holding_fn(self):
+        q = self.q_sym
+        E = self._E["stance"]
+        A = ca.horzcat(ca.DM(self.B), E.T)
+        sol = ca.solve(A, self._G)     # G = B tau + E^T f at rest
+        return ca.Function("holding", [q], [sol[:2], sol[2:]], ["q"], ["tau", "f"])
+
+    def holding_torques(self, q) -> tuple[np.ndarray, np.ndarray]:
+        """Actuator torques [tau1, tau2] and stance forces f that hold ``q`` at rest (q_dot = 0)."""
+        tau, f = self._holding_fn(np.asarray(q, float))
+        return np.array(tau).ravel(), np.array(f).ravel()
+
+    def inclination(self, q) -> float:
+        """beta of eqs (43)-(45) [rad]: the hip-toe line against the vertical, positive if the toe is
+        ahead of (x greater than) the hip."""
+        pts = self.positions(q)
+        d = pts["hip"] - pts["toe"]
+        return float(np.arctan2(-d[0], d[1]))
