@@ -190,12 +190,12 @@ class Robot:
         self.f_gravity = F("G", [q], [G], ["q"], ["G"])
         self.f_energy = F("energy", [q, dq], [K, U, Us], ["q", "dq"], ["K", "U", "U_s"])
         self.f_spring = F("spring", [q], [dl, fs, Us], ["q"], ["extension", "force", "energy"])
-        # toe Jacobians w.r.t. the joint angles: of the toe relative to the hip (a serial chain from
-        # a fixed hip, the paper's J of eq. 20-21) and of the toe relative to the model's CoG
+        # Jacobians w.r.t. the joint angles in the hip-fixed frame: of the toe (a serial chain from a
+        # fixed hip, the paper's J of eqs 20-21) and of the model's CoG (its weight's lever)
         rel_toe = rel["toe"]
         self.f_toe_jacobian = F("J_toe", [q], [ca.jacobian(rel_toe, q)[:, 3:5],
-                                               ca.jacobian(rel_toe - c_rel, q)[:, 3:5]],
-                                ["q"], ["J_hip", "J_cog"])
+                                               ca.jacobian(c_rel, q)[:, 3:5]],
+                                ["q"], ["J_toe", "J_cog"])
         self.f_spring_gradient = F("dUs_dq", [q], [ca.densify(ca.jacobian(Us, q).T)], ["q"], ["dUs_dq"])
         self.f_stop = F("tau_stop", [q, dq], [self._tau_stop], ["q", "dq"], ["tau_stop"])
         self.f_constraint = {ph: F(f"g_{ph}", [q], [self._g[ph]], ["q"], ["g"]) for ph in PHASES}

@@ -6,8 +6,8 @@ f = [0, M g] (§III-B). Joint torques: tau_B = -J^T f (eq. 21, no spring) and
 tau_A = -J^T f + dU_s/dtheta (eq. 20). The spring term is derived from the energy: the spring's
 generalised force is -dU_s/dtheta, so the motors must supply +dU_s/dtheta less; with eq. (1) this is
 (-f_s r1, +f_s r2), the paper's (4)-(5). J is the toe's Jacobian with respect to the joint angles,
-relative to the hip as the paper writes it; the variant with the leg links' own weight (J of the toe
-relative to the model's CoG) is reported beside it. Power: eq. (22)-(23).
+relative to the hip as the paper writes it; the variant with the leg links' own weight is reported
+beside it. Power: eq. (22)-(23).
 """
 
 from __future__ import annotations
@@ -33,17 +33,18 @@ def toe_under_hip_posture(robot: Robot, knee: float, body_angle: float = 0.0) ->
 
 def static_torques(robot: Robot, q, f_toe, with_spring: bool = True,
                    leg_weight: bool = False) -> np.ndarray:
-    """Joint torques [tau1, tau2] holding posture q against the toe force f_toe = [f_x, f_z]:
-    -J^T f (eq. 21) plus dU_s/dtheta when the spring is fitted (eq. 20).
+    """Joint torques [tau1, tau2] holding posture q against the toe force f_toe = [f_x, f_z].
 
-    ``leg_weight=False`` is the paper's J: the toe relative to the hip, the whole weight carried
-    through the toe and the leg links' own weights not loading the joints separately.
-    ``leg_weight=True`` takes J of the toe relative to the model's CoG, which adds the gravity
-    torque of the leg links about the joints (the exact statics of the hip-fixed chain).
+    Virtual work on the leg as a serial chain from a fixed hip (the guide force acts at the hip
+    and does no work there): ``-J^T f`` (eq. 21) plus ``dU_s/dtheta`` when the spring is fitted
+    (eq. 20). ``leg_weight=False`` is the paper's statics, the whole weight carried through the toe;
+    ``leg_weight=True`` adds the gravity torque of the leg links, ``M g dz_c/dtheta`` with z_c the
+    model CoG's height above the hip: the exact statics of the full model.
     """
-    J_hip, J_cog = robot.f_toe_jacobian(np.asarray(q, float))
-    J = np.array(J_cog if leg_weight else J_hip)
-    tau = -J.T @ np.asarray(f_toe, float)
+    J_toe, J_c = (np.array(v) for v in robot.f_toe_jacobian(np.asarray(q, float)))
+    tau = -J_toe.T @ np.asarray(f_toe, float)
+    if leg_weight:
+        tau = tau + robot.total_mass * robot.g * J_c[1]
     if with_spring and robot.has_spring:
         tau = tau + np.array(robot.f_spring_gradient(np.asarray(q, float))).ravel()[3:5]
     return tau

@@ -1,0 +1,60 @@
+"""The motor's torque-speed envelope, eqs (39)-(41), seen at the joint through the gear.
+
+At the motor shaft omega_M = gamma * dtheta and tau_joint = gamma * tau_M. The upper limit is
+tau_ul = tau_M,max while omega_M <= omega_s and the back-EMF line K_T (e - K_e omega_M) / R above it
+(eq. 40); the lower limit mirrors it (eq. 41). Since tau_M,max < K_T e / R the envelope is the
+minimum (maximum) of two straight lines, so the NLP needs no smoothing: four linear inequalities.
+The torque margin of the config applies to tau_M,max (paper §IV-C: 80 %).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .config import Motor
+
+
+def motor_speeds(m: Motor) -> tuple[float, float]:
+    """(omega_s, omega_n) at the motor shaft [rad/s]: end of the flat top, no-load speed."""
+    omega_n = m.supply_voltage / m.back_emf_constant
+    omega_s = (m.torque_constant * m.supply_voltage / m.resistance - m.max_motor_torque) * m.resistance / (
+        m.torque_constant * m.back_emf_constant)
+    return omega_s, omega_n
+
+
+def joint_torque_limits(m: Motor, dtheta):
+    """(tau_ll, tau_ul) at the joint [Nm] for joint speed(s) dtheta [rad/s], eqs (39)-(41)."""
+    w = m.gear_ratio * np.asarray(dtheta, float)
+    line = m.torque_constant * (m.supply_voltage - m.back_emf_constant * w) / m.resistance   # eq. (40)
+    line_neg = -m.torque_constant * (m.supply_voltage + m.back_emf_constant * w) / m.resistance  # eq. (41)
+    tau_ul = np.minimum(m.max_motor_torque, line)
+    tau_ll = np.maximum(-m.max_motor_torque, line_neg)
+    return m.gear_ratio * tau_ll, m.gear_ratio * tau_ul
+
+
+def saturate(m: Motor, tau_cmd, dtheta):
+    """The actuator of the simulator: the commanded joint torque clipped to the envelope."""
+    lo, hi = joint_torque_limits(m, dtheta)
+    return np.clip(tau_cmd, lo, np.maximum(hi, lo))
+
+
+def torque_ratio(m: Motor, tau, dtheta):
+    """How much of the envelope a torque uses: tau/tau_ul for tau >= 0, tau/tau_ll otherwise (<= 1 ok)."""
+    lo, hi = joint_torque_limits(m, dtheta)
+    tau = np.asarray(tau, float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.where(tau >= 0, tau / np.where(hi > 0, hi, np.nan), tau / np.where(lo < 0, lo, np.nan))
+    return np.where(np.isnan(r), np.inf, r)
+
+
+def envelope_constraints(m: Motor, tau, dtheta):
+    """The back-EMF lines of eqs (40)-(41) as smooth NLP inequalities ``expr >= 0`` (CasADi or numpy).
+
+    The flat parts (|tau| <= gamma tau_M,max) are plain bounds on the control. Returns a list of
+    (expression, lower bound, upper bound).
+    """
+    g = m.gear_ratio
+    k = g * m.torque_constant / m.resistance
+    up = k * (m.supply_voltage - m.back_emf_constant * g * dtheta) - tau     # >= 0   eq. (40)
+    lo = tau + k * (m.supply_voltage + m.back_emf_constant * g * dtheta)     # >= 0   eq. (41)
+    return [(up, 0.0, np.inf), (lo, 0.0, np.inf)]
