@@ -1,0 +1,8 @@
+"""A generic multi-phase direct-collocation layer over CasADi and IPOPT (it knows nothing about legs)."""
+
+from .phase import Ends, Phase
+from .problem import Guess, Layout, MultiPhaseProblem
+from .solution import PhaseSolution, Solution
+from .transcription import SCHEMES
+
+__all__ = ["Ends", "Guess", "Layout", "MultiPhaseProblem", "Phase", "PhaseSolution", "SCHEMES", "Solution"]

@@ -1,0 +1,81 @@
+"""How a phase is discretised: trapezoidal and Hermite-Simpson (separated form) collocation.
+
+Each scheme fixes the collocation points of one interval (normalised time in [0, 1]), the defect
+equations, the quadrature used for running costs, and the interpolant consistent with the scheme
+(used by :class:`~jumpopt.collocation.solution.Solution.sample`).
+
+* trapezoidal: points at the mesh nodes; defect x_{k+1} - x_k - h/2 (f_k + f_{k+1}) = 0; controls
+  and algebraic variables piecewise linear, states piecewise quadratic (integral of the linear f).
+* hermite-simpson: nodes and interval midpoints; defects (Betts' separated form)
+  x_m - (x_k + x_{k+1})/2 - h/8 (f_k - f_{k+1}) = 0 and x_{k+1} - x_k - h/6 (f_k + 4 f_m + f_{k+1}) = 0;
+  controls and algebraic variables piecewise quadratic through (k, m, k+1), states the cubic
+  Hermite interpolant of (x_k, f_k, x_{k+1}, f_{k+1}).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class Trapezoidal:
+    name = "trapezoidal"
+    points_per_interval = 1          # new points added by each interval
+    order = 2
+
+    def defects(self, xs, fs, h):
+        """xs, fs: point values of one interval (k, k+1). Returns the defect expressions."""
+        return [xs[1] - xs[0] - h / 2 * (fs[0] + fs[1])]
+
+    def quadrature(self, h):
+        return [h / 2, h / 2]
+
+    def interpolate(self, s, h, x, f, u, z):
+        """State, control, algebraic at s in [0, 1] of an interval with point values (lists)."""
+        tau = s * h
+        xs = x[0] + f[0] * tau + (f[1] - f[0]) * tau ** 2 / (2 * h)
+        us = (1 - s) * u[0] + s * u[1]
+        zs = (1 - s) * z[0] + s * z[1]
+        return xs, us, zs
+
+
+class HermiteSimpson:
+    name = "hermite-simpson"
+    points_per_interval = 2
+    order = 4
+
+    def defects(self, xs, fs, h):
+        x0, xm, x1 = xs
+        f0, fm, f1 = fs
+        return [xm - (x0 + x1) / 2 - h / 8 * (f0 - f1),
+                x1 - x0 - h / 6 * (f0 + 4 * fm + f1)]
+
+    def quadrature(self, h):
+        return [h / 6, 4 * h / 6, h / 6]
+
+    def interpolate(self, s, h, x, f, u, z):
+        h00 = 2 * s ** 3 - 3 * s ** 2 + 1
+        h10 = s ** 3 - 2 * s ** 2 + s
+        h01 = -2 * s ** 3 + 3 * s ** 2
+        h11 = s ** 3 - s ** 2
+        xs = h00 * x[0] + h10 * h * f[0] + h01 * x[2] + h11 * h * f[2]
+        l0 = 2 * (s - 0.5) * (s - 1)
+        lm = -4 * s * (s - 1)
+        l1 = 2 * s * (s - 0.5)
+        us = l0 * u[0] + lm * u[1] + l1 * u[2]
+        zs = l0 * z[0] + lm * z[1] + l1 * z[2]
+        return xs, us, zs
+
+
+SCHEMES = {"trapezoidal": Trapezoidal(), "hermite-simpson": HermiteSimpson()}
+
+
+def scheme(name: str):
+    try:
+        return SCHEMES[name]
+    except KeyError:
+        raise ValueError(f"unknown scheme {name!r}: expected one of {', '.join(SCHEMES)}") from None
+
+
+def point_times(sch, intervals: int) -> np.ndarray:
+    """Normalised times in [0, 1] of all collocation points of a phase."""
+    return np.linspace(0.0, 1.0, sch.points_per_interval * intervals + 1)

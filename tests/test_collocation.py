@@ -1,0 +1,137 @@
+"""The generic collocation layer, through its public API, against problems with known optima."""
+
+import math
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from jumpopt.collocation import Guess, MultiPhaseProblem, Phase
+
+SCHEMES = ["trapezoidal", "hermite-simpson"]
+X2 = ca.SX.sym("x", 2)
+U1 = ca.SX.sym("u", 1)
+Z0 = ca.SX.sym("z", 0)
+DOUBLE_INTEGRATOR = ca.Function("di", [X2, U1, Z0], [ca.vertcat(X2[1], U1)])
+IPOPT = {"tol": 1e-10, "print_level": 0}
+
+
+def _rest_guess(T, x0, x1):
+    return Guess(T, np.array([0.0, 1.0]), np.array([x0, x1], float), np.zeros((2, 1)), np.zeros((2, 0)))
+
+
+@pytest.mark.parametrize("sch", SCHEMES)
+def test_min_time_double_integrator(sch):
+    """x'' = u, |u| <= 1, rest at 0 to rest at 1: T* = 2 (bang-bang, switch at t = 1)."""
+    errs = []
+    for N in (10, 20, 40):
+        ph = Phase("p", DOUBLE_INTEGRATOR, N, (0.1, 10.0), scheme=sch)
+        ph.bound_controls(-1.0, 1.0)
+        ph.add_boundary(lambda e: ca.vertcat(e.x0, e.xf - ca.vertcat(1, 0)), 0.0, 0.0)
+        prob = MultiPhaseProblem()
+        prob.add_phase(ph)
+        prob.set_objective(lambda ends: ends[0].T)
+        sol = prob.solve([_rest_guess(1.0, [0, 0], [1, 0])], IPOPT)
+        assert sol.success
+        errs.append(abs(sol.phases[0].T - 2.0))
+        # the interpolant reproduces the boundary values and the bang-bang control
+        s = sol.sample([0.0, 0.5, sol.t_end])
+        assert s["x"][0] == pytest.approx([0, 0], abs=1e-8)
+        assert s["x"][-1] == pytest.approx([1, 0], abs=1e-8)
+        assert s["u"][1][0] == pytest.approx(1.0, abs=1e-6)
+    assert errs[-1] < 2e-3
+    assert errs[0] >= errs[-1] - 1e-9
+
+
+@pytest.mark.parametrize("sch", SCHEMES)
+def test_two_phase_min_time_with_free_switch(sch):
+    """Phase 1 may only accelerate (0 <= u <= 1), phase 2 only brake (-2 <= u <= 0); rest at 0 to rest at 1.
+
+    Derivation: accelerate for t1 to v = t1 covering t1^2/2, brake at 2 for t2 = t1/2 covering
+    t1^2/4; 3 t1^2 / 4 = 1 gives t1 = 2/sqrt(3), t2 = 1/sqrt(3), T* = sqrt(3).
+    (Hermite-Simpson's node controls carry Simpson weight h/6, so a control jump at the switch costs
+    it O(h^2) in the objective: the tolerances below are that discretisation error at N = 40.)
+    """
+    p1 = Phase("accelerate", DOUBLE_INTEGRATOR, 40, (0.05, 5.0), scheme=sch)
+    p1.bound_controls(0.0, 1.0)
+    p1.add_boundary(lambda e: e.x0, 0.0, 0.0)
+    p2 = Phase("brake", DOUBLE_INTEGRATOR, 40, (0.05, 5.0), scheme=sch)
+    p2.bound_controls(-2.0, 0.0)
+    p2.add_boundary(lambda e: e.xf - ca.vertcat(1, 0), 0.0, 0.0)
+    prob = MultiPhaseProblem()
+    i, j = prob.add_phase(p1), prob.add_phase(p2)
+    prob.link_states(i, j)
+    prob.set_objective(lambda ends: ends[0].T + ends[1].T)
+    sol = prob.solve([_rest_guess(1.0, [0, 0], [0.5, 1]), _rest_guess(1.0, [0.5, 1], [1, 0])], IPOPT)
+    assert sol.success
+    tol = 1e-6 if sch == "trapezoidal" else 5e-3
+    assert sol.phases[0].T == pytest.approx(2 / math.sqrt(3), abs=tol)
+    assert sol.phases[1].T == pytest.approx(1 / math.sqrt(3), abs=tol)
+    assert sol.objective == pytest.approx(math.sqrt(3), abs=1e-6 if sch == "trapezoidal" else 1e-5)
+    # time runs on across the switch
+    assert sol.phases[1].t0 == pytest.approx(sol.phases[0].tf)
+
+
+def _lq_exact():
+    """x' = -x + u, x(0) = 1, min int_0^1 (x^2 + u^2) dt: J* = p(0) with p' = p^2 + 2p - 1, p(1) = 0."""
+    a, b = math.sqrt(2) - 1, -1 - math.sqrt(2)
+    C = a / b * math.exp(-(a - b))
+    return (a - b * C) / (1 - C)
+
+
+@pytest.mark.parametrize("sch,order", [("trapezoidal", 2), ("hermite-simpson", 4)])
+def test_observed_order_of_convergence(sch, order):
+    x = ca.SX.sym("x", 1)
+    u = ca.SX.sym("u", 1)
+    f = ca.Function("lq", [x, u, Z0], [-x + u])
+    L = ca.Function("L", [x, u, Z0], [x ** 2 + u ** 2])
+    J = _lq_exact()
+    errs = []
+    Ns = (4, 8, 16)
+    for N in Ns:
+        ph = Phase("p", f, N, 1.0, scheme=sch, running_cost=L)
+        ph.add_boundary(lambda e: e.x0 - 1, 0.0, 0.0)
+        prob = MultiPhaseProblem()
+        prob.add_phase(ph)
+        sol = prob.solve([Guess(1.0, np.array([0, 1.0]), np.array([[1.0], [0.0]]), np.zeros((2, 1)),
+                                np.zeros((2, 0)))], IPOPT)
+        assert sol.success
+        errs.append(abs(sol.objective - J))
+    observed = [math.log2(errs[i] / errs[i + 1]) for i in range(len(errs) - 1)]
+    assert observed[-1] == pytest.approx(order, abs=0.3), observed
+
+
+def test_layout_index_maps_cover_vectors():
+    ph = Phase("p", DOUBLE_INTEGRATOR, 5, (0.1, 10.0), scheme="hermite-simpson")
+    ph.add_path(lambda x, u, z: x[0] + u, -5, 5)
+    ph.add_boundary(lambda e: e.x0, 0, 0)
+    prob = MultiPhaseProblem()
+    prob.add_phase(ph)
+    prob.add_phase(Phase("q", DOUBLE_INTEGRATOR, 3, 1.0, scheme="trapezoidal"))
+    prob.link_states(0, 1)
+    prob.build()
+    lay = prob.layout
+    w_idx = np.concatenate([np.concatenate([p.T, p.x.ravel(), p.u.ravel(), p.z.ravel()]) for p in lay.phases])
+    assert sorted(w_idx) == list(range(lay.n_w))
+    g_idx = np.concatenate([np.concatenate([p.g_algebraic.ravel(), p.g_path.ravel(), p.g_defect.ravel(),
+                                            p.g_boundary]) for p in lay.phases] + lay.g_linkage)
+    assert sorted(g_idx) == list(range(lay.n_g))
+    assert lay.phases[0].x.shape == (11, 2) and lay.phases[1].x.shape == (4, 2)
+    assert lay.phases[0].g_defect.shape == (5, 4) and lay.phases[0].g_path.shape == (11, 1)
+
+
+def test_dae_with_algebraic_variable():
+    """x' = z with 0 = z - u (an algebraic variable), min time 0 -> 1 with |u| <= 1: T* = 1."""
+    x = ca.SX.sym("x", 1)
+    u = ca.SX.sym("u", 1)
+    z = ca.SX.sym("z", 1)
+    ph = Phase("p", ca.Function("f", [x, u, z], [z]), 10, (0.1, 5), algebraic=ca.Function("a", [x, u, z], [z - u]))
+    ph.bound_controls(-1, 1)
+    ph.add_boundary(lambda e: ca.vertcat(e.x0, e.xf - 1), 0, 0)
+    prob = MultiPhaseProblem()
+    prob.add_phase(ph)
+    prob.set_objective(lambda ends: ends[0].T)
+    sol = prob.solve([Guess(2.0, np.array([0, 1.0]), np.array([[0.0], [1.0]]), np.zeros((2, 1)), np.zeros((2, 1)))],
+                     IPOPT)
+    assert sol.success and sol.phases[0].T == pytest.approx(1.0, abs=1e-7)
+    assert np.allclose(sol.phases[0].z, sol.phases[0].u)
