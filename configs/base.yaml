@@ -58,15 +58,21 @@ statics:
 
 problem:
   scheme: hermite-simpson
-  stance_intervals: 60
-  flight_intervals: 30
+  stance_intervals: 80
+  flight_intervals: 40
   # Inferred bounds on the free phase durations: wide enough not to bind (the paper's control
   # time was 0.6 s, §IV-C).
   stance_duration_min_s: 0.05
-  stance_duration_max_s: 1.0
+  stance_duration_max_s: 0.6
   flight_duration_min_s: 0.02
   flight_duration_max_s: 0.6
-  guesses: [shallow, medium, deep]
+  guesses: [medium, deep]
+  # Inferred (numerical choices, effect measured in the README): a small torque regularisation
+  # (weight times the integral of tau1^2 + tau2^2) removes chattering on flat directions (the flight
+  # leg motion only matters through beta at the apex); the toe stays loaded by >= 1 N before takeoff
+  # so the optimum can be replayed open loop.
+  torque_regularization_per_Nm2_s: 1.0e-4
+  min_normal_force_N: 1.0
   objective:
     kind: paper                      # eq. (46); "height" maximises h_max alone
     height_weight: 0.8               # eq. (46): w1
@@ -97,3 +103,7 @@ baseline:
   rtol: 1.0e-3                       # §IV-C: ode45 relative error 0.001
   atol: 1.0e-3                       # §IV-C: absolute error bound 0.001
   max_time_s: 1.0
+  # Inferred budgets (ours, not the paper's): simulations per local optimisation, and RK45 rhs
+  # evaluations per simulation (past it the trial counts as failed: stiff joint-stop chatter).
+  max_simulations_per_start: 150
+  max_rhs_per_simulation: 4000

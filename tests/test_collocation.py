@@ -113,11 +113,11 @@ def test_layout_index_maps_cover_vectors():
     lay = prob.layout
     w_idx = np.concatenate([np.concatenate([p.T, p.x.ravel(), p.u.ravel(), p.z.ravel()]) for p in lay.phases])
     assert sorted(w_idx) == list(range(lay.n_w))
-    g_idx = np.concatenate([np.concatenate([p.g_algebraic.ravel(), p.g_path.ravel(), p.g_defect.ravel(),
+    g_idx = np.concatenate([np.concatenate([p.g_algebraic.ravel(), *p.g_invariant, *p.g_path, p.g_defect.ravel(),
                                             p.g_boundary]) for p in lay.phases] + lay.g_linkage)
     assert sorted(g_idx) == list(range(lay.n_g))
     assert lay.phases[0].x.shape == (11, 2) and lay.phases[1].x.shape == (4, 2)
-    assert lay.phases[0].g_defect.shape == (5, 4) and lay.phases[0].g_path.shape == (11, 1)
+    assert lay.phases[0].g_defect.shape == (5, 4) and len(lay.phases[0].g_path) == 11
 
 
 def test_dae_with_algebraic_variable():

@@ -162,11 +162,13 @@ class Problem:
     flight_intervals: int = _f("flight_intervals", check="positive_int", default=30)
     scheme: str = _f("scheme", default="hermite-simpson")
     stance_duration_min: float = _f("stance_duration_min_s", 1.0, "positive", default=0.05)
-    stance_duration_max: float = _f("stance_duration_max_s", 1.0, "positive", default=1.0)
+    stance_duration_max: float = _f("stance_duration_max_s", 1.0, "positive", default=0.6)
     flight_duration_min: float = _f("flight_duration_min_s", 1.0, "positive", default=0.02)
     flight_duration_max: float = _f("flight_duration_max_s", 1.0, "positive", default=0.6)
     body_angle_min: float | None = _f("body_angle_min_deg", DEG, default=None)
     body_angle_max: float | None = _f("body_angle_max_deg", DEG, default=None)
+    torque_regularization: float = _f("torque_regularization_per_Nm2_s", 1.0, "nonnegative", default=1e-4)
+    min_normal_force: float = _f("min_normal_force_N", 1.0, "nonnegative", default=1.0)
     guesses: list = _f("guesses", factory=lambda: ["shallow", "medium", "deep"])
     objective: Objective = _f("objective", factory=Objective)
 
@@ -193,6 +195,8 @@ class Baseline:
     rtol: float = _f("rtol", 1.0, "positive", default=1e-3)     # §IV-C: ode45 relative error 0.001
     atol: float = _f("atol", 1.0, "positive", default=1e-3)     # §IV-C: absolute error bound 0.001
     max_time: float = _f("max_time_s", 1.0, "positive", default=1.0)
+    max_simulations_per_start: int = _f("max_simulations_per_start", check="positive_int", default=150)
+    max_rhs_per_simulation: int = _f("max_rhs_per_simulation", check="positive_int", default=4000)
 
 
 @dataclass(frozen=True, kw_only=True)

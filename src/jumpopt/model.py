@@ -141,11 +141,21 @@ class Robot:
             Ug += self.masses[i] * self.g * pc[1]
         U = Ug + Us
         self._K, self._U = K, U
-        M = ca.hessian(K, dq)[0]
-        # Euler-Lagrange: d/dt dK/d(dq) - dK/dq + dU/dq = Q  =>  M ddq + H + G = Q
-        H = ca.jtimes(ca.gradient(K, dq), q, dq) - ca.gradient(K, q)
+        # Euler-Lagrange: d/dt dK/d(dq) - dK/dq + dU/dq = Q  =>  M ddq + H + G = Q, with
+        # M = d2K/d(dq)2. K is quadratic in dq, so K = 1/2 dq^T M dq exactly; building M from the
+        # same symbolic Jacobians (sum m Jv^T Jv + I Jw^T Jw = d2K/d(dq)2) and eliminating common
+        # subexpressions keeps the expressions ~4x smaller than differentiating K twice.
+        M = 0
+        for i, n in enumerate(LINKS):
+            Jv = ca.jacobian(pos[f"cog_{n}"], q)
+            Jw = ca.jacobian(self._angles[i], q)
+            M += self.masses[i] * Jv.T @ Jv + self.inertias[i] * Jw.T @ Jw
+        M = ca.cse(ca.simplify(M))
+        K_q = 0.5 * ca.dot(dq, M @ dq)
+        H = ca.cse(ca.jtimes(M @ dq, q, dq) - ca.gradient(K_q, q))
         G = ca.gradient(U, q)
-        self._M, self._H, self._G = ca.simplify(M), H, G
+        self._M, self._H, self._G = M, H, G
+        self._K_check = K      # the kinetic energy of eq. (27) itself, used in f_energy
 
         # joint-stop reaction torque, eq. (31) (Table 2 coefficients); exact, non-smooth
         tr = []

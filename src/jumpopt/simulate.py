@@ -31,6 +31,10 @@ from .motor import saturate
 STATUSES = ("apex", "slip", "timeout", "fell")
 
 
+class _Budget(Exception):
+    """The run used up its rhs-evaluation budget."""
+
+
 def _phase_rhs(robot: Robot, phase: str) -> ca.Function:
     x = ca.SX.sym("x", 10)
     tau = ca.SX.sym("tau", 2)
@@ -82,12 +86,13 @@ class Simulator:
 
     def __init__(self, robot: Robot, rtol: float = 1e-3, atol: float = 1e-3, method: str = "RK45",
                  slip_force_min: float = 5.0, fall_height: float = 0.03, saturating: bool = True,
-                 stops: bool = True):
+                 stops: bool = True, max_rhs: int | None = None):
         self.robot = robot
         self.rtol, self.atol, self.method = rtol, atol, method
         self.slip_force_min = slip_force_min        # §IV-C: slip detected only while f_z >= 5 N
         self.fall_height = fall_height
         self.saturating = saturating
+        self.max_rhs = max_rhs          # budget of rhs evaluations per run; past it: status "timeout"
         if not stops:
             raise NotImplementedError("the simulator always includes the joint stops of eq. (31)")
         self.rhs = {ph: _phase_rhs(robot, ph) for ph in ("stance", "flight")}
@@ -115,6 +120,8 @@ class Simulator:
             tau = self._actuator(tau_fn, t, x)
             xdot, f, h = self.rhs[phase](x, tau)
             nfev[0] += 1
+            if self.max_rhs is not None and nfev[0] > self.max_rhs:
+                raise _Budget()
             out = (np.asarray(xdot).ravel(), np.asarray(f).ravel(), np.asarray(h).ravel(), tau)
             if len(memo) > 64:
                 memo.clear()
@@ -144,53 +151,60 @@ class Simulator:
 
         stance_events = [term(ev_takeoff), term(ev_slip), term(ev_fall)]
         flight_events = [term(ev_apex), term(ev_touchdown)]
-        segs = []
-        events: dict = {}
-        status = "timeout"
-
         def integrate(phase, t0, x0, evs, t_end=None):
             t1 = t_max if t_end is None else t_end
             return solve_ivp(lambda t, x: evaluate(phase, t, x)[0], (t0, t1), x0, method=self.method,
                              rtol=self.rtol, atol=self.atol, events=evs, dense_output=True,
                              max_step=max_step)
 
-        f_start = evaluate("stance", 0.0, x0)[1]
-        if f_start[1] >= self.slip_force_min and abs(f_start[0]) > mu * f_start[1]:
-            sol = integrate("stance", 0.0, x0, stance_events, t_end=0.0)
+        def body():
+            segs = []
+            events: dict = {}
+            status = "timeout"
+            f_start = evaluate("stance", 0.0, x0)[1]
+            if f_start[1] >= self.slip_force_min and abs(f_start[0]) > mu * f_start[1]:
+                sol = integrate("stance", 0.0, x0, stance_events, t_end=0.0)
+                segs.append(("stance", sol))
+                events["slip"] = 0.0
+                return self._collect(segs, tau_fn, events, "slip", nfev[0])
+            sol = integrate("stance", 0.0, x0, stance_events)
             segs.append(("stance", sol))
-            events["slip"] = 0.0
-            return self._collect(segs, tau_fn, events, "slip", nfev[0])
-        sol = integrate("stance", 0.0, x0, stance_events)
-        segs.append(("stance", sol))
-        flight_from = None
-        if sol.status == 1:
-            which = [i for i, te in enumerate(sol.t_events) if len(te)]
-            i = which[0]
-            if i == 0:
-                events["takeoff"] = float(sol.t_events[0][0])
-                flight_from = (events["takeoff"], sol.y_events[0][0])
-            elif i == 1:
-                events["slip"] = float(sol.t_events[1][0])
-                status = "slip"
-            else:
-                events["fell"] = float(sol.t_events[2][0])
-                status = "fell"
-        if flight_from is not None:
-            t0, xf = flight_from
-            if xf[6] <= 0:          # left the ground descending: apex already passed
-                events["apex"] = t0
-                status = "apex"
-            else:
-                sol2 = integrate("flight", t0, xf, flight_events)
-                segs.append(("flight", sol2))
-                if sol2.status == 1:
-                    if len(sol2.t_events[0]):
-                        events["apex"] = float(sol2.t_events[0][0])
-                        status = "apex"
-                    else:
-                        events["fell"] = float(sol2.t_events[1][0])
-                        status = "fell"
-        return self._collect(segs, tau_fn, events, status, nfev[0])
+            flight_from = None
+            if sol.status == 1:
+                which = [i for i, te in enumerate(sol.t_events) if len(te)]
+                i = which[0]
+                if i == 0:
+                    events["takeoff"] = float(sol.t_events[0][0])
+                    flight_from = (events["takeoff"], sol.y_events[0][0])
+                elif i == 1:
+                    events["slip"] = float(sol.t_events[1][0])
+                    status = "slip"
+                else:
+                    events["fell"] = float(sol.t_events[2][0])
+                    status = "fell"
+            if flight_from is not None:
+                t0, xf = flight_from
+                if xf[6] <= 0:          # left the ground descending: apex already passed
+                    events["apex"] = t0
+                    status = "apex"
+                else:
+                    sol2 = integrate("flight", t0, xf, flight_events)
+                    segs.append(("flight", sol2))
+                    if sol2.status == 1:
+                        if len(sol2.t_events[0]):
+                            events["apex"] = float(sol2.t_events[0][0])
+                            status = "apex"
+                        else:
+                            events["fell"] = float(sol2.t_events[1][0])
+                            status = "fell"
+            return self._collect(segs, tau_fn, events, status, nfev[0])
+
+        try:
+            return body()
+        except _Budget:
+            return SimResult(t=np.array([0.0]), q=x0[None, :5], dq=x0[None, 5:], tau=np.zeros((1, 2)),
+                             f=np.zeros((1, 3)), phase=np.array(["stance"]), status="timeout",
+                             events={"budget": nfev[0]}, nfev=nfev[0])
 
     def run_phase(self, phase: str, tau_fn, x0, t_end: float, t_eval=None):
         """Integrate one phase from t = 0 to ``t_end`` with no events (for checks and tests)."""

@@ -2,9 +2,15 @@
 
 A :class:`Phase` describes a semi-explicit DAE
 
-    x' = F(x, u, z)          (``dynamics``)
+    x' = F(x, u, z)          (``dynamics``; collocated for the ``differential`` states only - the
+                              others are fixed at every point by the invariants: coordinate
+                              partitioning of a constrained mechanism)
     0  = A(x, u, z)          (``algebraic``, enforced at every collocation point)
-    lb <= c(x, u, z) <= ub   (``path`` constraints, at every collocation point)
+    0  = I(x, u, z)          (``invariant``: e.g. holonomic constraints; at every point, or every
+                              point but the first when continuity with an earlier phase already
+                              implies it there - enforcing it twice would make the NLP degenerate)
+    lb <= c(x, u, z) <= ub   (``path`` constraints, at every collocation point, optionally not at
+                              the last one)
 
 on a free or fixed duration, with simple bounds on x, u, z and boundary constraints on the phase's
 end points. How it is discretised is the transcription's business (:mod:`.transcription`).
@@ -42,6 +48,7 @@ class Constraint:
     lb: object
     ub: object
     name: str = ""
+    at_end: bool = True        # path constraints: also at the phase's last point
 
 
 def _bounds(n, lb, ub):
@@ -64,7 +71,13 @@ class Phase:
     duration: float | tuple
     scheme: str = "hermite-simpson"
     algebraic: ca.Function | None = None
+    invariant: ca.Function | None = None
+    invariant_at_start: bool = True
+    differential: object = None      # indices of the states with defect equations (default: all)
     running_cost: ca.Function | None = None
+    x_scale: object = None       # typical magnitudes: the NLP works with x / x_scale (etc.)
+    u_scale: object = None
+    z_scale: object = None
     state_names: list = field(default_factory=list)
     control_names: list = field(default_factory=list)
     algebraic_names: list = field(default_factory=list)
@@ -83,6 +96,15 @@ class Phase:
         self.x_lb, self.x_ub = _bounds(self.nx, None, None)
         self.u_lb, self.u_ub = _bounds(self.nu, None, None)
         self.z_lb, self.z_ub = _bounds(self.nz, None, None)
+        self.x_scale = np.broadcast_to(np.asarray(1.0 if self.x_scale is None else self.x_scale, float),
+                                       (self.nx,)).copy()
+        self.u_scale = np.broadcast_to(np.asarray(1.0 if self.u_scale is None else self.u_scale, float),
+                                       (self.nu,)).copy()
+        self.z_scale = np.broadcast_to(np.asarray(1.0 if self.z_scale is None else self.z_scale, float),
+                                       (self.nz,)).copy()
+        self.differential = np.arange(self.nx) if self.differential is None else np.asarray(self.differential)
+        # per-end-point bounds (override the phase-wide ones at the first / last point)
+        self.point_bounds = {"start": [], "end": []}
         self.state_names = self.state_names or [f"x{i}" for i in range(self.nx)]
         self.control_names = self.control_names or [f"u{i}" for i in range(self.nu)]
         self.algebraic_names = self.algebraic_names or [f"z{i}" for i in range(self.nz)]
@@ -107,6 +129,16 @@ class Phase:
     def bound_algebraic(self, lb=None, ub=None, index=None):
         self._bound(self.z_lb, self.z_ub, lb, ub, index)
 
+    def bound_at(self, where: str, kind: str, index, lb, ub):
+        """Bounds on variable ``kind`` ("x", "u" or "z") at the phase's "start" or "end" point only.
+
+        A point bound is the way to state a guard such as f_z = 0 at takeoff when the same variable
+        also has a phase-wide bound (f_z >= 0): a constraint row would duplicate the active bound.
+        """
+        if where not in self.point_bounds or kind not in ("x", "u", "z"):
+            raise ValueError("bound_at(where in {start, end}, kind in {x, u, z}, ...)")
+        self.point_bounds[where].append((kind, index, lb, ub))
+
     @staticmethod
     def _bound(lo, hi, lb, ub, index):
         idx = slice(None) if index is None else index
@@ -116,9 +148,10 @@ class Phase:
             hi[idx] = ub
 
     # constraints ---------------------------------------------------------------------------------
-    def add_path(self, fn, lb, ub, name: str = ""):
-        """``fn(x, u, z)`` -> SX column, held within [lb, ub] at every collocation point."""
-        self.path.append(Constraint(fn, lb, ub, name))
+    def add_path(self, fn, lb, ub, name: str = "", at_end: bool = True):
+        """``fn(x, u, z)`` -> SX column, held within [lb, ub] at every collocation point (with
+        ``at_end=False`` not at the last one, where end-point bounds may already decide it)."""
+        self.path.append(Constraint(fn, lb, ub, name, at_end))
 
     def add_boundary(self, fn, lb, ub, name: str = ""):
         """``fn(ends: Ends)`` -> SX column on the phase's end points."""

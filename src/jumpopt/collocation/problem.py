@@ -13,17 +13,23 @@ Decision vector ``w`` (in this order)::
         T_p                                  (duration; fixed durations have lb = ub)
         for j in 0..P_p-1:  x_j (nx), u_j (nu), z_j (nz)
 
+Each entry of ``w`` is the variable divided by its phase's scale (``x_scale``, ``u_scale``,
+``z_scale``); bounds, guesses and solutions are in physical units and converted here.
+
 Constraint vector ``g`` (in this order)::
 
     for p in phases:
-        for j in 0..P_p-1:  algebraic(x_j, u_j, z_j) (na), then each path constraint (rows)
-        for k in 0..N_p-1:  defects of interval k (s * nx; HS: interpolation then Simpson)
+        for j in 0..P_p-1:  algebraic(x_j, u_j, z_j) (na), invariant (ni; not at j = 0 when
+                            invariant_at_start is False), then each path constraint (rows;
+                            those with at_end=False are absent at j = P_p-1)
+        for k in 0..N_p-1:  defects of interval k for the differential states (s * nd; HS:
+                            interpolation then Simpson)
         boundary constraints of p, in the order added
     linkage constraints, in the order added
 
 :attr:`MultiPhaseProblem.layout` holds the explicit index maps: ``layout.phases[p]`` has integer
 arrays ``T`` (1), ``x`` (P, nx), ``u`` (P, nu), ``z`` (P, nz), ``g_algebraic`` (P, na), ``g_path``
-(P, rows), ``g_defect`` (N, s nx), ``g_boundary``; ``layout.g_linkage`` lists one array per
+(P, rows), ``g_invariant`` (list per point), ``g_defect`` (N, s nd), ``g_boundary``; ``layout.g_linkage`` lists one array per
 linkage.
 """
 
@@ -47,7 +53,8 @@ class PhaseLayout:
     u: np.ndarray
     z: np.ndarray
     g_algebraic: np.ndarray
-    g_path: np.ndarray
+    g_invariant: list
+    g_path: list
     g_defect: np.ndarray
     g_boundary: np.ndarray
 
@@ -148,30 +155,39 @@ class MultiPhaseProblem:
                 xj = ca.SX.sym(f"x_{ph.name}_{j}", ph.nx)
                 uj = ca.SX.sym(f"u_{ph.name}_{j}", ph.nu)
                 zj = ca.SX.sym(f"z_{ph.name}_{j}", ph.nz)
-                X.append(xj)
-                U.append(uj)
-                Z.append(zj)
+                X.append(ca.DM(ph.x_scale) * xj)
+                U.append(ca.DM(ph.u_scale) * uj)
+                Z.append(ca.DM(ph.z_scale) * zj)
                 ix.append(wc.take(ph.nx))
                 iu.append(wc.take(ph.nu))
                 iz.append(wc.take(ph.nz))
                 w_parts += [xj, uj, zj]
-                lbw += [ph.x_lb, ph.u_lb, ph.z_lb]
-                ubw += [ph.x_ub, ph.u_ub, ph.z_ub]
+                lo = {"x": ph.x_lb.copy(), "u": ph.u_lb.copy(), "z": ph.z_lb.copy()}
+                hi = {"x": ph.x_ub.copy(), "u": ph.u_ub.copy(), "z": ph.z_ub.copy()}
+                where = "start" if j == 0 else "end" if j == P - 1 else None
+                for kind, index, lb_, ub_ in ph.point_bounds.get(where, []):
+                    lo[kind][index] = lb_
+                    hi[kind][index] = ub_
+                lbw += [lo["x"] / ph.x_scale, lo["u"] / ph.u_scale, lo["z"] / ph.z_scale]
+                ubw += [hi["x"] / ph.x_scale, hi["u"] / ph.u_scale, hi["z"] / ph.z_scale]
             h = T / ph.intervals
             F = [ph.dynamics(X[j], U[j], Z[j]) for j in range(P)]
-            g_alg, g_path = [], []
+            g_alg, g_inv, g_path = [], [], []
+            none = np.zeros(0, int)
             for j in range(P):
-                rows_a = add_g(ph.algebraic(X[j], U[j], Z[j]), 0.0, 0.0) if ph.algebraic is not None \
-                    else np.zeros(0, int)
-                rows_p = [add_g(c.fn(X[j], U[j], Z[j]), c.lb, c.ub) for c in ph.path]
+                rows_a = add_g(ph.algebraic(X[j], U[j], Z[j]), 0.0, 0.0) if ph.algebraic is not None else none
+                inv = ph.invariant is not None and (j > 0 or ph.invariant_at_start)
+                rows_i = add_g(ph.invariant(X[j], U[j], Z[j]), 0.0, 0.0) if inv else none
+                rows_p = [add_g(c.fn(X[j], U[j], Z[j]), c.lb, c.ub) for c in ph.path if c.at_end or j < P - 1]
                 g_alg.append(rows_a)
-                g_path.append(np.concatenate(rows_p) if rows_p else np.zeros(0, int))
+                g_inv.append(rows_i)
+                g_path.append(np.concatenate(rows_p) if rows_p else none)
             g_def = []
             s = sch.points_per_interval
             wq = None
             for k in range(ph.intervals):
                 sl = slice(s * k, s * k + s + 1)
-                rows = [add_g(d, 0.0, 0.0) for d in sch.defects(X[sl], F[sl], h)]
+                rows = [add_g(d[ph.differential.tolist()], 0.0, 0.0) for d in sch.defects(X[sl], F[sl], h)]
                 g_def.append(np.concatenate(rows))
                 if ph.running_cost is not None:
                     wq = sch.quadrature(h)
@@ -182,7 +198,7 @@ class MultiPhaseProblem:
             g_bnd = [add_g(c.fn(ends), c.lb, c.ub) for c in ph.boundary]
             layout.phases.append(PhaseLayout(
                 T=iT, x=np.array(ix), u=np.array(iu), z=np.array(iz),
-                g_algebraic=np.array(g_alg), g_path=np.array(g_path), g_defect=np.array(g_def),
+                g_algebraic=np.array(g_alg), g_invariant=g_inv, g_path=g_path, g_defect=np.array(g_def),
                 g_boundary=np.concatenate(g_bnd) if g_bnd else np.zeros(0, int)))
             self._phase_syms.append((X, U, Z, T))
             t0 = t0 + T
@@ -232,9 +248,9 @@ class MultiPhaseProblem:
                 ts = ps.t0 + tau * ps.T
                 smp = [ps.sample(t) for t in ts]
                 w0[lay.T] = ps.T
-                w0[lay.x] = np.array([s[0] for s in smp])
-                w0[lay.u] = np.array([s[1] for s in smp])
-                w0[lay.z] = np.array([s[2] for s in smp])
+                w0[lay.x] = np.array([s[0] for s in smp]) / ph.x_scale
+                w0[lay.u] = np.array([s[1] for s in smp]) / ph.u_scale
+                w0[lay.z] = np.array([s[2] for s in smp]) / ph.z_scale
             return w0
         for ph, lay, gs in zip(self.phases, self.layout.phases, guesses):
             tau = point_times(scheme(ph.scheme), ph.intervals)
@@ -243,11 +259,11 @@ class MultiPhaseProblem:
                 a = np.asarray(a, float).reshape(len(gs.tau), -1)
                 return np.column_stack([np.interp(tau, gs.tau, a[:, i]) for i in range(a.shape[1])])
             w0[lay.T] = gs.T
-            w0[lay.x] = interp(gs.x)
+            w0[lay.x] = interp(gs.x) / ph.x_scale
             if lay.u.size:
-                w0[lay.u] = interp(gs.u)
+                w0[lay.u] = interp(gs.u) / ph.u_scale
             if lay.z.size:
-                w0[lay.z] = interp(gs.z)
+                w0[lay.z] = interp(gs.z) / ph.z_scale
         return w0
 
     # ------------------------------------------------------------------------------------------
@@ -271,7 +287,7 @@ class MultiPhaseProblem:
         t0 = 0.0
         for ph, lay in zip(self.phases, self.layout.phases):
             T = float(w[lay.T][0])
-            x, u, z = w[lay.x], w[lay.u], w[lay.z]
+            x, u, z = w[lay.x] * ph.x_scale, w[lay.u] * ph.u_scale, w[lay.z] * ph.z_scale
             f = np.array([np.asarray(ph.dynamics(x[j], u[j], z[j])).ravel() for j in range(len(x))])
             tau = point_times(scheme(ph.scheme), ph.intervals)
             phases.append(PhaseSolution(name=ph.name, scheme=ph.scheme, intervals=ph.intervals, t0=t0, T=T,

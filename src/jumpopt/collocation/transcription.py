@@ -8,8 +8,10 @@ equations, the quadrature used for running costs, and the interpolant consistent
   and algebraic variables piecewise linear, states piecewise quadratic (integral of the linear f).
 * hermite-simpson: nodes and interval midpoints; defects (Betts' separated form)
   x_m - (x_k + x_{k+1})/2 - h/8 (f_k - f_{k+1}) = 0 and x_{k+1} - x_k - h/6 (f_k + 4 f_m + f_{k+1}) = 0;
-  controls and algebraic variables piecewise quadratic through (k, m, k+1), states the cubic
-  Hermite interpolant of (x_k, f_k, x_{k+1}, f_{k+1}).
+  states the cubic Hermite interpolant of (x_k, f_k, x_{k+1}, f_{k+1}); controls and algebraic
+  variables piecewise linear through (k, m, k+1). (The quadratic through the three points is the
+  textbook choice, but it overshoots bounds at bang-bang switches; the linear one stays inside the
+  convex hull of the point values, so bounds on controls and forces hold between the points too.)
 """
 
 from __future__ import annotations
@@ -58,11 +60,12 @@ class HermiteSimpson:
         h01 = -2 * s ** 3 + 3 * s ** 2
         h11 = s ** 3 - s ** 2
         xs = h00 * x[0] + h10 * h * f[0] + h01 * x[2] + h11 * h * f[2]
-        l0 = 2 * (s - 0.5) * (s - 1)
-        lm = -4 * s * (s - 1)
-        l1 = 2 * s * (s - 0.5)
-        us = l0 * u[0] + lm * u[1] + l1 * u[2]
-        zs = l0 * z[0] + lm * z[1] + l1 * z[2]
+        if s <= 0.5:
+            a = 2 * s
+            us, zs = (1 - a) * u[0] + a * u[1], (1 - a) * z[0] + a * z[1]
+        else:
+            a = 2 * s - 1
+            us, zs = (1 - a) * u[1] + a * u[2], (1 - a) * z[1] + a * z[2]
         return xs, us, zs
 
 

@@ -1,0 +1,70 @@
+"""Constraints of the jump as small functions that return an expression builder with its bounds.
+
+Path constraints take (x, u, z) of one collocation point; boundary constraints take the phase's
+:class:`~jumpopt.collocation.Ends`; linkage guards take the ends of two phases. Index conventions
+are those of :mod:`jumpopt.jump`: x = [q (5), v (5)], u = [tau1, tau2], stance z = [a (5),
+f_x, f_z, f_guide, mu (3)].
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from .config import Motor, Posture
+from .motor import envelope_constraints
+
+F_X, F_Z = 5, 6      # indices of f_x, f_z in the stance algebraic vector
+
+
+def friction_cone(mu: float):
+    """Eq. (42), |f_x| <= mu f_z, as two rows <= 0."""
+    def fn(x, u, z):
+        return ca.vertcat(z[F_X] - mu * z[F_Z], -z[F_X] - mu * z[F_Z])
+    return fn
+
+
+def normal_force_margin():
+    """f_z itself, to be held above a margin before takeoff: an arc at f_z = 0 (a free-fall squat)
+    is optimal but cannot be replayed open loop, since any error lifts the toe off early."""
+    def fn(x, u, z):
+        return z[F_Z]
+    return fn
+
+
+def motor_envelope(motor: Motor):
+    """Eqs (39)-(41) on (tau_i, dtheta_i) of both joints: the back-EMF lines as rows >= 0.
+
+    The flat top |tau| <= gamma tau_M,max is a plain control bound (set by the caller).
+    """
+    out = []
+    for i in range(2):
+        for k in range(2):
+            def fn(x, u, z, i=i, k=k):
+                return envelope_constraints(motor, u[i], x[8 + i])[k][0]
+            out.append((fn, 0.0, np.inf))
+    return out
+
+
+def initial_posture(post: Posture):
+    """Start at rest in the initial posture: theta1, theta2 and their rates (the holonomic
+    constraints pin x_G, z_G and phi; E v = 0 pins the other rates)."""
+    def fn(e):
+        return ca.vertcat(e.x0[3] - post.hip, e.x0[4] - post.knee, e.x0[8], e.x0[9])
+    return fn
+
+
+def apex():
+    """The CoG's apex: dz_G = 0 at the end of the flight."""
+    def fn(e):
+        return e.xf[6]
+    return fn
+
+
+def takeoff_guard():
+    """f_z = 0 at takeoff, and with it f_x = 0 (the cone |f_x| <= mu f_z at f_z = 0).
+
+    Returned as (lb, ub, expression, index into the stance z) so the caller can state it as the
+    stance phase's end-point bound; ``expression(z)`` is the guarded quantity for checks.
+    """
+    return [(0.0, 0.0, lambda z: z[F_Z], F_Z), (0.0, 0.0, lambda z: z[F_X], F_X)]

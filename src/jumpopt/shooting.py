@@ -1,0 +1,232 @@
+"""The paper's baseline (§IV-C, Fig. 9): B-spline torque single shooting with multistart.
+
+Each joint's actuator torque is an open uniform B-spline (eqs 35-38; n = 3, N = 13) on
+[0, T_control]. p_0 is the holding torque of the initial posture (§IV-C). Which other control points
+are fixed the paper does not say: the config's ``baseline.fixed_start_points`` first points are
+held at the holding torque (a smooth start from rest) and the ``fixed_end_points`` last ones at zero
+(or the holding torque); the N - 2n + 1 = 8 in between are design variables per joint, bounded by
++-(torque margin x peak torque x gamma). Every evaluation runs the event-driven simulator with the
+paper's settings (RK45, rtol = atol = 1e-3, saturating motor, takeoff at f_z < 0, slip at f_z >= 5 N)
+up to the apex and scores eq. (46). A trial that slips, falls or times out is a failed trial; it
+scores eq. (46) with the highest CoG height it reached and the worst inclination (90 deg), plus
+w2, so every jump beats every failure while the optimiser still sees a slope (a flat penalty would
+stop a gradient method at its first failed start).
+
+Budgets (stated in the config): at most ``max_simulations_per_start`` simulations per local
+optimisation, and ``max_rhs_per_simulation`` right-hand-side evaluations per simulation - a trial
+whose RK45 integration exceeds it (the paper's joint stop, eq. 31, makes flight stiff when a joint
+rests in its stop) is scored as failed ("timeout").
+
+Local optimiser: scipy's L-BFGS-B with forward-difference gradients (a bounded quasi-Newton method,
+the counterpart of fmincon's interior point for simple bounds). Multistart: scrambled Sobol starts
+(scipy.stats.qmc) in parallel processes, or on a Dask cluster.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize
+from scipy.stats import qmc
+
+from .bspline import TorqueSpline
+from .config import Config, dump_config
+from .jump import paper_objective
+from .model import Robot
+from .simulate import Simulator
+from .trajectory import JumpTrajectory
+
+
+@dataclass
+class Trial:
+    objective: float
+    status: str
+    height: float | None
+    beta_deg: float | None
+
+
+class ShootingProblem:
+    """The shooting transcription of the jump for one config (simulator built once)."""
+
+    def __init__(self, cfg: Config):
+        self.cfg = cfg
+        b = cfg.baseline
+        self.robot = Robot(cfg.robot, spring_width=0.0)       # the paper's exact spring
+        # the verification/trajectory simulator has no rhs budget
+        self.sim_full = Simulator(self.robot, rtol=b.rtol, atol=b.atol, method="RK45", saturating=True)
+        self.sim = Simulator(self.robot, rtol=b.rtol, atol=b.atol, method="RK45", saturating=True,
+                             max_rhs=b.max_rhs_per_simulation)
+        self.q0 = self.robot.initial_q(cfg.initial_posture)
+        self.hold, _ = self.robot.holding_torques(self.q0)
+        self.n_points = b.last_index + 1
+        self.free = np.arange(b.fixed_start, self.n_points - b.fixed_end)
+        self.n_free = len(self.free)
+        self.tau_max = cfg.robot.motor.max_joint_torque
+        self.nsim = 0
+
+    @property
+    def dimension(self) -> int:
+        return 2 * self.n_free
+
+    def control_points(self, z) -> np.ndarray:
+        b = self.cfg.baseline
+        P = np.zeros((2, self.n_points))
+        P[:, : b.fixed_start] = self.hold[:, None]
+        P[:, self.n_points - b.fixed_end:] = self.hold[:, None] if b.end_value == "holding" else 0.0
+        P[:, self.free] = np.asarray(z, float).reshape(2, self.n_free)
+        return P
+
+    def spline(self, z) -> TorqueSpline:
+        return TorqueSpline(self.control_points(z), self.cfg.baseline.degree, self.cfg.baseline.control_time)
+
+    def simulate(self, z, sim: Simulator | None = None):
+        sim = sim or self.sim
+        tau = self.spline(z)
+        self.nsim += 1
+        return sim.run(tau, self.q0, t_max=self.cfg.baseline.max_time), tau
+
+    def trial(self, z) -> Trial:
+        res, _ = self.simulate(z)
+        if res.status != "apex":
+            w2 = self.cfg.problem.objective.inclination_weight
+            return Trial(float(paper_objective(float(res.q[:, 1].max()), 90.0, self.cfg)) + w2, res.status, None, None)
+        h = res.apex_height
+        beta = float(np.rad2deg(self.robot.inclination(res.q[-1])))
+        return Trial(float(paper_objective(h, beta, self.cfg)), res.status, h, beta)
+
+    def trajectory(self, z, sim: Simulator | None = None) -> JumpTrajectory:
+        sim = sim or self.sim_full
+        res, tau = self.simulate(z, sim)
+        return JumpTrajectory.from_simulation(res, tau, sim)
+
+    def local_solve(self, z0, max_iterations: int | None = None) -> dict:
+        """One local optimisation from z0 (L-BFGS-B, forward differences of 0.01 Nm)."""
+        t = time.perf_counter()
+        n0 = self.nsim
+        cache: dict = {}
+
+        def f(z):
+            key = np.asarray(z).tobytes()
+            if key not in cache:
+                cache[key] = self.trial(z).objective
+            return cache[key]
+        bounds = [(-self.tau_max, self.tau_max)] * self.dimension
+        r = minimize(f, np.asarray(z0, float), method="L-BFGS-B", bounds=bounds,
+                     options={"maxiter": max_iterations or self.cfg.baseline.max_iterations, "eps": 1e-2,
+                              "maxfun": self.cfg.baseline.max_simulations_per_start})
+        best = self.trial(r.x)
+        return {"z": r.x.tolist(), "objective": best.objective, "status": best.status, "jump_height_m": best.height,
+                "inclination_deg": best.beta_deg, "iterations": int(r.nit), "simulations": self.nsim - n0,
+                "wall_time_s": time.perf_counter() - t, "optimizer_message": str(r.message)}
+
+
+def sobol_starts(dim: int, n: int, seed: int, bound: float) -> np.ndarray:
+    s = qmc.Sobol(d=dim, scramble=True, seed=seed).random(n)
+    return (2 * s - 1) * bound
+
+
+# ------------------------------------------------------------------------------------------------
+# workers: one ShootingProblem per process (built on first use)
+# ------------------------------------------------------------------------------------------------
+_CACHE: dict = {}
+
+
+def _problem_for(cfg: Config) -> ShootingProblem:
+    key = dump_config(cfg)
+    if key not in _CACHE:
+        _CACHE.clear()
+        _CACHE[key] = ShootingProblem(cfg)
+    return _CACHE[key]
+
+
+def run_start(cfg: Config, index: int, z0) -> dict:
+    """Run start ``index`` from ``z0`` (picklable entry point for process pools and Dask)."""
+    prob = _problem_for(cfg)
+    out = prob.local_solve(z0)
+    out["start"] = index
+    out["z0"] = list(map(float, z0))
+    return out
+
+
+def cluster_optima(results: list, tau_max: float, tol_objective: float = 2e-3, tol_points: float = 0.1) -> list:
+    """Group successful starts whose objective and control points agree: the distinct local optima."""
+    ok = sorted((r for r in results if r["status"] == "apex"), key=lambda r: r["objective"])
+    clusters: list = []
+    for r in ok:
+        z = np.asarray(r["z"]) / tau_max
+        for c in clusters:
+            if abs(c["objective"] - r["objective"]) < tol_objective and \
+                    np.linalg.norm(z - c["_z"]) / np.sqrt(len(z)) < tol_points:
+                c["members"].append(r["start"])
+                r["cluster"] = c["id"]
+                break
+        else:
+            clusters.append({"id": len(clusters), "objective": r["objective"], "jump_height_m": r["jump_height_m"],
+                             "members": [r["start"]], "_z": z})
+            r["cluster"] = clusters[-1]["id"]
+    for r in results:
+        r.setdefault("cluster", None)
+    return [{k: v for k, v in c.items() if k != "_z"} for c in clusters]
+
+
+def multistart(cfg: Config, starts: int, workers: int, seed: int, scheduler: str | None = None,
+               progress: bool = True, on_result=None) -> tuple[list, bool]:
+    """Run the starts; returns (results, interrupted). Ctrl-C keeps the finished starts."""
+    prob = _problem_for(cfg)
+    Z0 = sobol_starts(prob.dimension, starts, seed, prob.tau_max)
+    results: list = []
+    interrupted = False
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=starts, desc=f"{cfg.name}: shooting starts", unit="start")
+
+    def done(r):
+        results.append(r)
+        if on_result is not None:
+            on_result(r)
+        if bar is not None:
+            best = min(x["objective"] for x in results)
+            bar.set_postfix(best=f"{best:.4f}")
+            bar.update(1)
+    try:
+        if scheduler:
+            from dask.distributed import Client, as_completed
+            client = scheduler if not isinstance(scheduler, str) else Client(scheduler)
+            futs = [client.submit(run_start, cfg, i, Z0[i], pure=False) for i in range(starts)]
+            try:
+                for fut in as_completed(futs):
+                    done(fut.result())
+            except KeyboardInterrupt:
+                for f in futs:
+                    f.cancel()
+                raise
+            finally:
+                if isinstance(scheduler, str):
+                    client.close()
+        elif workers <= 1:
+            for i in range(starts):
+                done(run_start(cfg, i, Z0[i]))
+        else:
+            import multiprocessing as mp
+            from concurrent.futures import ProcessPoolExecutor, as_completed
+            ctx = mp.get_context("spawn")
+            with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
+                futs = [ex.submit(run_start, cfg, i, Z0[i]) for i in range(starts)]
+                try:
+                    for fut in as_completed(futs):
+                        done(fut.result())
+                except KeyboardInterrupt:
+                    for f in futs:
+                        f.cancel()
+                    ex.shutdown(wait=False, cancel_futures=True)
+                    raise
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        if bar is not None:
+            bar.close()
+    results.sort(key=lambda r: r["start"])
+    return results, interrupted
