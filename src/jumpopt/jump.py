@@ -158,7 +158,7 @@ class JumpProblem:
                 # guard at takeoff: f_z = 0, as an end-point bound (a constraint row would duplicate
                 # the active bound f_z >= 0); the cone then forces f_x = 0 there, so it is stated as a
                 # bound too and the cone rows stop one point short
-                for lb_, ub_, fn, idx in C.takeoff_guard():
+                for lb_, ub_, _fn, idx in C.takeoff_guard():
                     ph.bound_at("end", "z", idx, lb_, ub_)
                 ph.add_path(C.friction_cone(r.mu), -np.inf, 0.0, name="friction cone", at_end=False)
                 if pr.min_normal_force > 0:

@@ -29,8 +29,8 @@ Constraint vector ``g`` (in this order)::
 
 :attr:`MultiPhaseProblem.layout` holds the explicit index maps: ``layout.phases[p]`` has integer
 arrays ``T`` (1), ``x`` (P, nx), ``u`` (P, nu), ``z`` (P, nz), ``g_algebraic`` (P, na), ``g_path``
-(P, rows), ``g_invariant`` (list per point), ``g_defect`` (N, s nd), ``g_boundary``; ``layout.g_linkage`` lists one array per
-linkage.
+(P, rows), ``g_invariant`` (list per point), ``g_defect`` (N, s nd), ``g_boundary``;
+``layout.g_linkage`` lists one array per linkage.
 """
 
 from __future__ import annotations
