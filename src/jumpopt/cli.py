@@ -61,6 +61,8 @@ def cmd_baseline(args) -> int:
             raise UsageError(f"--{name} = {v}: expected an integer >= 1")
     summary = baseline_and_write(cfg, out, force=args.force, starts=args.starts, workers=args.workers,
                                  seed=args.seed, scheduler=args.scheduler)
+    if summary["interrupted"]:
+        return 130
     return 0 if summary["success"] else 1
 
 

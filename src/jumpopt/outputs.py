@@ -113,6 +113,13 @@ def write_jump_outputs(out: Path, cfg: Config, traj, summary: dict, title: str) 
 
 def solve_and_write(cfg: Config, out, force: bool = False, warm_start=None, refine: bool = False,
                     verify: bool = True, progress: bool = True) -> dict:
+    """``jumpopt solve``: solve, verify, write summary.json, trajectory.csv, figures. Returns the summary."""
+    return solve_write_trajectory(cfg, out, force, warm_start, refine, verify, progress)[0]
+
+
+def solve_write_trajectory(cfg: Config, out, force: bool = False, warm_start=None, refine: bool = False,
+                           verify: bool = True, progress: bool = True):
+    """As :func:`solve_and_write`, returning (summary, trajectory)."""
     from .verify import verify as run_verify
     out = prepare_out_dir(out, "summary.json", force)
     if progress:
@@ -130,7 +137,7 @@ def solve_and_write(cfg: Config, out, force: bool = False, warm_start=None, refi
         print_summary(summary, out)
     if not js.success:
         print(f"jumpopt: solve failed: IPOPT status {summary['status']} (summary in {out / 'summary.json'})")
-    return summary
+    return summary, js.trajectory
 
 
 def refine_check(cfg: Config, jp, js) -> dict:

@@ -39,6 +39,10 @@ from .simulate import Simulator
 from .trajectory import JumpTrajectory
 
 
+class _OutOfBudget(Exception):
+    pass
+
+
 @dataclass
 class Trial:
     objective: float
@@ -105,21 +109,30 @@ class ShootingProblem:
         """One local optimisation from z0 (L-BFGS-B, forward differences of 0.01 Nm)."""
         t = time.perf_counter()
         n0 = self.nsim
+        budget = self.cfg.baseline.max_simulations_per_start
         cache: dict = {}
+        best = [np.inf, np.asarray(z0, float)]
 
         def f(z):
             key = np.asarray(z).tobytes()
             if key not in cache:
+                if self.nsim - n0 >= budget:       # finite-difference calls count too
+                    raise _OutOfBudget
                 cache[key] = self.trial(z).objective
+                if cache[key] < best[0]:
+                    best[0], best[1] = cache[key], np.array(z, float)
             return cache[key]
         bounds = [(-self.tau_max, self.tau_max)] * self.dimension
-        r = minimize(f, np.asarray(z0, float), method="L-BFGS-B", bounds=bounds,
-                     options={"maxiter": max_iterations or self.cfg.baseline.max_iterations, "eps": 1e-2,
-                              "maxfun": self.cfg.baseline.max_simulations_per_start})
-        best = self.trial(r.x)
-        return {"z": r.x.tolist(), "objective": best.objective, "status": best.status, "jump_height_m": best.height,
-                "inclination_deg": best.beta_deg, "iterations": int(r.nit), "simulations": self.nsim - n0,
-                "wall_time_s": time.perf_counter() - t, "optimizer_message": str(r.message)}
+        try:
+            r = minimize(f, np.asarray(z0, float), method="L-BFGS-B", bounds=bounds,
+                         options={"maxiter": max_iterations or self.cfg.baseline.max_iterations, "eps": 1e-2})
+            z_best, nit, msg = (r.x if r.fun <= best[0] else best[1]), int(r.nit), str(r.message)
+        except _OutOfBudget:
+            z_best, nit, msg = best[1], -1, f"simulation budget ({budget}) used up"
+        final = self.trial(z_best)
+        return {"z": np.asarray(z_best).tolist(), "objective": final.objective, "status": final.status,
+                "jump_height_m": final.height, "inclination_deg": final.beta_deg, "iterations": nit,
+                "simulations": self.nsim - n0, "wall_time_s": time.perf_counter() - t, "optimizer_message": msg}
 
 
 def sobol_starts(dim: int, n: int, seed: int, bound: float) -> np.ndarray:

@@ -1,0 +1,35 @@
+"""The paper's §III: static motor power with and without the thigh spring (Figs 5 and 6).
+
+Shows the power the two motors dissipate holding each posture (knee 39-129 deg, toe under the hip),
+the reduction the spring brings, and the bound of eq. (25). ``python examples/static_power.py``
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+
+from jumpopt import load_config
+from jumpopt.plot_statics import plot_statics
+from jumpopt.statics import static_power_analysis
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def main(quick: bool = False, out: Path = ROOT / "results" / "examples") -> float:
+    out.mkdir(parents=True, exist_ok=True)
+    cfg = load_config(ROOT / "configs" / "model_a.yaml")
+    res = static_power_analysis(cfg)
+    leg = static_power_analysis(cfg, leg_weight=True)
+    print(f"max reduction {100 * res.max_reduction:.1f} % at knee {res.max_reduction_knee_deg:.0f} deg "
+          f"(paper: 48 %); with the leg links' own weight: {100 * leg.max_reduction:.1f} %")
+    fig, _ = plot_statics(res)
+    fig.savefig(out / "static_power.png", dpi=100)
+    plt.close(fig)
+    return res.max_reduction
+
+
+if __name__ == "__main__":
+    main(quick="--quick" in sys.argv)

@@ -1,0 +1,120 @@
+"""The jump NLP: construction for every config, and a coarse solve checked point by point."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from jumpopt import load_config
+from jumpopt.jump import JumpProblem
+from jumpopt.verify import check_resampled, energy_balance
+
+from .conftest import CONFIGS
+from .helpers import quick_config
+
+COARSE = {"stance_intervals": 40, "flight_intervals": 20}
+
+
+@pytest.mark.parametrize("name", ["base.yaml", "model_a.yaml", "model_b.yaml"])
+def test_nlp_builds_for_every_config(name):
+    cfg = load_config(CONFIGS / name)
+    jp = JumpProblem(cfg, stance_intervals=8, flight_intervals=4)
+    jp.problem.build()
+    lay = jp.problem.layout
+    # HS: 2N + 1 points per phase; stance z = [a (5), f (3)], flight z = [a (5), f_guide]
+    expected = (1 + 17 * (10 + 2 + 8)) + (1 + 9 * (10 + 2 + 6))
+    assert lay.n_w == expected
+    assert lay.phases[0].x.shape == (17, 10) and lay.phases[1].z.shape == (9, 6)
+
+
+def test_guess_is_kinematically_consistent(cfg_a):
+    jp = JumpProblem(cfg_a, stance_intervals=8, flight_intervals=4)
+    for kind in ("shallow", "medium", "deep"):
+        g = jp.structured_guess(kind)
+        for q in g[0].x[:, :5]:
+            p = jp.robot.positions(q)
+            assert np.allclose([p["toe"][0], p["toe"][1], p["hip"][0]], jp.g0, atol=1e-10)
+
+
+@pytest.fixture(scope="module")
+def coarse_a(cfg_a):
+    jp = JumpProblem(cfg_a, **COARSE)
+    return jp, jp.solve("deep")
+
+
+def test_coarse_solve_satisfies_constraints_at_points(coarse_a, cfg_a):
+    jp, js = coarse_a
+    assert js.success, js.solution.status
+    st, fl = js.solution.phases
+    r = jp.robot
+    for q in st.x[:, :5]:                                  # toe held at position level: no drift
+        p = r.positions(q)
+        assert np.allclose([p["toe"][0], p["toe"][1], p["hip"][0]], jp.g0, atol=1e-8)
+    fx, fz = st.z[:, 5], st.z[:, 6]
+    assert fz.min() >= -1e-8 and np.all(np.abs(fx) <= r.mu * fz + 1e-8)
+    assert abs(fz[-1]) < 1e-9                              # f_z = 0 at takeoff
+    assert abs(fl.x[-1, 6]) < 1e-8                         # apex: dz_G = 0
+    for ph in (st, fl):
+        assert np.all(np.abs(ph.u) <= cfg_a.robot.motor.max_joint_torque + 1e-8)
+        assert np.all(ph.x[:, 3:5] >= r.joint_min - 1e-8) and np.all(ph.x[:, 3:5] <= r.joint_max + 1e-8)
+    # continuity at takeoff and a real jump
+    assert np.allclose(st.x[-1], fl.x[0])
+    assert fl.x[-1, 1] > st.x[0, 1] + 0.2
+
+
+def test_coarse_solve_between_points_and_energy(coarse_a):
+    _, js = coarse_a
+    chk = check_resampled(js.trajectory)
+    assert chk["max_torque_ratio"] <= 1 + 1e-6
+    assert chk["max_friction_ratio"] <= 1 + 1e-6
+    eb = energy_balance(js.trajectory)
+    # the scheme's quadrature of the actuator power against the change of K + U
+    assert eb["energy_residual_rel"] < 0.03
+
+
+def test_cli_failed_solve_writes_summary(tmp_path):
+    cfg = quick_config(tmp_path, problem={**COARSE, "guesses": ["deep"]}, solver={"ipopt": {"max_iter": 3}})
+    out = tmp_path / "out"
+    r = subprocess.run([sys.executable, "-m", "jumpopt", "solve", str(cfg), "--out", str(out)],
+                       capture_output=True, text=True)
+    assert r.returncode == 1, r.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["success"] is False and "Maximum" in s["status"] and s["method"] == "collocation"
+    assert "solve failed" in r.stdout
+    r2 = subprocess.run([sys.executable, "-m", "jumpopt", "solve", str(cfg), "--out", str(out)],
+                        capture_output=True, text=True)
+    assert r2.returncode == 2 and "--force" in r2.stderr and len(r2.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.slow
+def test_cli_solve_outputs(tmp_path):
+    cfg = quick_config(tmp_path, problem={**COARSE, "guesses": ["deep"]})
+    out = tmp_path / "out"
+    r = subprocess.run([sys.executable, "-m", "jumpopt", "solve", str(cfg), "--out", str(out)],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
+    s = json.loads((out / "summary.json").read_text())
+    for k in ("status", "success", "method", "jump_height_m", "height_definition", "toe_clearance_m", "com_rise_m",
+              "inclination_deg", "body_angle_range_deg", "takeoff_time_s", "apex_time_s", "peak_knee_torque_Nm",
+              "peak_knee_total_torque_Nm", "initial_spring_energy_J", "max_spring_extension_m", "solve_time_s",
+              "build_time_s", "iterations", "n_variables", "n_constraints", "verification"):
+        assert k in s, k
+    for k in ("resim_jump_height_m", "resim_height_error_rel", "max_friction_ratio", "max_torque_ratio",
+              "energy_residual_J"):
+        assert k in s["verification"], k
+    header = (out / "trajectory.csv").read_text().splitlines()[0].split(",")
+    assert header == ["t", "phase", "x_G", "z_G", "phi", "theta1", "theta2", "dx_G", "dz_G", "dphi", "dtheta1",
+                      "dtheta2", "tau1", "tau2", "f_x", "f_z", "spring_extension_m", "spring_force_N"]
+    assert (out / "resolved_config.yaml").exists() and (out / "jump.png").stat().st_size > 20_000
+    # the resolved config reloads to the same problem
+    assert load_config(out / "resolved_config.yaml").problem == load_config(cfg).problem
+
+
+@pytest.mark.slow
+def test_model_a_jumps_higher_than_b(coarse_a, cfg_b):
+    _, js_a = coarse_a
+    js_b = JumpProblem(cfg_b, **COARSE).solve("deep")
+    assert js_a.success and js_b.success
+    assert js_a.solution.phases[1].x[-1, 1] > js_b.solution.phases[1].x[-1, 1]
