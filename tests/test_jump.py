@@ -56,9 +56,11 @@ def test_coarse_solve_satisfies_constraints_at_points(coarse_a, cfg_a):
     assert fz.min() >= -1e-8 and np.all(np.abs(fx) <= r.mu * fz + 1e-8)
     assert abs(fz[-1]) < 1e-9                              # f_z = 0 at takeoff
     assert abs(fl.x[-1, 6]) < 1e-8                         # apex: dz_G = 0
+    # IPOPT relaxes bounds by bound_relax_factor (1e-8) x max(1, |bound|): allow that much
+    tol = 1e-8 * 2 * max(1.0, cfg_a.robot.motor.max_joint_torque)
     for ph in (st, fl):
-        assert np.all(np.abs(ph.u) <= cfg_a.robot.motor.max_joint_torque + 1e-8)
-        assert np.all(ph.x[:, 3:5] >= r.joint_min - 1e-8) and np.all(ph.x[:, 3:5] <= r.joint_max + 1e-8)
+        assert np.all(np.abs(ph.u) <= cfg_a.robot.motor.max_joint_torque + tol)
+        assert np.all(ph.x[:, 3:5] >= r.joint_min - tol) and np.all(ph.x[:, 3:5] <= r.joint_max + tol)
     # continuity at takeoff and a real jump
     assert np.allclose(st.x[-1], fl.x[0])
     assert fl.x[-1, 1] > st.x[0, 1] + 0.2

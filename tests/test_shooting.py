@@ -21,7 +21,7 @@ def test_knot_vector_eq38():
     k = open_uniform_knots(3, 13)
     assert len(k) == 13 + 3 + 2
     assert np.all(k[:4] == 0) and np.all(k[-4:] == 1)
-    assert np.allclose(np.diff(k[3:15]), 1 / 10)
+    assert np.allclose(np.diff(k[3:14]), 1 / 10)
 
 
 def test_partition_of_unity_and_end_points():
@@ -78,11 +78,13 @@ def test_determinism_under_seed(small_cfg):
 def test_slip_is_a_failed_trial(small_cfg):
     cfg, _ = small_cfg
     prob = ShootingProblem(cfg)
-    z = np.zeros(prob.dimension)
-    z[: prob.n_free] = prob.tau_max          # full hip flexion torque: the leg swings and the toe slides
+    z = np.concatenate([np.full(prob.n_free, prob.tau_max), np.full(prob.n_free, -prob.tau_max)])
+    res, _ = prob.simulate(z)          # full hip flexion with full knee extension: the toe slides
+    assert res.status == "slip"       # (where the event is located is tested in test_dynamics)
     tr = prob.trial(z)
-    assert tr.status in ("slip", "fell")
-    assert tr.objective > cfg.problem.objective.inclination_weight    # worse than any jump
+    assert tr.status == "slip" and tr.height is None
+    # a failed trial scores worse than the worst possible jump (h = 0, beta = 90 deg scores w1 + w2 = 1)
+    assert tr.objective > 1.0
 
 
 def test_dask_local_cluster(small_cfg):

@@ -43,6 +43,11 @@ class _OutOfBudget(Exception):
     pass
 
 
+#: set by the multistart's SIGINT handler. CasADi's function calls swallow a KeyboardInterrupt that
+#: arrives while they run, so the flag is checked between simulations as well.
+_STOP = {"flag": False}
+
+
 @dataclass
 class Trial:
     objective: float
@@ -92,6 +97,8 @@ class ShootingProblem:
         return sim.run(tau, self.q0, t_max=self.cfg.baseline.max_time), tau
 
     def trial(self, z) -> Trial:
+        if _STOP["flag"]:
+            raise KeyboardInterrupt
         res, _ = self.simulate(z)
         if res.status != "apex":
             w2 = self.cfg.problem.objective.inclination_weight
@@ -136,7 +143,10 @@ class ShootingProblem:
 
 
 def sobol_starts(dim: int, n: int, seed: int, bound: float) -> np.ndarray:
-    s = qmc.Sobol(d=dim, scramble=True, seed=seed).random(n)
+    import warnings
+    with warnings.catch_warnings():      # n need not be a power of 2 for a multistart
+        warnings.simplefilter("ignore", UserWarning)
+        s = qmc.Sobol(d=dim, scramble=True, seed=seed).random(n)
     return (2 * s - 1) * bound
 
 
@@ -192,6 +202,15 @@ def multistart(cfg: Config, starts: int, workers: int, seed: int, scheduler: str
     results: list = []
     interrupted = False
     bar = None
+    import signal
+    import threading
+    previous = None
+    _STOP["flag"] = False
+    if threading.current_thread() is threading.main_thread():
+        def on_sigint(signum, frame):
+            _STOP["flag"] = True
+            raise KeyboardInterrupt
+        previous = signal.signal(signal.SIGINT, on_sigint)
     if progress:
         from tqdm import tqdm
         bar = tqdm(total=starts, desc=f"{cfg.name}: shooting starts", unit="start")
@@ -239,6 +258,9 @@ def multistart(cfg: Config, starts: int, workers: int, seed: int, scheduler: str
     except KeyboardInterrupt:
         interrupted = True
     finally:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
+        _STOP["flag"] = False
         if bar is not None:
             bar.close()
     results.sort(key=lambda r: r["start"])
