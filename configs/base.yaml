@@ -72,6 +72,8 @@ problem:
   # leg motion only matters through beta at the apex); the toe stays loaded by >= 1 N before takeoff
   # so the optimum can be replayed open loop.
   torque_regularization_per_Nm2_s: 1.0e-4
+  # flight: the leg's motion only matters through beta at the apex, so it is damped harder
+  flight_torque_regularization_per_Nm2_s: 1.0e-3
   min_normal_force_N: 1.0
   objective:
     kind: paper                      # eq. (46); "height" maximises h_max alone

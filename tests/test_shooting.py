@@ -2,9 +2,11 @@
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import numpy as np
@@ -103,9 +105,26 @@ def test_interrupt_keeps_finished_starts(tmp_path):
     out = tmp_path / "bl"
     proc = subprocess.Popen([sys.executable, "-m", "jumpopt", "baseline", str(cfg), "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(8)
+    seen = []
+
+    def read():                       # the progress bar (stderr) tells when starts have finished
+        buf = ""
+        while True:
+            ch = proc.stderr.read(1)
+            if not ch:
+                return
+            buf += ch
+            if re.search(r"\b([3-9]|\d\d+)/200", buf[-200:]):
+                seen.append(True)
+    th = threading.Thread(target=read, daemon=True)
+    th.start()
+    t0 = time.time()
+    while not seen and time.time() - t0 < 120 and proc.poll() is None:
+        time.sleep(0.1)
+    assert seen, "no start finished within 120 s"
     os.kill(proc.pid, signal.SIGINT)
-    _, err = proc.communicate(timeout=120)
+    proc.wait(timeout=120)
+    err = ""
     assert proc.returncode == 130, err
     s = json.loads((out / "summary.json").read_text())
     assert s["interrupted"] is True and 0 < s["finished_starts"] < 200

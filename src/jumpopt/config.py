@@ -168,6 +168,8 @@ class Problem:
     body_angle_min: float | None = _f("body_angle_min_deg", DEG, default=None)
     body_angle_max: float | None = _f("body_angle_max_deg", DEG, default=None)
     torque_regularization: float = _f("torque_regularization_per_Nm2_s", 1.0, "nonnegative", default=1e-4)
+    flight_torque_regularization: float = _f("flight_torque_regularization_per_Nm2_s", 1.0, "nonnegative",
+                                             default=1e-3)
     min_normal_force: float = _f("min_normal_force_N", 1.0, "nonnegative", default=1.0)
     guesses: list = _f("guesses", factory=lambda: ["shallow", "medium", "deep"])
     objective: Objective = _f("objective", factory=Objective)

@@ -134,12 +134,12 @@ class JumpProblem:
             z_scale = [10, 30, 100, 100, 100] + [10] * nc
             differential = [3, 4, 8, 9] if name == "stance" else [1, 2, 3, 4, 6, 7, 8, 9]
             u = ca.SX.sym("u", 2)
-            reg = ca.Function("reg", [ca.SX.sym("x", 10), u, ca.SX.sym("z", 5 + nc)],
-                              [pr.torque_regularization * ca.sumsqr(u)])
+            w_reg = pr.torque_regularization if name == "stance" else pr.flight_torque_regularization
+            reg = ca.Function("reg", [ca.SX.sym("x", 10), u, ca.SX.sym("z", 5 + nc)], [w_reg * ca.sumsqr(u)])
             ph = Phase(name, dyn, N, dur, scheme=self.scheme, algebraic=alg, invariant=inv_shift,
                        differential=differential,
                        x_scale=x_scale, z_scale=z_scale, u_scale=1.0,
-                       running_cost=reg if pr.torque_regularization > 0 else None,
+                       running_cost=reg if w_reg > 0 else None,
                        invariant_at_start=(name == "stance"), state_names=STATE_NAMES,
                        control_names=["tau1", "tau2"],
                        algebraic_names=[f"dd{n}" for n in Q_NAMES]
