@@ -280,18 +280,8 @@ def _build(cls, data: Any, path: str, src: str):
         elif tp is int:
             if isinstance(value, bool) or not isinstance(value, int):
                 fail(kp, value, "an integer")
-        elif tp is bool:
-            if not isinstance(value, bool):
-                fail(kp, value, "true or false")
-        elif tp is str:
-            if not isinstance(value, str):
-                fail(kp, value, "a string")
-        elif tp is dict:
-            if not isinstance(value, dict):
-                fail(kp, value, "a mapping")
-        elif tp is list:
-            if not isinstance(value, list):
-                fail(kp, value, "a list")
+        elif tp in (bool, str, dict, list) and not isinstance(value, tp):
+            fail(kp, value, _type_name(tp))
         check = f.metadata.get("check")
         if check is not None:
             ok, expected = _CHECKS[check]

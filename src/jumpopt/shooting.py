@@ -194,6 +194,17 @@ def cluster_optima(results: list, tau_max: float, tol_objective: float = 2e-3, t
     return [{k: v for k, v in c.items() if k != "_z"} for c in clusters]
 
 
+def _drain(futs, as_completed, done) -> None:
+    """Hand each finished future to ``done``; on Ctrl-C cancel the rest and re-raise."""
+    try:
+        for fut in as_completed(futs):
+            done(fut.result())
+    except KeyboardInterrupt:
+        for f in futs:
+            f.cancel()
+        raise
+
+
 def multistart(cfg: Config, starts: int, workers: int, seed: int, scheduler: str | None = None,
                progress: bool = True, on_result=None) -> tuple[list, bool]:
     """Run the starts; returns (results, interrupted). Ctrl-C keeps the finished starts."""
@@ -229,12 +240,7 @@ def multistart(cfg: Config, starts: int, workers: int, seed: int, scheduler: str
             client = scheduler if not isinstance(scheduler, str) else Client(scheduler)
             futs = [client.submit(run_start, cfg, i, Z0[i], pure=False) for i in range(starts)]
             try:
-                for fut in as_completed(futs):
-                    done(fut.result())
-            except KeyboardInterrupt:
-                for f in futs:
-                    f.cancel()
-                raise
+                _drain(futs, as_completed, done)
             finally:
                 if isinstance(scheduler, str):
                     client.close()
@@ -248,11 +254,8 @@ def multistart(cfg: Config, starts: int, workers: int, seed: int, scheduler: str
             with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
                 futs = [ex.submit(run_start, cfg, i, Z0[i]) for i in range(starts)]
                 try:
-                    for fut in as_completed(futs):
-                        done(fut.result())
+                    _drain(futs, as_completed, done)
                 except KeyboardInterrupt:
-                    for f in futs:
-                        f.cancel()
                     ex.shutdown(wait=False, cancel_futures=True)
                     raise
     except KeyboardInterrupt:
