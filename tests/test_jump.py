@@ -112,6 +112,14 @@ def test_cli_solve_outputs(tmp_path):
     assert (out / "resolved_config.yaml").exists() and (out / "jump.png").stat().st_size > 20_000
     # the resolved config reloads to the same problem
     assert load_config(out / "resolved_config.yaml").problem == load_config(cfg).problem
+    # an earlier result warm-starts the solve and lands on the same optimum
+    out2 = tmp_path / "warm"
+    r = subprocess.run([sys.executable, "-m", "jumpopt", "solve", str(cfg), "--out", str(out2), "--warm-start",
+                        str(out), "--no-verify"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
+    s2 = json.loads((out2 / "summary.json").read_text())
+    assert s2["winning_guess"] == "warm start"
+    assert s2["jump_height_m"] == pytest.approx(s["jump_height_m"], rel=1e-3)
 
 
 @pytest.mark.slow

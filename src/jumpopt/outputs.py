@@ -123,8 +123,9 @@ def solve_write_trajectory(cfg: Config, out, force: bool = False, warm_start=Non
     from .verify import verify as run_verify
     out = prepare_out_dir(out, "summary.json", force)
     if progress:
+        start = f"warm start from {warm_start}" if warm_start else f"guesses {', '.join(cfg.problem.guesses)}"
         print(f"{cfg.name}: collocation ({cfg.problem.scheme}, {cfg.problem.stance_intervals}+"
-              f"{cfg.problem.flight_intervals} intervals), guesses {', '.join(cfg.problem.guesses)}", flush=True)
+              f"{cfg.problem.flight_intervals} intervals), {start}", flush=True)
     jp, js = solve_jump(cfg, warm_start=warm_start, progress=progress)
     verification = None
     if js.success and verify:
