@@ -155,7 +155,6 @@ class Robot:
         H = ca.cse(ca.jtimes(M @ dq, q, dq) - ca.gradient(K_q, q))
         G = ca.gradient(U, q)
         self._M, self._H, self._G = M, H, G
-        self._K_check = K      # the kinetic energy of eq. (27) itself, used in f_energy
 
         # joint-stop reaction torque, eq. (31) (Table 2 coefficients); exact, non-smooth
         tr = []

@@ -86,15 +86,13 @@ class Simulator:
 
     def __init__(self, robot: Robot, rtol: float = 1e-3, atol: float = 1e-3, method: str = "RK45",
                  slip_force_min: float = 5.0, fall_height: float = 0.03, saturating: bool = True,
-                 stops: bool = True, max_rhs: int | None = None):
+                 max_rhs: int | None = None):
         self.robot = robot
         self.rtol, self.atol, self.method = rtol, atol, method
         self.slip_force_min = slip_force_min        # §IV-C: slip detected only while f_z >= 5 N
         self.fall_height = fall_height
         self.saturating = saturating
         self.max_rhs = max_rhs          # budget of rhs evaluations per run; past it: status "timeout"
-        if not stops:
-            raise NotImplementedError("the simulator always includes the joint stops of eq. (31)")
         self.rhs = {ph: _phase_rhs(robot, ph) for ph in ("stance", "flight")}
         self.motor = robot.params.motor
 
@@ -242,8 +240,3 @@ class Simulator:
 def simulate(robot: Robot, tau_fn, q0, dq0=None, t_max: float = 1.0, **kw) -> SimResult:
     """One-off convenience wrapper around :class:`Simulator`."""
     return Simulator(robot, **kw).run(tau_fn, q0, dq0, t_max=t_max)
-
-
-def holding_torques(robot: Robot, q) -> np.ndarray:
-    """Static actuator torques keeping posture ``q`` at rest in stance."""
-    return robot.holding_torques(q)[0]
