@@ -101,6 +101,22 @@ def test_observed_order_of_convergence(sch, order):
     assert observed[-1] == pytest.approx(order, abs=0.3), observed
 
 
+def test_mx_transcription_matches_sx():
+    """The MX build (phase functions kept as call nodes) solves to the same optimum as the SX one."""
+    out = []
+    for sym in ("SX", "MX"):
+        ph = Phase("p", DOUBLE_INTEGRATOR, 20, (0.1, 10.0), scheme="hermite-simpson")
+        ph.bound_controls(-1.0, 1.0)
+        ph.add_boundary(lambda e: ca.vertcat(e.x0, e.xf - ca.vertcat(1, 0)), 0.0, 0.0)
+        prob = MultiPhaseProblem(symbolic=sym)
+        prob.add_phase(ph)
+        prob.set_objective(lambda ends: ends[0].T)
+        sol = prob.solve([_rest_guess(1.0, [0, 0], [1, 0])], IPOPT)
+        assert sol.success
+        out.append(sol.phases[0].T)
+    assert out[0] == pytest.approx(2.0, abs=1e-6) and out[1] == pytest.approx(out[0], abs=1e-8)
+
+
 def test_layout_index_maps_cover_vectors():
     ph = Phase("p", DOUBLE_INTEGRATOR, 5, (0.1, 10.0), scheme="hermite-simpson")
     ph.add_path(lambda x, u, z: x[0] + u, -5, 5)

@@ -90,7 +90,12 @@ class _Counter:
 class MultiPhaseProblem:
     """Consecutive phases, linkage constraints between them, and a Mayer + Lagrange objective."""
 
-    def __init__(self):
+    def __init__(self, symbolic: str = "SX"):
+        """``symbolic``: "SX" inlines every expression (fast evaluation, slow solver creation on big
+        meshes); "MX" keeps each phase function as a call node (derivatives built once per function)."""
+        if symbolic not in ("SX", "MX"):
+            raise ValueError("symbolic must be 'SX' or 'MX'")
+        self.sym = getattr(ca, symbolic)
         self.phases: list[Phase] = []
         self.linkages: list = []
         self.objective_fn = None
@@ -129,7 +134,7 @@ class MultiPhaseProblem:
         layout = Layout(0, 0)
         ends_all = []
         cost = 0
-        t0 = ca.SX(0)
+        t0 = self.sym(0)
         self._phase_syms = []
 
         def add_g(expr, lb, ub):
@@ -143,7 +148,7 @@ class MultiPhaseProblem:
         for ph in self.phases:
             sch = scheme(ph.scheme)
             P = sch.points_per_interval * ph.intervals + 1
-            T = ca.SX.sym(f"T_{ph.name}")
+            T = self.sym.sym(f"T_{ph.name}")
             iT = wc.take(1)
             w_parts.append(T)
             tlb, tub = ph.duration_bounds
@@ -152,9 +157,9 @@ class MultiPhaseProblem:
             X, U, Z = [], [], []
             ix, iu, iz = [], [], []
             for j in range(P):
-                xj = ca.SX.sym(f"x_{ph.name}_{j}", ph.nx)
-                uj = ca.SX.sym(f"u_{ph.name}_{j}", ph.nu)
-                zj = ca.SX.sym(f"z_{ph.name}_{j}", ph.nz)
+                xj = self.sym.sym(f"x_{ph.name}_{j}", ph.nx)
+                uj = self.sym.sym(f"u_{ph.name}_{j}", ph.nu)
+                zj = self.sym.sym(f"z_{ph.name}_{j}", ph.nz)
                 X.append(ca.DM(ph.x_scale) * xj)
                 U.append(ca.DM(ph.u_scale) * uj)
                 Z.append(ca.DM(ph.z_scale) * zj)
