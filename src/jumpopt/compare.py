@@ -18,12 +18,6 @@ PAPER = {
 }
 PAPER_STATIC_REDUCTION = 0.48       # §III-C: maximum reduction of the static power, 48 %
 
-KEYS = ("status", "success", "jump_height_m", "toe_clearance_m", "com_rise_m", "inclination_deg",
-        "body_angle_range_deg", "takeoff_time_s", "apex_time_s", "peak_knee_torque_Nm", "peak_knee_total_torque_Nm",
-        "initial_spring_energy_J", "peak_spring_energy_J", "max_spring_extension_m", "solve_time_s", "iterations",
-        "winning_guess", "verification")
-
-
 def slug(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9]+", "_", name).strip("_").lower() or "model"
 
@@ -82,7 +76,7 @@ def compare_and_write(cfgs: list[Config], paths: list, out, force: bool = False,
     models, trajs = [], []
     for cfg, path in zip(cfgs, paths):
         summary, traj = solve_write_trajectory(cfg, out / slug(cfg.name), force=True, progress=progress)
-        entry = {"name": cfg.name, "config": str(path), **{k: summary.get(k) for k in KEYS}}
+        entry = {"name": cfg.name, "config": str(path), **summary}
         if baseline_starts:
             b = baseline_and_write(cfg, out / slug(cfg.name) / "baseline", force=True, starts=baseline_starts,
                                    progress=progress)

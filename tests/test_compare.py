@@ -1,0 +1,37 @@
+"""`jumpopt compare` end to end on coarse meshes (the README's main job, made quick)."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from .helpers import quick_config
+
+QUICK = {"problem": {"stance_intervals": 30, "flight_intervals": 15, "guesses": ["deep"]},
+         "baseline": {"max_simulations_per_start": 4, "workers": 1}}
+
+
+@pytest.mark.slow
+def test_compare_writes_tables_figures_and_gif(tmp_path):
+    a = quick_config(tmp_path, "model_a.yaml", name="Model A", **QUICK)
+    b = quick_config(tmp_path, "model_b.yaml", name="Model B", **QUICK)
+    out = tmp_path / "cmp"
+    r = subprocess.run([sys.executable, "-m", "jumpopt", "compare", str(a), str(b), "--out", str(out),
+                        "--baseline-starts", "1"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    res = json.loads((out / "comparison.json").read_text())
+    ma, mb = res["models"]
+    assert ma["name"] == "Model A" and ma["height_ratio_to_first"] == 1.0
+    assert mb["height_ratio_to_first"] == pytest.approx(mb["jump_height_m"] / ma["jump_height_m"])
+    for k in ("jump_height_m", "inclination_deg", "peak_knee_torque_Nm", "verification", "config", "baseline"):
+        assert k in ma
+    md = (out / "comparison.md").read_text()
+    assert "584" in md and "450" in md and "550" in md and "419" in md and "Static power reduction" in md
+    for f in ("motion_strips.png", "fig11_comparison.png", "jumps.gif", "model_a/summary.json",
+              "model_b/trajectory.csv", "model_a/baseline/starts.csv"):
+        assert (out / f).stat().st_size > 0, f
+    assert (out / "jumps.gif").read_bytes()[:6] in (b"GIF89a", b"GIF87a")
+    r2 = subprocess.run([sys.executable, "-m", "jumpopt", "compare", str(a), str(b), "--out", str(out)],
+                        capture_output=True, text=True)
+    assert r2.returncode == 2 and "--force" in r2.stderr
