@@ -62,9 +62,6 @@ def apex():
 
 
 def takeoff_guard():
-    """f_z = 0 at takeoff, and with it f_x = 0 (the cone |f_x| <= mu f_z at f_z = 0).
-
-    Returned as (lb, ub, expression, index into the stance z) so the caller can state it as the
-    stance phase's end-point bound; ``expression(z)`` is the guarded quantity for checks.
-    """
-    return [(0.0, 0.0, lambda z: z[F_Z], F_Z), (0.0, 0.0, lambda z: z[F_X], F_X)]
+    """f_z = 0 at takeoff, and with it f_x = 0 (the cone |f_x| <= mu f_z at f_z = 0), as
+    (index into the stance z, value) pairs for the stance phase's end-point bounds."""
+    return [(F_Z, 0.0), (F_X, 0.0)]

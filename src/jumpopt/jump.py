@@ -120,7 +120,7 @@ class JumpProblem:
         pr = cfg.problem
         motor = cfg.robot.motor
         tmax = motor.max_joint_torque
-        prob = MultiPhaseProblem()
+        prob = MultiPhaseProblem(symbolic="SX" if cfg.solver.expand else "MX")
         phases = []
         for name, N, dur in (("stance", self.n_stance, (pr.stance_duration_min, pr.stance_duration_max)),
                              ("flight", self.n_flight, (pr.flight_duration_min, pr.flight_duration_max))):
@@ -158,8 +158,8 @@ class JumpProblem:
                 # guard at takeoff: f_z = 0, as an end-point bound (a constraint row would duplicate
                 # the active bound f_z >= 0); the cone then forces f_x = 0 there, so it is stated as a
                 # bound too and the cone rows stop one point short
-                for lb_, ub_, _fn, idx in C.takeoff_guard():
-                    ph.bound_at("end", "z", idx, lb_, ub_)
+                for idx, value in C.takeoff_guard():
+                    ph.bound_at("end", "z", idx, value, value)
                 ph.add_path(C.friction_cone(r.mu), -np.inf, 0.0, name="friction cone", at_end=False)
                 if pr.min_normal_force > 0:
                     ph.add_path(C.normal_force_margin(), pr.min_normal_force, np.inf, name="contact margin",

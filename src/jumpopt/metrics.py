@@ -25,10 +25,11 @@ def spring_signals(traj: JumpTrajectory, q: np.ndarray):
     return ext, force
 
 
-def knee_spring_torque(traj: JumpTrajectory, q: np.ndarray) -> np.ndarray:
-    """The spring's generalised force on the knee, -dU_s/dtheta2 (negative: toward extension)."""
+def spring_joint_torques(traj: JumpTrajectory, q: np.ndarray) -> np.ndarray:
+    """The spring's generalised forces on [hip, knee], -dU_s/dtheta (knee: negative extends)."""
     r = traj.robot
-    return np.array([-float(np.asarray(r.f_spring_gradient(qi)).ravel()[4]) for qi in q])
+    return np.array([-np.asarray(r.f_spring_gradient(qi)).ravel()[3:5] for qi in q])
+
 
 
 def jump_metrics(traj: JumpTrajectory, cfg: Config, n_stance: int = 400, n_flight: int = 200) -> dict:
@@ -40,7 +41,7 @@ def jump_metrics(traj: JumpTrajectory, cfg: Config, n_stance: int = 400, n_fligh
     beta = np.rad2deg(r.inclination(q_end))
     q0 = s["q"][0]
     ext, force = spring_signals(traj, s["q"])
-    knee_total = s["tau"][:, 1] + knee_spring_torque(traj, s["q"])
+    knee_total = s["tau"][:, 1] + spring_joint_torques(traj, s["q"])[:, 1]
     height = float(q_end[1])
     return {
         "jump_height_m": height,

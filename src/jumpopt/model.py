@@ -220,10 +220,6 @@ class Robot:
         out = self.f_positions(q)
         return {k: out[i] for i, k in enumerate(POINTS)} if isinstance(out, tuple) else {POINTS[0]: out}
 
-    def sym_spring(self, q):
-        """(extension, force, energy) as expressions of ``q``."""
-        return self.f_spring(q)
-
     # ------------------------------------------------------------------------------------------
     # numpy API
     # ------------------------------------------------------------------------------------------

@@ -9,7 +9,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .metrics import knee_spring_torque, spring_signals  # noqa: E402
+from .metrics import spring_joint_torques, spring_signals  # noqa: E402
 from .motor import joint_torque_limits  # noqa: E402
 from .trajectory import JumpTrajectory  # noqa: E402
 
@@ -25,6 +25,18 @@ def _ax(ax, figsize=(6, 3.5)):
 
 def _takeoff(ax, traj):
     ax.axvline(traj.t_takeoff, color="0.5", ls=":", lw=1)
+
+
+def _torque_panel(ax, traj, t, s, joint: int, curves, title: str, label_limit: bool = True):
+    """Torque curves (list of (values, style kwargs)) of one joint with its envelope (39)-(41)."""
+    lo, hi = joint_torque_limits(traj.robot.params.motor, s["dq"][:, 3 + joint])
+    for values, kw in curves:
+        ax.plot(t, values, **kw)
+    ax.plot(t, lo, color="0.4", lw=0.8, ls="-.", label="envelope" if label_limit else None)
+    ax.plot(t, hi, color="0.4", lw=0.8, ls="-.")
+    _takeoff(ax, traj)
+    ax.set(xlabel="time [s]", ylabel=f"{('hip', 'knee')[joint]} torque [Nm]", title=title)
+    ax.legend(fontsize=7)
 
 
 def plot_joint_angles(traj: JumpTrajectory, ax=None, label: str = ""):
@@ -47,16 +59,11 @@ def plot_knee_torque(traj: JumpTrajectory, ax=None, label: str = "", color="C0")
     fig, ax = _ax(ax)
     t = traj.grid()
     s = traj.sample(t)
-    lo, hi = joint_torque_limits(traj.robot.params.motor, s["dq"][:, 4])
-    ax.plot(t, s["tau"][:, 1], color=color, label=f"{label}actuator")
+    curves = [(s["tau"][:, 1], {"color": color, "label": f"{label}actuator"})]
     if traj.robot.has_spring:
-        ax.plot(t, s["tau"][:, 1] + knee_spring_torque(traj, s["q"]), color=color, ls="--",
-                label=f"{label}actuator + spring")
-    ax.plot(t, lo, color="0.4", lw=0.8, ls="-.", label="actuator limit" if not label else None)
-    ax.plot(t, hi, color="0.4", lw=0.8, ls="-.")
-    _takeoff(ax, traj)
-    ax.set(xlabel="time [s]", ylabel="knee torque [Nm]", title="knee torque (Fig. 11a)")
-    ax.legend(fontsize=7)
+        curves.append((s["tau"][:, 1] + spring_joint_torques(traj, s["q"])[:, 1],
+                       {"color": color, "ls": "--", "label": f"{label}actuator + spring"}))
+    _torque_panel(ax, traj, t, s, 1, curves, "knee torque (Fig. 11a)", label_limit=not label)
     return fig, ax
 
 
@@ -67,17 +74,12 @@ def plot_joint_torques(traj: JumpTrajectory, axes=None):
     fig = axes[0].figure
     t = traj.grid()
     s = traj.sample(t)
-    grad = np.array([np.asarray(traj.robot.f_spring_gradient(q)).ravel()[3:5] for q in s["q"]])
+    Qs = spring_joint_torques(traj, s["q"])
     for i, (ax, name) in enumerate(zip(axes, ("hip", "knee"))):
-        lo, hi = joint_torque_limits(traj.robot.params.motor, s["dq"][:, 3 + i])
-        ax.plot(t, s["tau"][:, i], "C0", label="actuator")
-        ax.plot(t, -grad[:, i], "C2", label="spring (−∂U_s/∂θ)")
-        ax.plot(t, s["tau"][:, i] - grad[:, i], "C3--", label="total")
-        ax.plot(t, lo, "0.4", lw=0.8, ls="-.", label="envelope")
-        ax.plot(t, hi, "0.4", lw=0.8, ls="-.")
-        _takeoff(ax, traj)
-        ax.set(xlabel="time [s]", ylabel=f"{name} torque [Nm]", title=f"{name} torque")
-        ax.legend(fontsize=7)
+        curves = [(s["tau"][:, i], {"color": "C0", "label": "actuator"}),
+                  (Qs[:, i], {"color": "C2", "label": "spring (−∂U_s/∂θ)"}),
+                  (s["tau"][:, i] + Qs[:, i], {"color": "C3", "ls": "--", "label": "total"})]
+        _torque_panel(ax, traj, t, s, i, curves, f"{name} torque")
     return fig, axes
 
 

@@ -63,8 +63,6 @@ class ShootingProblem:
         self.cfg = cfg
         b = cfg.baseline
         self.robot = Robot(cfg.robot, spring_width=0.0)       # the paper's exact spring
-        # the verification/trajectory simulator has no rhs budget
-        self.sim_full = Simulator(self.robot, rtol=b.rtol, atol=b.atol, method="RK45", saturating=True)
         self.sim = Simulator(self.robot, rtol=b.rtol, atol=b.atol, method="RK45", saturating=True,
                              max_rhs=b.max_rhs_per_simulation)
         self.q0 = self.robot.initial_q(cfg.initial_posture)
@@ -90,11 +88,11 @@ class ShootingProblem:
     def spline(self, z) -> TorqueSpline:
         return TorqueSpline(self.control_points(z), self.cfg.baseline.degree, self.cfg.baseline.control_time)
 
-    def simulate(self, z, sim: Simulator | None = None):
-        sim = sim or self.sim
+    def simulate(self, z, budgeted: bool = True):
         tau = self.spline(z)
         self.nsim += 1
-        return sim.run(tau, self.q0, t_max=self.cfg.baseline.max_time), tau
+        res = self.sim.run(tau, self.q0, t_max=self.cfg.baseline.max_time, max_rhs=-1 if budgeted else None)
+        return res, tau
 
     def trial(self, z) -> Trial:
         if _STOP["flag"]:
@@ -107,10 +105,10 @@ class ShootingProblem:
         beta = float(np.rad2deg(self.robot.inclination(res.q[-1])))
         return Trial(float(paper_objective(h, beta, self.cfg)), res.status, h, beta)
 
-    def trajectory(self, z, sim: Simulator | None = None) -> JumpTrajectory:
-        sim = sim or self.sim_full
-        res, tau = self.simulate(z, sim)
-        return JumpTrajectory.from_simulation(res, tau, sim)
+    def trajectory(self, z) -> JumpTrajectory:
+        """The trial replayed without the rhs budget, as a trajectory view."""
+        res, tau = self.simulate(z, budgeted=False)
+        return JumpTrajectory.from_simulation(res, tau, self.sim)
 
     def local_solve(self, z0, max_iterations: int | None = None) -> dict:
         """One local optimisation from z0 (L-BFGS-B, forward differences of 0.01 Nm)."""

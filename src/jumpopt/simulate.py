@@ -28,7 +28,7 @@ from scipy.integrate import solve_ivp
 from .model import Robot
 from .motor import saturate
 
-STATUSES = ("apex", "slip", "timeout", "fell")
+STATUSES = ("apex", "slip", "timeout", "fell")     #: SimResult.status values
 
 
 class _Budget(Exception):
@@ -87,24 +87,30 @@ class Simulator:
     def __init__(self, robot: Robot, rtol: float = 1e-3, atol: float = 1e-3, method: str = "RK45",
                  slip_force_min: float = 5.0, fall_height: float = 0.03, saturating: bool = True,
                  max_rhs: int | None = None):
+        """``max_rhs``: default budget of rhs evaluations per run (past it: status "timeout")."""
         self.robot = robot
         self.rtol, self.atol, self.method = rtol, atol, method
         self.slip_force_min = slip_force_min        # §IV-C: slip detected only while f_z >= 5 N
         self.fall_height = fall_height
         self.saturating = saturating
-        self.max_rhs = max_rhs          # budget of rhs evaluations per run; past it: status "timeout"
+        self.max_rhs = max_rhs
         self.rhs = {ph: _phase_rhs(robot, ph) for ph in ("stance", "flight")}
         self.motor = robot.params.motor
 
-    def _actuator(self, tau_fn, t, x):
+    def actuator(self, tau_fn, t, x):
+        """The joint torque the actuators deliver: the command, saturated if the model says so."""
         tau = np.asarray(tau_fn(t), float).ravel()
         if self.saturating:
             tau = saturate(self.motor, tau, x[8:10])
         return tau
 
     def run(self, tau_fn: Callable[[float], np.ndarray], q0, dq0=None, t_max: float = 1.0,
-            max_step: float = np.inf) -> SimResult:
-        """Simulate from (q0, dq0) under commanded joint torques ``tau_fn(t)`` until apex/slip/fall/t_max."""
+            max_step: float = np.inf, max_rhs: int | None = -1) -> SimResult:
+        """Simulate from (q0, dq0) under commanded joint torques ``tau_fn(t)`` until apex/slip/fall/t_max.
+
+        ``max_rhs``: this run's rhs budget (None: unlimited; default: the simulator's).
+        """
+        budget = self.max_rhs if max_rhs == -1 else max_rhs
         q0 = np.asarray(q0, float)
         x0 = np.concatenate([q0, np.zeros(5) if dq0 is None else np.asarray(dq0, float)])
         mu = self.robot.mu
@@ -115,10 +121,10 @@ class Simulator:
             key = (phase, t, x.tobytes())
             if key in memo:
                 return memo[key]
-            tau = self._actuator(tau_fn, t, x)
+            tau = self.actuator(tau_fn, t, x)
             xdot, f, h = self.rhs[phase](x, tau)
             nfev[0] += 1
-            if self.max_rhs is not None and nfev[0] > self.max_rhs:
+            if budget is not None and nfev[0] > budget:
                 raise _Budget()
             out = (np.asarray(xdot).ravel(), np.asarray(f).ravel(), np.asarray(h).ravel(), tau)
             if len(memo) > 64:
@@ -207,7 +213,7 @@ class Simulator:
     def run_phase(self, phase: str, tau_fn, x0, t_end: float, t_eval=None):
         """Integrate one phase from t = 0 to ``t_end`` with no events (for checks and tests)."""
         def rhs(t, x):
-            return np.asarray(self.rhs[phase](x, self._actuator(tau_fn, t, x))[0]).ravel()
+            return np.asarray(self.rhs[phase](x, self.actuator(tau_fn, t, x))[0]).ravel()
         return solve_ivp(rhs, (0.0, t_end), np.asarray(x0, float), method=self.method, rtol=self.rtol,
                          atol=self.atol, t_eval=t_eval, dense_output=True)
 
@@ -223,7 +229,7 @@ class Simulator:
                     x = np.vstack([x[: len(t) - 1], ye[0]])
                     break
             for ti, xi in zip(t, x):
-                tau = self._actuator(tau_fn, ti, xi)
+                tau = self.actuator(tau_fn, ti, xi)
                 _, f, _ = self.rhs[phase](xi, tau)
                 fs.append(np.asarray(f).ravel())
                 taus.append(tau)

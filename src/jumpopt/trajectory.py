@@ -69,7 +69,7 @@ class JumpTrajectory:
                 t = min(max(t, 0.0), float(res.t[-1]))
                 x = res.state_at(t)
                 ph = "stance" if t <= t_to else "flight"
-                u = sim._actuator(tau_fn, t, x)
+                u = sim.actuator(tau_fn, t, x)
                 _, fi, _ = sim.rhs[ph](x, u)
                 q[i], dq[i], tau[i], f[i] = x[:5], x[5:], u, np.asarray(fi).ravel()
                 phase[i] = ph

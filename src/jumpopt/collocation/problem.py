@@ -189,14 +189,12 @@ class MultiPhaseProblem:
                 g_path.append(np.concatenate(rows_p) if rows_p else none)
             g_def = []
             s = sch.points_per_interval
-            wq = None
             for k in range(ph.intervals):
                 sl = slice(s * k, s * k + s + 1)
                 rows = [add_g(d[ph.differential.tolist()], 0.0, 0.0) for d in sch.defects(X[sl], F[sl], h)]
                 g_def.append(np.concatenate(rows))
                 if ph.running_cost is not None:
-                    wq = sch.quadrature(h)
-                    for wi, j in zip(wq, range(s * k, s * k + s + 1)):
+                    for wi, j in zip(sch.quadrature(h), range(s * k, s * k + s + 1)):
                         cost += wi * ph.running_cost(X[j], U[j], Z[j])
             ends = Ends(x0=X[0], xf=X[-1], u0=U[0], uf=U[-1], z0=Z[0], zf=Z[-1], t0=t0, T=T)
             ends_all.append(ends)
