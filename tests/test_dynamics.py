@@ -44,6 +44,23 @@ def test_mass_matrix_spd_and_equals_jacobian_sum(robot_a):
         assert np.allclose(M, Mfd, rtol=1e-7, atol=1e-10)
 
 
+def test_inverse_dynamics_equals_lagrange(robot_a, robot_b):
+    """The collocation's inverse dynamics (projected Newton-Euler) is M ddq + H + G of Euler-Lagrange,
+    spring included, and the forward dynamics inverts it: ID(q, dq, ddq) = B tau + E^T f."""
+    for robot in (robot_a, robot_b):
+        for _ in range(10):
+            q, dq = _random_state(robot)
+            ddq = RNG.normal(size=5) * 50
+            lhs = np.array(robot.f_inverse_dynamics(q, dq, ddq)).ravel()
+            ref = robot.mass_matrix(q) @ ddq + np.array(robot.f_bias(q, dq)).ravel()
+            assert np.allclose(lhs, ref, rtol=1e-12, atol=1e-10 * np.abs(ref).max())
+            tau = RNG.uniform(-2, 2, size=2)
+            a, f = robot.forward_dynamics(q, dq, tau, "stance")
+            E = robot.constraint_jacobian(q, "stance")
+            rhs = robot.B @ (tau + robot.stop_torque(q, dq)) + E.T @ f
+            assert np.allclose(np.array(robot.f_inverse_dynamics(q, dq, a)).ravel(), rhs, atol=1e-9)
+
+
 def test_holding_torques_keep_rest(robot_a, robot_b, cfg_a):
     for robot in (robot_a, robot_b):
         q = robot.initial_q(cfg_a.initial_posture)

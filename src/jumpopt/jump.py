@@ -32,6 +32,7 @@ from scipy.optimize import brentq
 
 from . import constraints as C
 from .collocation import Guess, MultiPhaseProblem, Phase, Solution
+from .collocation.transcription import graded_mesh
 from .config import Config
 from .model import Robot
 from .motor import motor_speeds
@@ -65,12 +66,11 @@ def _phase_functions(robot: Robot, phase: str):
     q, v = x[:5], x[5:]
     a, f = z[:5], z[5:5 + nc]
     E = robot.f_jacobian[phase](q)
-    M = robot.f_mass_matrix(q)
-    HG = robot.f_bias(q, v)
     g = robot.f_constraint[phase](q)
     Edv = ca.jtimes(E @ v, q, v)
     dyn = ca.Function(f"dyn_{phase}", [x, u, z], [ca.vertcat(v, a)], ["x", "u", "z"], ["xdot"])
-    res = ca.vertcat(M @ a + HG - ca.DM(robot.B) @ u - E.T @ f, E @ a + Edv)
+    # M a + H + G by inverse dynamics (the same expression, ~4x cheaper to evaluate and differentiate)
+    res = ca.cse(ca.vertcat(robot.f_inverse_dynamics(q, v, a) - ca.DM(robot.B) @ u - E.T @ f, E @ a + Edv))
     alg = ca.Function(f"alg_{phase}", [x, u, z], [res], ["x", "u", "z"], ["residual"])
     inv = ca.Function(f"inv_{phase}", [x, u, z], [ca.vertcat(g, E @ v)], ["x", "u", "z"], ["g"])
     return dyn, alg, inv, nc
@@ -122,8 +122,9 @@ class JumpProblem:
         tmax = motor.max_joint_torque
         prob = MultiPhaseProblem(symbolic="SX" if cfg.solver.expand else "MX")
         phases = []
-        for name, N, dur in (("stance", self.n_stance, (pr.stance_duration_min, pr.stance_duration_max)),
-                             ("flight", self.n_flight, (pr.flight_duration_min, pr.flight_duration_max))):
+        for name, N, dur, growth in (
+                ("stance", self.n_stance, (pr.stance_duration_min, pr.stance_duration_max), pr.stance_mesh_growth),
+                ("flight", self.n_flight, (pr.flight_duration_min, pr.flight_duration_max), pr.flight_mesh_growth)):
             dyn, alg, inv, nc = _phase_functions(r, name)
             g0 = self.g0 if name == "stance" else self.g0[2:]
             inv_shift = ca.Function(f"inv0_{name}", inv.sx_in(), [
@@ -137,6 +138,7 @@ class JumpProblem:
             w_reg = pr.torque_regularization if name == "stance" else pr.flight_torque_regularization
             reg = ca.Function("reg", [ca.SX.sym("x", 10), u, ca.SX.sym("z", 5 + nc)], [w_reg * ca.sumsqr(u)])
             ph = Phase(name, dyn, N, dur, scheme=self.scheme, algebraic=alg, invariant=inv_shift,
+                       mesh=graded_mesh(N, growth),
                        differential=differential,
                        x_scale=x_scale, z_scale=z_scale, u_scale=1.0,
                        running_cost=reg if w_reg > 0 else None,

@@ -155,6 +155,18 @@ class Robot:
         H = ca.cse(ca.jtimes(M @ dq, q, dq) - ca.gradient(K_q, q))
         G = ca.gradient(U, q)
         self._M, self._H, self._G = M, H, G
+        # the same left-hand side M ddq + H + G as inverse dynamics in projected Newton-Euler
+        # (d'Alembert) form, sum_i J_i^T m_i (J_i ddq + dJ_i/dt dq) + J_w,i^T I_i J_w,i ddq + G:
+        # identical to Euler-Lagrange for these planar rigid links (tested), and ~4x fewer operations
+        # than multiplying out M and H, which is what the collocation NLP evaluates at every point
+        ddq = ca.SX.sym("ddq", 5)
+        lhs = G
+        for i, n in enumerate(LINKS):
+            Jv = ca.jacobian(pos[f"cog_{n}"], q)
+            Jw = ca.jacobian(self._angles[i], q)
+            acc = Jv @ ddq + ca.jtimes(Jv @ dq, q, dq)
+            lhs = lhs + self.masses[i] * Jv.T @ acc + self.inertias[i] * Jw.T @ (Jw @ ddq)
+        self._ddq_sym, self._inverse_dynamics = ddq, ca.cse(lhs)
 
         # joint-stop reaction torque, eq. (31) (Table 2 coefficients); exact, non-smooth
         tr = []
@@ -196,6 +208,8 @@ class Robot:
         self.f_mass_matrix = F("M", [q], [self._M], ["q"], ["M"])
         self.f_bias = F("bias", [q, dq], [H + G], ["q", "dq"], ["HG"])
         self.f_coriolis = F("H", [q, dq], [H], ["q", "dq"], ["H"])
+        self.f_inverse_dynamics = F("inverse_dynamics", [q, dq, ddq], [self._inverse_dynamics],
+                                    ["q", "dq", "ddq"], ["M_ddq_H_G"])
         self.f_gravity = F("G", [q], [G], ["q"], ["G"])
         self.f_energy = F("energy", [q, dq], [K, U, Us], ["q", "dq"], ["K", "U", "U_s"])
         self.f_spring = F("spring", [q], [dl, fs, Us], ["q"], ["extension", "force", "energy"])

@@ -88,11 +88,8 @@ def load_warm_start(jp, path):
         x = np.array([[float(r[k]) for k in ("x_G", "z_G", "phi", "theta1", "theta2", "dx_G", "dz_G", "dphi",
                                                  "dtheta1", "dtheta2")] for r in rr])
         u = np.array([[float(r["tau1"]), float(r["tau2"])] for r in rr])
-        acc = np.gradient(x[:, 5:], t, axis=0)
-        if ph == "stance":
-            z = np.column_stack([acc, [float(r["f_x"]) for r in rr], [float(r["f_z"]) for r in rr], np.zeros(len(t))])
-        else:
-            z = np.column_stack([acc, np.zeros(len(t))])
+        # algebraic variables (accelerations, constraint forces) consistent with the dynamics
+        z = np.array([np.concatenate(jp.robot.forward_dynamics(xi[:5], xi[5:], ui, ph)) for xi, ui in zip(x, u)])
         T = float(t[-1] - t[0]) if ph == "flight" else float(t[-1])
         t0 = t[0] if ph == "flight" else 0.0
         guesses.append(Guess(T, (t - t0) / T, x, u, z))

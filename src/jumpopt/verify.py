@@ -61,10 +61,9 @@ def _power_quadrature(traj: JumpTrajectory, n_stance: int, n_flight: int):
         for ph in sol.phases:
             sch = scheme(ph.scheme)
             s = sch.points_per_interval
-            h = ph.T / ph.intervals
             P = np.sum(ph.u * ph.x[:, 8:10], axis=1)
             for k in range(ph.intervals):
-                for w, j in zip(sch.quadrature(h), range(s * k, s * k + s + 1)):
+                for w, j in zip(sch.quadrature(ph.h[k]), range(s * k, s * k + s + 1)):
                     W += w * P[j]
                     Wp += w * max(P[j], 0.0)
         return W, Wp

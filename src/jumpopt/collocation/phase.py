@@ -61,7 +61,8 @@ def _bounds(n, lb, ub):
 class Phase:
     """One phase of a multi-phase optimal control problem.
 
-    ``dynamics``: ``casadi.Function`` (x, u, z) -> x'. ``algebraic``: optional Function
+    ``dynamics``: ``casadi.Function`` (x, u, z) -> x'. ``mesh``: optional interval weights (the
+    interval lengths are T times the normalised weights; default uniform). ``algebraic``: optional Function
     (x, u, z) -> residual. ``running_cost``: optional Function (x, u, z) -> scalar, integrated over
     the phase by the scheme's own quadrature. ``duration``: a number (fixed) or (lb, ub) (free).
     """
@@ -75,6 +76,7 @@ class Phase:
     invariant_at_start: bool = True
     differential: object = None      # indices of the states with defect equations (default: all)
     running_cost: ca.Function | None = None
+    mesh: object = None          # interval weights (N, normalised): None is a uniform mesh
     x_scale: object = None       # typical magnitudes: the NLP works with x / x_scale (etc.)
     u_scale: object = None
     z_scale: object = None
@@ -93,6 +95,8 @@ class Phase:
                              f"expected nx = {self.nx}")
         if self.intervals < 1:
             raise ValueError(f"phase {self.name}: intervals must be >= 1")
+        from .transcription import mesh_fractions
+        self.fractions = mesh_fractions(self.intervals, self.mesh)
         self.x_lb, self.x_ub = _bounds(self.nx, None, None)
         self.u_lb, self.u_ub = _bounds(self.nu, None, None)
         self.z_lb, self.z_ub = _bounds(self.nz, None, None)

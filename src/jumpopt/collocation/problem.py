@@ -45,6 +45,8 @@ from .phase import Ends, Phase
 from .solution import PhaseSolution, Solution
 from .transcription import point_times, scheme
 
+FN_OPTS = {}
+
 
 @dataclass
 class PhaseLayout:
@@ -126,8 +128,65 @@ class MultiPhaseProblem:
     # ------------------------------------------------------------------------------------------
     # transcription
     # ------------------------------------------------------------------------------------------
+    def _point_functions(self, ph: Phase):
+        """Per-point constraint functions of a phase on its scaled point vector v = [x; u; z]/scale.
+
+        Three variants (first point, interior points, last point) differ only in which rows are
+        present (invariant at the start, path constraints with at_end=False). Returns
+        {variant: (Function, rows)} with rows a list of (kind, n, lb, ub), kind in
+        {"algebraic", "invariant", "path"}.
+        """
+        nx, nu, nz = ph.nx, ph.nu, ph.nz
+        v = ca.SX.sym("v", nx + nu + nz)
+        x = ca.DM(ph.x_scale) * v[:nx]
+        u = ca.DM(ph.u_scale) * v[nx:nx + nu]
+        z = ca.DM(ph.z_scale) * v[nx + nu:]
+        out = {}
+        for variant in ("first", "mid", "last"):
+            exprs, rows = [], []
+            if ph.algebraic is not None:
+                e = ca.vec(ph.algebraic(x, u, z))
+                exprs.append(e)
+                rows.append(("algebraic", e.shape[0], 0.0, 0.0))
+            if ph.invariant is not None and (variant != "first" or ph.invariant_at_start):
+                e = ca.vec(ph.invariant(x, u, z))
+                exprs.append(e)
+                rows.append(("invariant", e.shape[0], 0.0, 0.0))
+            for c in ph.path:
+                if c.at_end or variant != "last":
+                    e = ca.vec(c.fn(x, u, z))
+                    exprs.append(e)
+                    rows.append(("path", e.shape[0], c.lb, c.ub))
+            g = ca.vertcat(*exprs) if exprs else ca.SX(0, 1)
+            out[variant] = (ca.Function(f"points_{ph.name}_{variant}", [v], [g], ["v"], ["g"], FN_OPTS), rows)
+        return out
+
+    def _interval_function(self, ph: Phase, sch):
+        """Defects (differential states only) and running-cost quadrature of one interval, on the
+        scaled vectors of its s + 1 points and the interval length h."""
+        nx, nu = ph.nx, ph.nu
+        s = sch.points_per_interval
+        vs = [ca.SX.sym(f"v{i}", nx + nu + ph.nz) for i in range(s + 1)]
+        h = ca.SX.sym("h")
+        X = [ca.DM(ph.x_scale) * v[:nx] for v in vs]
+        U = [ca.DM(ph.u_scale) * v[nx:nx + nu] for v in vs]
+        Z = [ca.DM(ph.z_scale) * v[nx + nu:] for v in vs]
+        F = [ph.dynamics(X[i], U[i], Z[i]) for i in range(s + 1)]
+        d = ca.vertcat(*[e[ph.differential.tolist()] for e in sch.defects(X, F, h)])
+        cost = ca.SX(0)
+        if ph.running_cost is not None:
+            for wi, i in zip(sch.quadrature(h), range(s + 1)):
+                cost += wi * ph.running_cost(X[i], U[i], Z[i])
+        return ca.Function(f"interval_{ph.name}", vs + [h], [d, cost], FN_OPTS)
+
     def build(self):
-        """Transcribe into an SX NLP; sets :attr:`layout` and bounds. Returns the build time [s]."""
+        """Transcribe into one NLP; sets :attr:`layout` and bounds. Returns the build time [s].
+
+        Per phase, the point constraints are one function mapped over the collocation points and
+        the defects one function mapped over the intervals: with ``symbolic="SX"`` the maps are
+        inlined into one expression graph; with "MX" they stay map nodes, so derivatives are built
+        once per function and generated C code stays small (see ``codegen``).
+        """
         t_start = time.perf_counter()
         wc, gc = _Counter(), _Counter()
         w_parts, g_parts, lbw, ubw, lbg, ubg = [], [], [], [], [], []
@@ -135,9 +194,21 @@ class MultiPhaseProblem:
         ends_all = []
         cost = 0
         t0 = self.sym(0)
-        self._phase_syms = []
 
-        def add_g(expr, lb, ub):
+        def add_g(expr, rows_meta, count):
+            """Append mapped point rows: expr has the rows of one point stacked ``count`` times."""
+            g_parts.append(ca.vec(expr))
+            per_point = []
+            for _ in range(count):
+                pieces = {"algebraic": [], "invariant": [], "path": []}
+                for kind, n, lb, ub in rows_meta:
+                    pieces[kind].append(gc.take(n))
+                    lbg.append(np.broadcast_to(np.asarray(lb, float), (n,)).ravel())
+                    ubg.append(np.broadcast_to(np.asarray(ub, float), (n,)).ravel())
+                per_point.append({k: np.concatenate(v) if v else np.zeros(0, int) for k, v in pieces.items()})
+            return per_point
+
+        def add_rows(expr, lb, ub):
             expr = ca.vec(expr)
             n = expr.shape[0]
             g_parts.append(expr)
@@ -147,26 +218,19 @@ class MultiPhaseProblem:
 
         for ph in self.phases:
             sch = scheme(ph.scheme)
-            P = sch.points_per_interval * ph.intervals + 1
+            s = sch.points_per_interval
+            P = s * ph.intervals + 1
+            nv = ph.nx + ph.nu + ph.nz
             T = self.sym.sym(f"T_{ph.name}")
+            V = self.sym.sym(f"v_{ph.name}", nv, P)      # column j: scaled [x; u; z] of point j
+            w_parts += [T, ca.vec(V)]
             iT = wc.take(1)
-            w_parts.append(T)
+            iV = wc.take(nv * P).reshape(P, nv)
+            ix, iu, iz = iV[:, :ph.nx], iV[:, ph.nx:ph.nx + ph.nu], iV[:, ph.nx + ph.nu:]
             tlb, tub = ph.duration_bounds
             lbw.append([tlb])
             ubw.append([tub])
-            X, U, Z = [], [], []
-            ix, iu, iz = [], [], []
             for j in range(P):
-                xj = self.sym.sym(f"x_{ph.name}_{j}", ph.nx)
-                uj = self.sym.sym(f"u_{ph.name}_{j}", ph.nu)
-                zj = self.sym.sym(f"z_{ph.name}_{j}", ph.nz)
-                X.append(ca.DM(ph.x_scale) * xj)
-                U.append(ca.DM(ph.u_scale) * uj)
-                Z.append(ca.DM(ph.z_scale) * zj)
-                ix.append(wc.take(ph.nx))
-                iu.append(wc.take(ph.nu))
-                iz.append(wc.take(ph.nz))
-                w_parts += [xj, uj, zj]
                 lo = {"x": ph.x_lb.copy(), "u": ph.u_lb.copy(), "z": ph.z_lb.copy()}
                 hi = {"x": ph.x_ub.copy(), "u": ph.u_ub.copy(), "z": ph.z_ub.copy()}
                 where = "start" if j == 0 else "end" if j == P - 1 else None
@@ -175,38 +239,38 @@ class MultiPhaseProblem:
                     hi[kind][index] = ub_
                 lbw += [lo["x"] / ph.x_scale, lo["u"] / ph.u_scale, lo["z"] / ph.z_scale]
                 ubw += [hi["x"] / ph.x_scale, hi["u"] / ph.u_scale, hi["z"] / ph.z_scale]
-            h = T / ph.intervals
-            F = [ph.dynamics(X[j], U[j], Z[j]) for j in range(P)]
-            g_alg, g_inv, g_path = [], [], []
-            none = np.zeros(0, int)
-            for j in range(P):
-                rows_a = add_g(ph.algebraic(X[j], U[j], Z[j]), 0.0, 0.0) if ph.algebraic is not None else none
-                inv = ph.invariant is not None and (j > 0 or ph.invariant_at_start)
-                rows_i = add_g(ph.invariant(X[j], U[j], Z[j]), 0.0, 0.0) if inv else none
-                rows_p = [add_g(c.fn(X[j], U[j], Z[j]), c.lb, c.ub) for c in ph.path if c.at_end or j < P - 1]
-                g_alg.append(rows_a)
-                g_inv.append(rows_i)
-                g_path.append(np.concatenate(rows_p) if rows_p else none)
-            g_def = []
-            s = sch.points_per_interval
-            for k in range(ph.intervals):
-                sl = slice(s * k, s * k + s + 1)
-                rows = [add_g(d[ph.differential.tolist()], 0.0, 0.0) for d in sch.defects(X[sl], F[sl], h)]
-                g_def.append(np.concatenate(rows))
-                if ph.running_cost is not None:
-                    for wi, j in zip(sch.quadrature(h), range(s * k, s * k + s + 1)):
-                        cost += wi * ph.running_cost(X[j], U[j], Z[j])
-            ends = Ends(x0=X[0], xf=X[-1], u0=U[0], uf=U[-1], z0=Z[0], zf=Z[-1], t0=t0, T=T)
+            fns = self._point_functions(ph)
+            pts = add_g(fns["first"][0](V[:, 0]), fns["first"][1], 1)
+            if P > 2:
+                pts += add_g(fns["mid"][0].map(P - 2)(V[:, 1:P - 1]), fns["mid"][1], P - 2)
+            pts += add_g(fns["last"][0](V[:, P - 1]), fns["last"][1], 1)
+            h = T * ca.DM(ph.fractions).T          # 1 x N interval lengths
+            ivf = self._interval_function(ph, sch).map(ph.intervals)
+            cols = [V[:, i:P - 1:s] if i < s else V[:, s::s] for i in range(s + 1)]
+            d, c = ivf(*cols, h)
+            nd = d.shape[0]
+            g_parts.append(ca.vec(d))
+            lbg.append(np.zeros(nd * ph.intervals))
+            ubg.append(np.zeros(nd * ph.intervals))
+            g_def = gc.take(nd * ph.intervals).reshape(ph.intervals, nd)
+            if ph.running_cost is not None:
+                cost = cost + ca.sum2(c)
+            sc = {k: ca.DM(getattr(ph, k + "_scale")) for k in ("x", "u", "z")}
+            sl = {"x": slice(0, ph.nx), "u": slice(ph.nx, ph.nx + ph.nu), "z": slice(ph.nx + ph.nu, nv)}
+            first, last = V[:, 0], V[:, P - 1]
+            ends = Ends(x0=sc["x"] * first[sl["x"]], xf=sc["x"] * last[sl["x"]],
+                        u0=sc["u"] * first[sl["u"]], uf=sc["u"] * last[sl["u"]],
+                        z0=sc["z"] * first[sl["z"]], zf=sc["z"] * last[sl["z"]], t0=t0, T=T)
             ends_all.append(ends)
-            g_bnd = [add_g(c.fn(ends), c.lb, c.ub) for c in ph.boundary]
+            g_bnd = [add_rows(c_.fn(ends), c_.lb, c_.ub) for c_ in ph.boundary]
             layout.phases.append(PhaseLayout(
-                T=iT, x=np.array(ix), u=np.array(iu), z=np.array(iz),
-                g_algebraic=np.array(g_alg), g_invariant=g_inv, g_path=g_path, g_defect=np.array(g_def),
-                g_boundary=np.concatenate(g_bnd) if g_bnd else np.zeros(0, int)))
-            self._phase_syms.append((X, U, Z, T))
+                T=iT, x=ix, u=iu, z=iz,
+                g_algebraic=np.array([p["algebraic"] for p in pts]),
+                g_invariant=[p["invariant"] for p in pts], g_path=[p["path"] for p in pts],
+                g_defect=g_def, g_boundary=np.concatenate(g_bnd) if g_bnd else np.zeros(0, int)))
             t0 = t0 + T
         for (i, j, fn, lb, ub, _name) in self.linkages:
-            layout.g_linkage.append(add_g(fn(ends_all[i], ends_all[j]), lb, ub))
+            layout.g_linkage.append(add_rows(fn(ends_all[i], ends_all[j]), lb, ub))
         if self.objective_fn is not None:
             cost = cost + self.objective_fn(ends_all)
         w = ca.vertcat(*w_parts)
@@ -247,7 +311,7 @@ class MultiPhaseProblem:
             sol = guesses
             for p, (ph, lay) in enumerate(zip(self.phases, self.layout.phases)):
                 ps = sol.phases[p]
-                tau = point_times(scheme(ph.scheme), ph.intervals)
+                tau = point_times(scheme(ph.scheme), ph.intervals, ph.fractions)
                 ts = ps.t0 + tau * ps.T
                 smp = [ps.sample(t) for t in ts]
                 w0[lay.T] = ps.T
@@ -256,7 +320,7 @@ class MultiPhaseProblem:
                 w0[lay.z] = np.array([s[2] for s in smp]) / ph.z_scale
             return w0
         for ph, lay, gs in zip(self.phases, self.layout.phases, guesses):
-            tau = point_times(scheme(ph.scheme), ph.intervals)
+            tau = point_times(scheme(ph.scheme), ph.intervals, ph.fractions)
 
             def interp(a, tau=tau, gs=gs):
                 a = np.asarray(a, float).reshape(len(gs.tau), -1)
@@ -292,8 +356,9 @@ class MultiPhaseProblem:
             T = float(w[lay.T][0])
             x, u, z = w[lay.x] * ph.x_scale, w[lay.u] * ph.u_scale, w[lay.z] * ph.z_scale
             f = np.array([np.asarray(ph.dynamics(x[j], u[j], z[j])).ravel() for j in range(len(x))])
-            tau = point_times(scheme(ph.scheme), ph.intervals)
+            tau = point_times(scheme(ph.scheme), ph.intervals, ph.fractions)
             phases.append(PhaseSolution(name=ph.name, scheme=ph.scheme, intervals=ph.intervals, t0=t0, T=T,
+                                        fractions=ph.fractions,
                                         t=t0 + tau * T, x=x, u=u, z=z, xdot=f,
                                         state_names=list(ph.state_names), control_names=list(ph.control_names),
                                         algebraic_names=list(ph.algebraic_names)))

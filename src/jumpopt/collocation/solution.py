@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .transcription import scheme
+from .transcription import node_times, scheme
 
 
 @dataclass
@@ -24,19 +24,29 @@ class PhaseSolution:
     state_names: list = field(default_factory=list)
     control_names: list = field(default_factory=list)
     algebraic_names: list = field(default_factory=list)
+    fractions: np.ndarray | None = None    # interval lengths / T (None: uniform)
+
+    def __post_init__(self):
+        if self.fractions is None:
+            self.fractions = np.full(self.intervals, 1.0 / self.intervals)
+        self.nodes = self.t0 + node_times(self.fractions) * self.T
 
     @property
     def tf(self) -> float:
         return self.t0 + self.T
 
+    @property
+    def h(self) -> np.ndarray:
+        """Interval lengths [s]."""
+        return self.fractions * self.T
+
     def sample(self, t: float):
         """(x, u, z) at global time t by the scheme's own interpolant."""
         sch = scheme(self.scheme)
         s_per = sch.points_per_interval
-        h = self.T / self.intervals
-        r = (t - self.t0) / h if h > 0 else 0.0
-        k = int(np.clip(np.floor(r), 0, self.intervals - 1))
-        s = float(np.clip(r - k, 0.0, 1.0))
+        k = int(np.clip(np.searchsorted(self.nodes, t, side="right") - 1, 0, self.intervals - 1))
+        h = self.fractions[k] * self.T
+        s = float(np.clip((t - self.nodes[k]) / h, 0.0, 1.0)) if h > 0 else 0.0
         sl = slice(s_per * k, s_per * k + s_per + 1)
         return sch.interpolate(s, h, list(self.x[sl]), list(self.xdot[sl]), list(self.u[sl]), list(self.z[sl]))
 

@@ -79,6 +79,36 @@ def scheme(name: str):
         raise ValueError(f"unknown scheme {name!r}: expected one of {', '.join(SCHEMES)}") from None
 
 
-def point_times(sch, intervals: int) -> np.ndarray:
-    """Normalised times in [0, 1] of all collocation points of a phase."""
-    return np.linspace(0.0, 1.0, sch.points_per_interval * intervals + 1)
+def mesh_fractions(intervals: int, mesh=None) -> np.ndarray:
+    """Interval lengths as fractions of the phase duration: uniform, or ``mesh`` (N positive
+    weights, normalised to sum 1)."""
+    if mesh is None:
+        return np.full(intervals, 1.0 / intervals)
+    m = np.asarray(mesh, float).ravel()
+    if m.shape != (intervals,) or np.any(m <= 0):
+        raise ValueError(f"mesh needs {intervals} positive interval weights, got {m.shape[0]}")
+    return m / m.sum()
+
+
+def graded_mesh(intervals: int, growth: float) -> np.ndarray:
+    """Weights of a geometric mesh: each interval ``growth`` times as long as the one before (1 = uniform)."""
+    return growth ** np.arange(intervals)
+
+
+def node_times(fractions) -> np.ndarray:
+    """Normalised times in [0, 1] of the mesh nodes."""
+    t = np.concatenate([[0.0], np.cumsum(fractions)])
+    t[-1] = 1.0
+    return t
+
+
+def point_times(sch, intervals: int, mesh=None) -> np.ndarray:
+    """Normalised times in [0, 1] of all collocation points of a phase (nodes, and for
+    Hermite-Simpson the interval midpoints between them)."""
+    nodes = node_times(mesh_fractions(intervals, mesh))
+    s = sch.points_per_interval
+    out = np.empty(s * intervals + 1)
+    out[::s] = nodes
+    for i in range(1, s):
+        out[i::s] = nodes[:-1] + (nodes[1:] - nodes[:-1]) * i / s
+    return out
