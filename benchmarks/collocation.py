@@ -9,14 +9,38 @@ import sys
 import time
 from pathlib import Path
 
+import casadi as ca
+
 from jumpopt import load_config
 from jumpopt.jump import JumpProblem
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def _run(cfg, ns, nf, scheme, symbolic="SX"):
+    t = time.perf_counter()
+    jp = JumpProblem(cfg, stance_intervals=ns, flight_intervals=nf, scheme=scheme)
+    jp.problem.sym = getattr(ca, symbolic)
+    jp.problem.build()
+    t_build = time.perf_counter() - t
+    js = jp.solve("medium")
+    st = js.solution
+    ip = jp.problem._solver.stats()
+    evals = {k: ip.get(f"t_wall_nlp_{k}", 0.0) for k in ("hess_l", "jac_g", "g", "grad_f", "f")}
+    rest = st.solve_time - sum(evals.values())           # IPOPT itself and MUMPS
+    row = (cfg.name, scheme, symbolic, ns, nf, st.n_variables, t_build, st.build_time - t_build,
+           st.solve_time, st.iterations, evals["hess_l"], evals["jac_g"], rest, st.status, st.phases[1].x[-1, 1])
+    print(f"{cfg.name:8s} {scheme:16s} {symbolic} {ns:4d}+{nf:<4d} vars {st.n_variables:6d}  NLP build "
+          f"{t_build:5.2f} s  solver build {st.build_time - t_build:5.2f} s  solve {st.solve_time:6.2f} s "
+          f"{st.iterations:4d} it ({1e3 * st.solve_time / max(st.iterations, 1):5.1f} ms/it: Hessian "
+          f"{evals['hess_l']:5.2f} s, Jacobian {evals['jac_g']:5.2f} s, IPOPT+MUMPS {rest:5.2f} s)  "
+          f"{st.status:20s} h = {1e3 * st.phases[1].x[-1, 1]:.1f} mm", flush=True)
+    return row
+
+
 def main(quick: bool = False) -> list:
-    meshes = [(30, 15)] if quick else [(40, 20), (60, 30), (80, 40)]
+    """From the "medium" guess, on the configs' graded meshes."""
+    meshes = [(30, 15)] if quick else [(40, 20), (80, 40)]
     rows = []
     for model in ("model_a", "model_b"):
         cfg = load_config(ROOT / "configs" / f"{model}.yaml")
@@ -24,18 +48,10 @@ def main(quick: bool = False) -> list:
             for ns, nf in meshes:
                 if scheme == "trapezoidal":
                     ns, nf = 2 * ns, 2 * nf          # same number of collocation points
-                t = time.perf_counter()
-                jp = JumpProblem(cfg, stance_intervals=ns, flight_intervals=nf, scheme=scheme)
-                jp.problem.build()
-                t_build = time.perf_counter() - t
-                js = jp.solve("deep")
-                st = js.solution
-                rows.append((cfg.name, scheme, ns, nf, st.n_variables, t_build, st.build_time - t_build,
-                             st.solve_time, st.iterations, st.status, st.phases[1].x[-1, 1]))
-                print(f"{cfg.name:8s} {scheme:16s} {ns:4d}+{nf:<4d} vars {st.n_variables:6d}  NLP build "
-                      f"{t_build:6.2f} s  solver build {st.build_time - t_build:6.2f} s  solve {st.solve_time:7.2f} s "
-                      f"{st.iterations:5d} it  ({1e3 * st.solve_time / max(st.iterations, 1):6.1f} ms/it)  "
-                      f"{st.status:28s} h = {1e3 * st.phases[1].x[-1, 1]:.1f} mm", flush=True)
+                rows.append(_run(cfg, ns, nf, scheme))
+        if not quick:                                # the MX transcription on the default mesh
+            rows.append(_run(cfg, cfg.problem.stance_intervals, cfg.problem.flight_intervals, cfg.problem.scheme,
+                             "MX"))
     return rows
 
 

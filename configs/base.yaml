@@ -60,6 +60,12 @@ problem:
   scheme: hermite-simpson
   stance_intervals: 80
   flight_intervals: 40
+  # Inferred (numerical, measured in the README): right after takeoff the light shank is thrown
+  # against its range limit and reverses within ~3 ms; a uniform flight mesh (7 ms intervals) cannot
+  # resolve it, and the scheme's error there creates energy the optimiser turns into height. A
+  # geometric flight mesh, last interval 7x the first (first ~2.4 ms), resolves it.
+  stance_mesh_ratio: 1
+  flight_mesh_ratio: 7
   # Inferred bounds on the free phase durations: wide enough not to bind (the paper's control
   # time was 0.6 s, §IV-C).
   stance_duration_min_s: 0.05
@@ -75,6 +81,11 @@ problem:
   # flight: the leg's motion only matters through beta at the apex, so it is damped harder
   flight_torque_regularization_per_Nm2_s: 1.0e-3
   min_normal_force_N: 1.0
+  # Inferred (design margins, not from the paper; effect measured in the README): the optimum rides
+  # the friction cone and the joint ranges, and an open-loop replay that meets the eq. (31) stops or
+  # the cone's edge slips. The optimiser keeps 3 deg inside the stops and uses 0.9 mu.
+  joint_limit_margin_deg: 3
+  friction_safety_factor: 0.9
   objective:
     kind: paper                      # eq. (46); "height" maximises h_max alone
     height_weight: 0.8               # eq. (46): w1

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from jumpopt.collocation import Guess, MultiPhaseProblem, Phase
+from jumpopt.collocation.transcription import graded_mesh
 
 SCHEMES = ["trapezoidal", "hermite-simpson"]
 X2 = ca.SX.sym("x", 2)
@@ -79,8 +80,10 @@ def _lq_exact():
     return (a - b * C) / (1 - C)
 
 
+@pytest.mark.parametrize("ratio", [1.0, 4.0])
 @pytest.mark.parametrize("sch,order", [("trapezoidal", 2), ("hermite-simpson", 4)])
-def test_observed_order_of_convergence(sch, order):
+def test_observed_order_of_convergence(sch, order, ratio):
+    """Uniform meshes, and geometric ones (last interval 4x the first) refined at a fixed grading."""
     x = ca.SX.sym("x", 1)
     u = ca.SX.sym("u", 1)
     f = ca.Function("lq", [x, u, Z0], [-x + u])
@@ -89,7 +92,7 @@ def test_observed_order_of_convergence(sch, order):
     errs = []
     Ns = (4, 8, 16)
     for N in Ns:
-        ph = Phase("p", f, N, 1.0, scheme=sch, running_cost=L)
+        ph = Phase("p", f, N, 1.0, scheme=sch, running_cost=L, mesh=graded_mesh(N, ratio ** (1 / (N - 1))))
         ph.add_boundary(lambda e: e.x0 - 1, 0.0, 0.0)
         prob = MultiPhaseProblem()
         prob.add_phase(ph)
@@ -97,6 +100,11 @@ def test_observed_order_of_convergence(sch, order):
                                 np.zeros((2, 0)))], IPOPT)
         assert sol.success
         errs.append(abs(sol.objective - J))
+        ps = sol.phases[0]
+        h = np.diff(ps.nodes)
+        assert h[-1] / h[0] == pytest.approx(ratio)
+        # the interpolant passes through the point values, midpoints included (non-uniform mesh)
+        assert np.array([ps.sample(t)[0][0] for t in ps.t]) == pytest.approx(ps.x[:, 0], abs=1e-12)
     observed = [math.log2(errs[i] / errs[i + 1]) for i in range(len(errs) - 1)]
     assert observed[-1] == pytest.approx(order, abs=0.3), observed
 

@@ -4,6 +4,7 @@ import json
 import subprocess
 import sys
 
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -27,6 +28,27 @@ def test_nlp_builds_for_every_config(name):
     expected = (1 + 17 * (10 + 2 + 8)) + (1 + 9 * (10 + 2 + 6))
     assert lay.n_w == expected
     assert lay.phases[0].x.shape == (17, 10) and lay.phases[1].z.shape == (9, 6)
+
+
+def test_margins_and_graded_mesh_reach_the_nlp(cfg_a):
+    """The joint ranges stop joint_limit_margin inside the stops; the cone uses the safety factor;
+    the flight mesh is geometric with the configured last/first ratio."""
+    pr = cfg_a.problem
+    assert pr.joint_limit_margin > 0 and pr.friction_safety_factor < 1 and pr.flight_mesh_ratio > 1
+    jp = JumpProblem(cfg_a, stance_intervals=8, flight_intervals=4)
+    jp.problem.build()
+    P = jp.problem
+    for ph, lay in zip(P.phases, P.layout.phases):
+        th = lay.x[1:-1, 3:5]
+        assert np.allclose(P.lbw[th] * ph.x_scale[3:5], jp.robot.joint_min + pr.joint_limit_margin)
+        assert np.allclose(P.ubw[th] * ph.x_scale[3:5], jp.robot.joint_max - pr.joint_limit_margin)
+    h = P.phases[1].fractions
+    assert h[-1] / h[0] == pytest.approx(pr.flight_mesh_ratio)
+    # the cone rows: f_x - k mu f_z <= 0 with k the safety factor
+    z = ca.DM([0, 0, 0, 0, 0, 1.0, 1.0, 0])
+    cone = next(c for c in P.phases[0].path if c.name == "friction cone")
+    row = np.array(cone.fn(ca.DM.zeros(10), ca.DM.zeros(2), z)).ravel()
+    assert row[0] == pytest.approx(1 - pr.friction_safety_factor * jp.robot.mu)
 
 
 def test_guess_is_kinematically_consistent(cfg_a):

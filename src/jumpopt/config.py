@@ -161,9 +161,10 @@ class Problem:
     stance_intervals: int = _f("stance_intervals", check="positive_int", default=60)
     flight_intervals: int = _f("flight_intervals", check="positive_int", default=30)
     scheme: str = _f("scheme", default="hermite-simpson")
-    # geometric meshes: each interval this many times as long as the one before (1 = uniform)
-    stance_mesh_growth: float = _f("stance_mesh_growth", 1.0, "positive", default=1.0)
-    flight_mesh_growth: float = _f("flight_mesh_growth", 1.0, "positive", default=1.0)
+    # geometric meshes: the last interval this many times as long as the first (1 = uniform); the
+    # ratio, not the per-interval growth, so a finer mesh keeps the same grading
+    stance_mesh_ratio: float = _f("stance_mesh_ratio", 1.0, "positive", default=1.0)
+    flight_mesh_ratio: float = _f("flight_mesh_ratio", 1.0, "positive", default=1.0)
     stance_duration_min: float = _f("stance_duration_min_s", 1.0, "positive", default=0.05)
     stance_duration_max: float = _f("stance_duration_max_s", 1.0, "positive", default=0.6)
     flight_duration_min: float = _f("flight_duration_min_s", 1.0, "positive", default=0.02)
@@ -174,6 +175,10 @@ class Problem:
     flight_torque_regularization: float = _f("flight_torque_regularization_per_Nm2_s", 1.0, "nonnegative",
                                              default=1e-3)
     min_normal_force: float = _f("min_normal_force_N", 1.0, "nonnegative", default=1.0)
+    # the optimiser's joint ranges stop this far inside the mechanical stops (eq. 31 acts at the stops)
+    joint_limit_margin: float = _f("joint_limit_margin_deg", DEG, "nonnegative", default=0.0)
+    # the optimiser's cone is |f_x| <= friction_safety_factor * mu * f_z (1 = the measured mu)
+    friction_safety_factor: float = _f("friction_safety_factor", 1.0, "fraction", default=1.0)
     guesses: list = _f("guesses", factory=lambda: ["shallow", "medium", "deep"])
     objective: Objective = _f("objective", factory=Objective)
 

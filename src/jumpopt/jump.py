@@ -123,8 +123,8 @@ class JumpProblem:
         prob = MultiPhaseProblem(symbolic="SX" if cfg.solver.expand else "MX")
         phases = []
         for name, N, dur, growth in (
-                ("stance", self.n_stance, (pr.stance_duration_min, pr.stance_duration_max), pr.stance_mesh_growth),
-                ("flight", self.n_flight, (pr.flight_duration_min, pr.flight_duration_max), pr.flight_mesh_growth)):
+                ("stance", self.n_stance, (pr.stance_duration_min, pr.stance_duration_max), pr.stance_mesh_ratio),
+                ("flight", self.n_flight, (pr.flight_duration_min, pr.flight_duration_max), pr.flight_mesh_ratio)):
             dyn, alg, inv, nc = _phase_functions(r, name)
             g0 = self.g0 if name == "stance" else self.g0[2:]
             inv_shift = ca.Function(f"inv0_{name}", inv.sx_in(), [
@@ -138,7 +138,7 @@ class JumpProblem:
             w_reg = pr.torque_regularization if name == "stance" else pr.flight_torque_regularization
             reg = ca.Function("reg", [ca.SX.sym("x", 10), u, ca.SX.sym("z", 5 + nc)], [w_reg * ca.sumsqr(u)])
             ph = Phase(name, dyn, N, dur, scheme=self.scheme, algebraic=alg, invariant=inv_shift,
-                       mesh=graded_mesh(N, growth),
+                       mesh=graded_mesh(N, growth ** (1.0 / max(N - 1, 1))),
                        differential=differential,
                        x_scale=x_scale, z_scale=z_scale, u_scale=1.0,
                        running_cost=reg if w_reg > 0 else None,
@@ -146,7 +146,8 @@ class JumpProblem:
                        control_names=["tau1", "tau2"],
                        algebraic_names=[f"dd{n}" for n in Q_NAMES]
                        + (["f_x", "f_z", "f_guide"] if nc == 3 else ["f_guide"]))
-            ph.bound_states(r.joint_min, r.joint_max, index=slice(3, 5))          # joint ranges: bounds
+            m = pr.joint_limit_margin                                            # joint ranges: bounds
+            ph.bound_states(r.joint_min + m, r.joint_max - m, index=slice(3, 5))
             # joint speeds within the motor model's domain, |omega_M| <= omega_n (eq. 40-41)
             w_n = motor_speeds(motor)[1] / motor.gear_ratio
             ph.bound_states(-w_n, w_n, index=slice(8, 10))
@@ -162,7 +163,8 @@ class JumpProblem:
                 # bound too and the cone rows stop one point short
                 for idx, value in C.takeoff_guard():
                     ph.bound_at("end", "z", idx, value, value)
-                ph.add_path(C.friction_cone(r.mu), -np.inf, 0.0, name="friction cone", at_end=False)
+                ph.add_path(C.friction_cone(r.mu * pr.friction_safety_factor), -np.inf, 0.0, name="friction cone",
+                            at_end=False)
                 if pr.min_normal_force > 0:
                     ph.add_path(C.normal_force_margin(), pr.min_normal_force, np.inf, name="contact margin",
                                 at_end=False)
