@@ -45,8 +45,6 @@ from .phase import Ends, Phase
 from .solution import PhaseSolution, Solution
 from .transcription import point_times, scheme
 
-FN_OPTS = {}
-
 
 @dataclass
 class PhaseLayout:
@@ -93,8 +91,9 @@ class MultiPhaseProblem:
     """Consecutive phases, linkage constraints between them, and a Mayer + Lagrange objective."""
 
     def __init__(self, symbolic: str = "SX"):
-        """``symbolic``: "SX" inlines every expression (fast evaluation, slow solver creation on big
-        meshes); "MX" keeps each phase function as a call node (derivatives built once per function)."""
+        """``symbolic``: "SX" inlines the mapped point and interval functions into one expression graph
+        (fast evaluation, slower solver creation); "MX" keeps them as map nodes (derivatives built once
+        per function: fast creation, slower evaluation)."""
         if symbolic not in ("SX", "MX"):
             raise ValueError("symbolic must be 'SX' or 'MX'")
         self.sym = getattr(ca, symbolic)
@@ -158,7 +157,7 @@ class MultiPhaseProblem:
                     exprs.append(e)
                     rows.append(("path", e.shape[0], c.lb, c.ub))
             g = ca.vertcat(*exprs) if exprs else ca.SX(0, 1)
-            out[variant] = (ca.Function(f"points_{ph.name}_{variant}", [v], [g], ["v"], ["g"], FN_OPTS), rows)
+            out[variant] = (ca.Function(f"points_{ph.name}_{variant}", [v], [g], ["v"], ["g"]), rows)
         return out
 
     def _interval_function(self, ph: Phase, sch):
@@ -177,7 +176,7 @@ class MultiPhaseProblem:
         if ph.running_cost is not None:
             for wi, i in zip(sch.quadrature(h), range(s + 1)):
                 cost += wi * ph.running_cost(X[i], U[i], Z[i])
-        return ca.Function(f"interval_{ph.name}", vs + [h], [d, cost], FN_OPTS)
+        return ca.Function(f"interval_{ph.name}", vs + [h], [d, cost])
 
     def build(self):
         """Transcribe into one NLP; sets :attr:`layout` and bounds. Returns the build time [s].
