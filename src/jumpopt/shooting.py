@@ -215,10 +215,15 @@ def multistart(cfg: Config, starts: int, workers: int, seed: int, scheduler: str
     import threading
     previous = None
     _STOP["flag"] = False
+    # in-process starts (workers <= 1) only set the flag: an exception raised while a CasADi call
+    # runs surfaces as a SystemError, so the trials check the flag between simulations instead;
+    # waiting on a pool or cluster is plain Python and is interrupted at once
+    in_process = not scheduler and workers <= 1
     if threading.current_thread() is threading.main_thread():
         def on_sigint(signum, frame):
             _STOP["flag"] = True
-            raise KeyboardInterrupt
+            if not in_process:
+                raise KeyboardInterrupt
         previous = signal.signal(signal.SIGINT, on_sigint)
     if progress:
         from tqdm import tqdm
@@ -245,6 +250,8 @@ def multistart(cfg: Config, starts: int, workers: int, seed: int, scheduler: str
         elif workers <= 1:
             for i in range(starts):
                 done(run_start(cfg, i, Z0[i]))
+                if _STOP["flag"]:
+                    raise KeyboardInterrupt
         else:
             import multiprocessing as mp
             from concurrent.futures import ProcessPoolExecutor, as_completed
