@@ -92,7 +92,7 @@ def test_observed_order_of_convergence(sch, order, ratio):
     errs = []
     Ns = (4, 8, 16)
     for N in Ns:
-        ph = Phase("p", f, N, 1.0, scheme=sch, running_cost=L, mesh=graded_mesh(N, ratio ** (1 / (N - 1))))
+        ph = Phase("p", f, N, 1.0, scheme=sch, running_cost=L, mesh=graded_mesh(N, ratio))
         ph.add_boundary(lambda e: e.x0 - 1, 0.0, 0.0)
         prob = MultiPhaseProblem()
         prob.add_phase(ph)

@@ -122,7 +122,7 @@ class JumpProblem:
         tmax = motor.max_joint_torque
         prob = MultiPhaseProblem(symbolic="SX" if cfg.solver.expand else "MX")
         phases = []
-        for name, N, dur, growth in (
+        for name, N, dur, mesh_ratio in (
                 ("stance", self.n_stance, (pr.stance_duration_min, pr.stance_duration_max), pr.stance_mesh_ratio),
                 ("flight", self.n_flight, (pr.flight_duration_min, pr.flight_duration_max), pr.flight_mesh_ratio)):
             dyn, alg, inv, nc = _phase_functions(r, name)
@@ -138,7 +138,7 @@ class JumpProblem:
             w_reg = pr.torque_regularization if name == "stance" else pr.flight_torque_regularization
             reg = ca.Function("reg", [ca.SX.sym("x", 10), u, ca.SX.sym("z", 5 + nc)], [w_reg * ca.sumsqr(u)])
             ph = Phase(name, dyn, N, dur, scheme=self.scheme, algebraic=alg, invariant=inv_shift,
-                       mesh=graded_mesh(N, growth ** (1.0 / max(N - 1, 1))),
+                       mesh=graded_mesh(N, mesh_ratio),
                        differential=differential,
                        x_scale=x_scale, z_scale=z_scale, u_scale=1.0,
                        running_cost=reg if w_reg > 0 else None,

@@ -23,6 +23,8 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from .transcription import mesh_fractions
+
 
 @dataclass
 class Ends:
@@ -95,7 +97,6 @@ class Phase:
                              f"expected nx = {self.nx}")
         if self.intervals < 1:
             raise ValueError(f"phase {self.name}: intervals must be >= 1")
-        from .transcription import mesh_fractions
         self.fractions = mesh_fractions(self.intervals, self.mesh)
         self.x_lb, self.x_ub = _bounds(self.nx, None, None)
         self.u_lb, self.u_ub = _bounds(self.nu, None, None)

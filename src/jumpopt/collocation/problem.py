@@ -140,23 +140,21 @@ class MultiPhaseProblem:
         x = ca.DM(ph.x_scale) * v[:nx]
         u = ca.DM(ph.u_scale) * v[nx:nx + nu]
         z = ca.DM(ph.z_scale) * v[nx + nu:]
+        # every row once, with where it applies: (expression, (kind, n, lb, ub), variants)
+        pieces = []
+        if ph.algebraic is not None:
+            pieces.append((ca.vec(ph.algebraic(x, u, z)), "algebraic", 0.0, 0.0, {"first", "mid", "last"}))
+        if ph.invariant is not None:
+            at = {"first", "mid", "last"} if ph.invariant_at_start else {"mid", "last"}
+            pieces.append((ca.vec(ph.invariant(x, u, z)), "invariant", 0.0, 0.0, at))
+        for c in ph.path:
+            pieces.append((ca.vec(c.fn(x, u, z)), "path", c.lb, c.ub,
+                           {"first", "mid", "last"} if c.at_end else {"first", "mid"}))
         out = {}
         for variant in ("first", "mid", "last"):
-            exprs, rows = [], []
-            if ph.algebraic is not None:
-                e = ca.vec(ph.algebraic(x, u, z))
-                exprs.append(e)
-                rows.append(("algebraic", e.shape[0], 0.0, 0.0))
-            if ph.invariant is not None and (variant != "first" or ph.invariant_at_start):
-                e = ca.vec(ph.invariant(x, u, z))
-                exprs.append(e)
-                rows.append(("invariant", e.shape[0], 0.0, 0.0))
-            for c in ph.path:
-                if c.at_end or variant != "last":
-                    e = ca.vec(c.fn(x, u, z))
-                    exprs.append(e)
-                    rows.append(("path", e.shape[0], c.lb, c.ub))
-            g = ca.vertcat(*exprs) if exprs else ca.SX(0, 1)
+            used = [p for p in pieces if variant in p[4]]
+            g = ca.vertcat(*[p[0] for p in used]) if used else ca.SX(0, 1)
+            rows = [(kind, e.shape[0], lb, ub) for e, kind, lb, ub, _ in used]
             out[variant] = (ca.Function(f"points_{ph.name}_{variant}", [v], [g], ["v"], ["g"]), rows)
         return out
 
@@ -184,7 +182,7 @@ class MultiPhaseProblem:
         Per phase, the point constraints are one function mapped over the collocation points and
         the defects one function mapped over the intervals: with ``symbolic="SX"`` the maps are
         inlined into one expression graph; with "MX" they stay map nodes, so derivatives are built
-        once per function and generated C code stays small (see ``codegen``).
+        once per function.
         """
         t_start = time.perf_counter()
         wc, gc = _Counter(), _Counter()

@@ -90,9 +90,11 @@ def mesh_fractions(intervals: int, mesh=None) -> np.ndarray:
     return m / m.sum()
 
 
-def graded_mesh(intervals: int, growth: float) -> np.ndarray:
-    """Weights of a geometric mesh: each interval ``growth`` times as long as the one before (1 = uniform)."""
-    return growth ** np.arange(intervals)
+def graded_mesh(intervals: int, ratio: float) -> np.ndarray:
+    """Weights of a geometric mesh whose last interval is ``ratio`` times its first (1 = uniform).
+
+    Stating the ratio rather than the growth per interval keeps the grading when the mesh is refined."""
+    return ratio ** (np.arange(intervals) / max(intervals - 1, 1))
 
 
 def node_times(fractions) -> np.ndarray:
