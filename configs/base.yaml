@@ -63,9 +63,11 @@ problem:
   # Inferred (numerical, measured in the README): right after takeoff the light shank is thrown
   # against its range limit and reverses within ~3 ms; a uniform flight mesh (7 ms intervals) cannot
   # resolve it, and the scheme's error there creates energy the optimiser turns into height. A
-  # geometric flight mesh, last interval 7x the first (first ~2.4 ms), resolves it.
+  # geometric flight mesh, last interval 3x the first (first ~4 ms), resolves it while keeping the
+  # late flight (where Model B whips its leg to level beta) fine enough; 7x left Model B's energy
+  # residual at 1.01 %.
   stance_mesh_ratio: 1
-  flight_mesh_ratio: 7
+  flight_mesh_ratio: 3
   # Inferred bounds on the free phase durations: wide enough not to bind (the paper's control
   # time was 0.6 s, §IV-C).
   stance_duration_min_s: 0.05

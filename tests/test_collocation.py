@@ -128,6 +128,7 @@ def test_mx_transcription_matches_sx():
 def test_layout_index_maps_cover_vectors():
     ph = Phase("p", DOUBLE_INTEGRATOR, 5, (0.1, 10.0), scheme="hermite-simpson")
     ph.add_path(lambda x, u, z: x[0] + u, -5, 5)
+    ph.add_path(lambda x, u, z: x[1], -3, 3, between=True)
     ph.add_boundary(lambda e: e.x0, 0, 0)
     prob = MultiPhaseProblem()
     prob.add_phase(ph)
@@ -138,10 +139,36 @@ def test_layout_index_maps_cover_vectors():
     w_idx = np.concatenate([np.concatenate([p.T, p.x.ravel(), p.u.ravel(), p.z.ravel()]) for p in lay.phases])
     assert sorted(w_idx) == list(range(lay.n_w))
     g_idx = np.concatenate([np.concatenate([p.g_algebraic.ravel(), *p.g_invariant, *p.g_path, p.g_defect.ravel(),
-                                            p.g_boundary]) for p in lay.phases] + lay.g_linkage)
+                                            p.g_between.ravel(), p.g_boundary]) for p in lay.phases] + lay.g_linkage)
     assert sorted(g_idx) == list(range(lay.n_g))
     assert lay.phases[0].x.shape == (11, 2) and lay.phases[1].x.shape == (4, 2)
     assert lay.phases[0].g_defect.shape == (5, 4) and len(lay.phases[0].g_path) == 11
+    assert lay.phases[0].g_between.shape == (5, 4) and lay.phases[1].g_between.shape == (3, 0)
+
+
+@pytest.mark.parametrize("sch", SCHEMES)
+def test_path_constraint_between_points(sch):
+    """Min time 0 -> 1 at rest with |u| <= 1 and the speed v <= 0.8 held on the whole interpolant:
+    accelerate 0.8 s, cruise 0.45 s, brake 0.8 s, T* = 2.05. With between=True the fine resample
+    stays within the bound (to IPOPT's feasibility); held at the points only, the interpolant
+    overshoots it where the arc starts. A non-affine constraint is refused."""
+    overshoot = {}
+    for between in (False, True):
+        ph = Phase("p", DOUBLE_INTEGRATOR, 40, (0.1, 10.0), scheme=sch)
+        ph.bound_controls(-1.0, 1.0)
+        ph.add_path(lambda x, u, z: x[1], -np.inf, 0.8, between=between)
+        ph.add_boundary(lambda e: ca.vertcat(e.x0, e.xf - ca.vertcat(1, 0)), 0.0, 0.0)
+        prob = MultiPhaseProblem()
+        prob.add_phase(ph)
+        prob.set_objective(lambda ends: ends[0].T)
+        sol = prob.solve([_rest_guess(2.0, [0, 0], [1, 0])], IPOPT)
+        assert sol.success
+        assert sol.phases[0].T == pytest.approx(2.05, abs=2e-3)
+        v = np.array([sol.sample(t)["x"][0][1] for t in np.linspace(0, sol.t_end, 4001)])
+        overshoot[between] = v.max() - 0.8
+    assert overshoot[True] <= 1e-7 and overshoot[False] > 1e-4, overshoot
+    with pytest.raises(ValueError, match="affine"):
+        ph.add_path(lambda x, u, z: x[1] ** 2, -np.inf, 0.64, between=True)
 
 
 def test_dae_with_algebraic_variable():

@@ -155,7 +155,7 @@ class JumpProblem:
                 ph.bound_states(pr.body_angle_min, pr.body_angle_max, index=2)
             ph.bound_controls(-tmax, tmax)                                       # flat top of (40)-(41)
             for expr, lb, ub in C.motor_envelope(motor):
-                ph.add_path(expr, lb, ub, name="motor envelope")
+                ph.add_path(expr, lb, ub, name="motor envelope", between=True)
             if name == "stance":
                 ph.bound_algebraic(0.0, None, index=C.F_Z)                       # f_z >= 0
                 # guard at takeoff: f_z = 0, as an end-point bound (a constraint row would duplicate

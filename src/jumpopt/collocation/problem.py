@@ -24,12 +24,15 @@ Constraint vector ``g`` (in this order)::
                             those with at_end=False are absent at j = P_p-1)
         for k in 0..N_p-1:  defects of interval k for the differential states (s * nd; HS:
                             interpolation then Simpson)
+        for k in 0..N_p-1:  path constraints with between=True on interval k's inner control
+                            points (per constraint, per control point in time order)
         boundary constraints of p, in the order added
     linkage constraints, in the order added
 
 :attr:`MultiPhaseProblem.layout` holds the explicit index maps: ``layout.phases[p]`` has integer
 arrays ``T`` (1), ``x`` (P, nx), ``u`` (P, nu), ``z`` (P, nz), ``g_algebraic`` (P, na), ``g_path``
-(P, rows), ``g_invariant`` (list per point), ``g_defect`` (N, s nd), ``g_boundary``;
+(P, rows), ``g_invariant`` (list per point), ``g_defect`` (N, s nd), ``g_between`` (N, rows),
+``g_boundary``;
 ``layout.g_linkage`` lists one array per linkage.
 """
 
@@ -56,6 +59,7 @@ class PhaseLayout:
     g_invariant: list
     g_path: list
     g_defect: np.ndarray
+    g_between: np.ndarray
     g_boundary: np.ndarray
 
 
@@ -174,7 +178,18 @@ class MultiPhaseProblem:
         if ph.running_cost is not None:
             for wi, i in zip(sch.quadrature(h), range(s + 1)):
                 cost += wi * ph.running_cost(X[i], U[i], Z[i])
-        return ca.Function(f"interval_{ph.name}", vs + [h], [d, cost])
+        # path constraints held between the points: on the interpolant's inner control points
+        between, lb, ub = [], [], []
+        for c in ph.path:
+            if c.between:
+                for xc, uc, zc in sch.inner_control_points(X, F, U, Z, h):
+                    e = ca.vec(c.fn(xc, uc, zc))
+                    between.append(e)
+                    lb.append(np.broadcast_to(np.asarray(c.lb, float), e.shape[:1]))
+                    ub.append(np.broadcast_to(np.asarray(c.ub, float), e.shape[:1]))
+        b = ca.vertcat(*between) if between else ca.SX(0, 1)
+        bounds = (np.concatenate(lb), np.concatenate(ub)) if between else (np.zeros(0), np.zeros(0))
+        return ca.Function(f"interval_{ph.name}", vs + [h], [d, cost, b]), bounds
 
     def build(self):
         """Transcribe into one NLP; sets :attr:`layout` and bounds. Returns the build time [s].
@@ -242,14 +257,18 @@ class MultiPhaseProblem:
                 pts += add_g(fns["mid"][0].map(P - 2)(V[:, 1:P - 1]), fns["mid"][1], P - 2)
             pts += add_g(fns["last"][0](V[:, P - 1]), fns["last"][1], 1)
             h = T * ca.DM(ph.fractions).T          # 1 x N interval lengths
-            ivf = self._interval_function(ph, sch).map(ph.intervals)
+            ivf, (blb, bub) = self._interval_function(ph, sch)
             cols = [V[:, i:P - 1:s] if i < s else V[:, s::s] for i in range(s + 1)]
-            d, c = ivf(*cols, h)
-            nd = d.shape[0]
+            d, c, b = ivf.map(ph.intervals)(*cols, h)
+            nd, nb = d.shape[0], b.shape[0]
             g_parts.append(ca.vec(d))
             lbg.append(np.zeros(nd * ph.intervals))
             ubg.append(np.zeros(nd * ph.intervals))
             g_def = gc.take(nd * ph.intervals).reshape(ph.intervals, nd)
+            g_parts.append(ca.vec(b))
+            lbg.append(np.tile(blb, ph.intervals))
+            ubg.append(np.tile(bub, ph.intervals))
+            g_btw = gc.take(nb * ph.intervals).reshape(ph.intervals, nb)
             if ph.running_cost is not None:
                 cost = cost + ca.sum2(c)
             sc = {k: ca.DM(getattr(ph, k + "_scale")) for k in ("x", "u", "z")}
@@ -264,7 +283,7 @@ class MultiPhaseProblem:
                 T=iT, x=ix, u=iu, z=iz,
                 g_algebraic=np.array([p["algebraic"] for p in pts]),
                 g_invariant=[p["invariant"] for p in pts], g_path=[p["path"] for p in pts],
-                g_defect=g_def, g_boundary=np.concatenate(g_bnd) if g_bnd else np.zeros(0, int)))
+                g_defect=g_def, g_between=g_btw, g_boundary=np.concatenate(g_bnd) if g_bnd else np.zeros(0, int)))
             t0 = t0 + T
         for (i, j, fn, lb, ub, _name) in self.linkages:
             layout.g_linkage.append(add_rows(fn(ends_all[i], ends_all[j]), lb, ub))

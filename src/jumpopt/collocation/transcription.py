@@ -31,6 +31,12 @@ class Trapezoidal:
     def quadrature(self, h):
         return [h / 2, h / 2]
 
+    def inner_control_points(self, xs, fs, us, zs, h):
+        """The interpolant of one interval in Bernstein form, all of (x, u, z) at the same degree
+        (here 2): its inner control points as (x, u, z) tuples. An affine constraint holds on the
+        whole interval if it holds at the end points and at these (convex hull property)."""
+        return [(xs[0] + h / 2 * fs[0], (us[0] + us[1]) / 2, (zs[0] + zs[1]) / 2)]
+
     def interpolate(self, s, h, x, f, u, z):
         """State, control, algebraic at s in [0, 1] of an interval with point values (lists)."""
         tau = s * h
@@ -53,6 +59,18 @@ class HermiteSimpson:
 
     def quadrature(self, h):
         return [h / 6, 4 * h / 6, h / 6]
+
+    def inner_control_points(self, xs, fs, us, zs, h):
+        """Bernstein form of the interpolant on each half interval, degree 3: the cubic Hermite
+        state split at s = 1/2 (de Casteljau), the piecewise-linear u, z degree-elevated. Returns the
+        inner control points (two per half) as (x, u, z) tuples."""
+        b0, b3 = xs[0], xs[2]
+        b1, b2 = xs[0] + h / 3 * fs[0], xs[2] - h / 3 * fs[2]
+        left = [(b0 + b1) / 2, (b0 + 2 * b1 + b2) / 4]
+        right = [(b1 + 2 * b2 + b3) / 4, (b2 + b3) / 2]
+        def elevated(v):                      # (v_k, v_m, v_k+1) -> inner points of both halves
+            return [(2 * v[0] + v[1]) / 3, (v[0] + 2 * v[1]) / 3, (2 * v[1] + v[2]) / 3, (v[1] + 2 * v[2]) / 3]
+        return list(zip(left + right, elevated(us), elevated(zs)))
 
     def interpolate(self, s, h, x, f, u, z):
         h00 = 2 * s ** 3 - 3 * s ** 2 + 1
