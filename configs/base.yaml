@@ -83,6 +83,14 @@ problem:
   # flight: the leg's motion only matters through beta at the apex, so it is damped harder
   flight_torque_regularization_per_Nm2_s: 1.0e-3
   min_normal_force_N: 1.0
+  # Inferred (numerical, measured in the README): Hermite-Simpson's midpoint controls are free
+  # (piecewise-quadratic torques). Where f_z rides its 1 N margin early in stance they rang
+  # (node/midpoint alternation of +-0.012 Nm), and Model B's open-loop replay drifted 1.4 deg into
+  # the hip stop and slipped. A small cost on the midpoint's offset from the node average removes
+  # the ringing (height -0.2 %). linear_controls: true removes it exactly but converges from below
+  # (Model B 486.3 mm at 80 + 40, 494.1 mm at 160 + 80).
+  midpoint_control_weight_per_Nm2_s: 0.1
+  linear_controls: false
   # Inferred (design margins, not from the paper; effect measured in the README): the optimum rides
   # the friction cone and the joint ranges, and an open-loop replay that meets the eq. (31) stops or
   # the cone's edge slips. The optimiser keeps 3 deg inside the stops and uses 0.9 mu.
@@ -99,7 +107,20 @@ solver:
     tol: 1.0e-8
     max_iter: 3000
     print_level: 0
-    mu_strategy: adaptive
+    # Inferred (numerical, measured in benchmarks/ and the README): the monotone (Fiacco-McCormick)
+    # barrier took 200-300 iterations where the adaptive one took 260-370, without its extra
+    # back-solves per iteration; MUMPS with the AMF ordering factorises this KKT system ~25 % faster
+    # than its automatic choice. Both models reach the same optima either way.
+    mu_strategy: monotone
+    mumps_pivot_order: 2
+  # Added when a solve starts from an earlier solution (--warm-start, --refine). Inferred
+  # (numerical, measured in the README): a small barrier and bound push keep IPOPT at the given
+  # optimum; with the defaults (mu_init 0.1) the iterate is pushed off its active bounds and wanders,
+  # in one case to another local optimum (40 + 20 mesh: 34-54 iterations instead of 163-227).
+  warm_start_ipopt:
+    mu_init: 1.0e-6
+    bound_push: 1.0e-8
+    bound_frac: 1.0e-8
 
 baseline:
   degree: 3                          # §IV-C: n = 3

@@ -186,3 +186,34 @@ def test_dae_with_algebraic_variable():
                      IPOPT)
     assert sol.success and sol.phases[0].T == pytest.approx(1.0, abs=1e-7)
     assert np.allclose(sol.phases[0].z, sol.phases[0].u)
+
+
+def _tracking_problem(**phase_options):
+    """Track u = t^2 on t in [0, 1] (x = t, x' = 1; cost the integral of (u - t^2)^2): the optimum
+    is quadratic in t, so free Hermite-Simpson midpoint controls meet it exactly, with the midpoint
+    h^2/4 below the chord of its interval."""
+    x = ca.SX.sym("x", 1)
+    u = ca.SX.sym("u", 1)
+    z = ca.SX.sym("z", 0)
+    ph = Phase("p", ca.Function("f", [x, u, z], [ca.DM(1.0)]), 10, 1.0,
+               running_cost=ca.Function("l", [x, u, z], [(u - x ** 2) ** 2]), **phase_options)
+    ph.add_boundary(lambda e: e.x0, 0.0, 0.0)
+    prob = MultiPhaseProblem()
+    prob.add_phase(ph)
+    sol = prob.solve([Guess(1.0, np.array([0.0, 1.0]), np.array([[0.0], [1.0]]), np.zeros((2, 1)), np.zeros((2, 0)))],
+                     IPOPT)
+    assert sol.success
+    u = sol.phases[0].u[:, 0]
+    return sol, u[1::2] - 0.5 * (u[0:-1:2] + u[2::2])        # midpoint offsets from the chord
+
+
+def test_midpoint_controls_free_linear_and_weighted():
+    h = 0.1
+    sol, off = _tracking_problem()
+    assert off == pytest.approx(-h ** 2 / 4, abs=1e-9) and sol.objective == pytest.approx(0.0, abs=1e-12)
+    sol, off = _tracking_problem(linear_controls=True)
+    assert np.abs(off).max() < 1e-10 and sol.objective > 1e-7
+    # the weight w adds w h off^2 per interval: the offset shrinks but stays (a cost, not a constraint)
+    sol, off = _tracking_problem(midpoint_control_weight=0.1)
+    assert np.all(off < -1e-4) and np.all(off > -h ** 2 / 4 + 1e-5)
+    assert sol.objective >= 0.1 * h * np.sum(off ** 2) - 1e-12

@@ -8,8 +8,10 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from jumpopt import constraints as C
 from jumpopt import load_config
 from jumpopt.jump import JumpProblem
+from jumpopt.motor import joint_torque_limits, motor_speeds
 from jumpopt.verify import check_resampled, energy_balance
 
 from .conftest import CONFIGS
@@ -49,6 +51,29 @@ def test_margins_and_graded_mesh_reach_the_nlp(cfg_a):
     cone = next(c for c in P.phases[0].path if c.name == "friction cone")
     row = np.array(cone.fn(ca.DM.zeros(10), ca.DM.zeros(2), z)).ravel()
     assert row[0] == pytest.approx(1 - pr.friction_safety_factor * jp.robot.mu)
+    # the contact margin is a bound on f_z (f_z = 0 at takeoff), the midpoint weight reaches the phases
+    fz = P.layout.phases[0].z[:, C.F_Z]
+    assert np.allclose(P.lbw[fz[:-1]] * P.phases[0].z_scale[C.F_Z], pr.min_normal_force)
+    assert P.lbw[fz[-1]] == 0 and P.ubw[fz[-1]] == 0
+    assert pr.midpoint_control_weight > 0
+    assert all(ph.midpoint_control_weight == pr.midpoint_control_weight for ph in P.phases)
+
+
+def test_envelope_row_is_both_back_emf_lines(cfg_a):
+    """The NLP's one two-sided envelope row per joint is eqs (40)-(41): inside exactly where
+    joint_torque_limits says so, on a grid over the (speed, torque) plane."""
+    m = cfg_a.robot.motor
+    w_n = motor_speeds(m)[1] / m.gear_ratio
+    expr_lb_ub = C.motor_envelope(m)
+    for w in np.linspace(-w_n, w_n, 23):
+        lo, hi = joint_torque_limits(m, w)
+        for tau in np.linspace(-6, 6, 49):
+            x = ca.DM.zeros(10)
+            x[8] = w
+            fn, lb, ub = expr_lb_ub[0]
+            r = float(fn(x, ca.DM([tau, 0]), ca.DM.zeros(8)))
+            flat = abs(tau) <= m.gear_ratio * m.max_motor_torque
+            assert (lb <= r <= ub and flat) == (lo - 1e-12 <= tau <= hi + 1e-12), (w, tau)
 
 
 def test_guess_is_kinematically_consistent(cfg_a):

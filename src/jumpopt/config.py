@@ -161,6 +161,10 @@ class Problem:
     stance_intervals: int = _f("stance_intervals", check="positive_int", default=60)
     flight_intervals: int = _f("flight_intervals", check="positive_int", default=30)
     scheme: str = _f("scheme", default="hermite-simpson")
+    # Hermite-Simpson midpoint controls on the line between the node controls (piecewise-linear)
+    linear_controls: bool = _f("linear_controls", default=False)
+    # weight of the cost w * h * |u_mid - (u_k + u_k+1)/2|^2 per interval (damps midpoint ringing)
+    midpoint_control_weight: float = _f("midpoint_control_weight_per_Nm2_s", 1.0, "nonnegative", default=0.0)
     # geometric meshes: the last interval this many times as long as the first (1 = uniform); the
     # ratio, not the per-interval growth, so a finer mesh keeps the same grading
     stance_mesh_ratio: float = _f("stance_mesh_ratio", 1.0, "positive", default=1.0)
@@ -186,6 +190,8 @@ class Problem:
 @dataclass(frozen=True, kw_only=True)
 class Solver:
     ipopt: dict = _f("ipopt", factory=dict)
+    # IPOPT options added when the solve starts from an earlier solution (warm start, --refine)
+    warm_start_ipopt: dict = _f("warm_start_ipopt", factory=dict)
     expand: bool = _f("expand", default=True)
 
 

@@ -9,10 +9,9 @@ f_x, f_z, f_guide, mu (3)].
 from __future__ import annotations
 
 import casadi as ca
-import numpy as np
 
 from .config import Motor, Posture
-from .motor import envelope_constraints
+from .motor import envelope_line
 
 F_X, F_Z = 5, 6      # indices of f_x, f_z in the stance algebraic vector
 
@@ -24,25 +23,19 @@ def friction_cone(mu: float):
     return fn
 
 
-def normal_force_margin():
-    """f_z itself, to be held above a margin before takeoff: an arc at f_z = 0 (a free-fall squat)
-    is optimal but cannot be replayed open loop, since any error lifts the toe off early."""
-    def fn(x, u, z):
-        return z[F_Z]
-    return fn
-
-
 def motor_envelope(motor: Motor):
-    """Eqs (39)-(41) on (tau_i, dtheta_i) of both joints: the back-EMF lines as rows >= 0.
+    """Eqs (39)-(41) on (tau_i, dtheta_i) of both joints: per joint the two parallel back-EMF lines
+    as one two-sided row (:func:`jumpopt.motor.envelope_line`).
 
     The flat top |tau| <= gamma tau_M,max is a plain control bound (set by the caller).
     """
     out = []
     for i in range(2):
-        for k in range(2):
-            def fn(x, u, z, i=i, k=k):
-                return envelope_constraints(motor, u[i], x[8 + i])[k][0]
-            out.append((fn, 0.0, np.inf))
+        _, lb, ub = envelope_line(motor, 0.0, 0.0)
+
+        def fn(x, u, z, i=i):
+            return envelope_line(motor, u[i], x[8 + i])[0]
+        out.append((fn, lb, ub))
     return out
 
 

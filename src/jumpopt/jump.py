@@ -138,7 +138,8 @@ class JumpProblem:
             w_reg = pr.torque_regularization if name == "stance" else pr.flight_torque_regularization
             reg = ca.Function("reg", [ca.SX.sym("x", 10), u, ca.SX.sym("z", 5 + nc)], [w_reg * ca.sumsqr(u)])
             ph = Phase(name, dyn, N, dur, scheme=self.scheme, algebraic=alg, invariant=inv_shift,
-                       mesh=graded_mesh(N, mesh_ratio),
+                       mesh=graded_mesh(N, mesh_ratio), linear_controls=pr.linear_controls,
+                       midpoint_control_weight=pr.midpoint_control_weight,
                        differential=differential,
                        x_scale=x_scale, z_scale=z_scale, u_scale=1.0,
                        running_cost=reg if w_reg > 0 else None,
@@ -157,7 +158,9 @@ class JumpProblem:
             for expr, lb, ub in C.motor_envelope(motor):
                 ph.add_path(expr, lb, ub, name="motor envelope", between=True)
             if name == "stance":
-                ph.bound_algebraic(0.0, None, index=C.F_Z)                       # f_z >= 0
+                # f_z >= 0, and >= the contact margin before takeoff (the end-point bound below wins
+                # at the last point): a plain bound, no constraint row
+                ph.bound_algebraic(max(pr.min_normal_force, 0.0), None, index=C.F_Z)
                 # guard at takeoff: f_z = 0, as an end-point bound (a constraint row would duplicate
                 # the active bound f_z >= 0); the cone then forces f_x = 0 there, so it is stated as a
                 # bound too and the cone rows stop one point short
@@ -165,9 +168,6 @@ class JumpProblem:
                     ph.bound_at("end", "z", idx, value, value)
                 ph.add_path(C.friction_cone(r.mu * pr.friction_safety_factor), -np.inf, 0.0, name="friction cone",
                             at_end=False)
-                if pr.min_normal_force > 0:
-                    ph.add_path(C.normal_force_margin(), pr.min_normal_force, np.inf, name="contact margin",
-                                at_end=False)
                 ph.add_boundary(C.initial_posture(cfg.initial_posture), 0.0, 0.0, name="initial posture")
             else:
                 ph.add_boundary(C.apex(), 0.0, 0.0, name="apex")
@@ -226,16 +226,18 @@ class JumpProblem:
         """Solve from the config's structured guesses (keeping the best), or from a given guess.
 
         ``guess``: "auto" (every guess in ``problem.guesses``), a guess name, a list of
-        :class:`Guess`, or a :class:`Solution` (warm start).
+        :class:`Guess`, or a :class:`Solution` (warm start: ``solver.warm_start_ipopt`` is added to
+        the IPOPT options).
         """
         opts = dict(self.cfg.solver.ipopt)
-        opts.update(ipopt_options or {})
         if guess == "auto":
             items = [(g, self.structured_guess(g)) for g in self.cfg.problem.guesses]
         elif isinstance(guess, str):
             items = [(guess, self.structured_guess(guess))]
         else:
             items = [("warm start", guess)]
+            opts.update(self.cfg.solver.warm_start_ipopt)
+        opts.update(ipopt_options or {})
         attempts = []
         best = None
         for name, g in items:

@@ -3,7 +3,8 @@
 At the motor shaft omega_M = gamma * dtheta and tau_joint = gamma * tau_M. The upper limit is
 tau_ul = tau_M,max while omega_M <= omega_s and the back-EMF line K_T (e - K_e omega_M) / R above it
 (eq. 40); the lower limit mirrors it (eq. 41). Since tau_M,max < K_T e / R the envelope is the
-minimum (maximum) of two straight lines, so the NLP needs no smoothing: four linear inequalities.
+minimum (maximum) of two straight lines, so the NLP needs no smoothing: per joint a control bound
+and one two-sided linear inequality (the two back-EMF lines are parallel).
 The torque margin of the config applies to tau_M,max (paper §IV-C: 80 %).
 """
 
@@ -47,14 +48,15 @@ def torque_ratio(m: Motor, tau, dtheta):
     return np.where(np.isnan(r), np.inf, r)
 
 
-def envelope_constraints(m: Motor, tau, dtheta):
-    """The back-EMF lines of eqs (40)-(41) as smooth NLP inequalities ``expr >= 0`` (CasADi or numpy).
+def envelope_line(m: Motor, tau, dtheta):
+    """The back-EMF lines of eqs (40)-(41) as one two-sided inequality (CasADi or numpy).
 
-    The flat parts (|tau| <= gamma tau_M,max) are plain bounds on the control. Returns a list of
+    Both lines have the same slope: eq. (40) is tau <= k (e - K_e gamma dtheta) and eq. (41)
+    tau >= -k (e + K_e gamma dtheta), k = gamma K_T / R, so together they read
+    -k e <= tau + k K_e gamma dtheta <= k e: one row with two bounds (one slack in IPOPT, not two).
+    The flat parts (|tau| <= gamma tau_M,max) are plain bounds on the control. Returns
     (expression, lower bound, upper bound).
     """
     g = m.gear_ratio
     k = g * m.torque_constant / m.resistance
-    up = k * (m.supply_voltage - m.back_emf_constant * g * dtheta) - tau     # >= 0   eq. (40)
-    lo = tau + k * (m.supply_voltage + m.back_emf_constant * g * dtheta)     # >= 0   eq. (41)
-    return [(up, 0.0, np.inf), (lo, 0.0, np.inf)]
+    return tau + k * m.back_emf_constant * g * dtheta, -k * m.supply_voltage, k * m.supply_voltage

@@ -68,6 +68,10 @@ class Phase:
     interval lengths are T times the normalised weights; default uniform). ``algebraic``: optional Function
     (x, u, z) -> residual. ``running_cost``: optional Function (x, u, z) -> scalar, integrated over
     the phase by the scheme's own quadrature. ``duration``: a number (fixed) or (lb, ub) (free).
+    ``linear_controls``: for schemes with inner points (Hermite-Simpson), hold each inner control
+    on the straight line between the interval's end controls (piecewise-linear controls; the default
+    leaves them free, piecewise-quadratic). On arcs where the objective barely depends on the controls
+    a free midpoint control rings (node/midpoint alternation); the linear variant cannot.
     """
     name: str
     dynamics: ca.Function
@@ -80,6 +84,8 @@ class Phase:
     differential: object = None      # indices of the states with defect equations (default: all)
     running_cost: ca.Function | None = None
     mesh: object = None          # interval weights (N, normalised): None is a uniform mesh
+    linear_controls: bool = False
+    midpoint_control_weight: float = 0.0   # w: adds w h |u_inner - line|^2 per interval to the cost
     x_scale: object = None       # typical magnitudes: the NLP works with x / x_scale (etc.)
     u_scale: object = None
     z_scale: object = None

@@ -23,7 +23,8 @@ Constraint vector ``g`` (in this order)::
                             invariant_at_start is False), then each path constraint (rows;
                             those with at_end=False are absent at j = P_p-1)
         for k in 0..N_p-1:  defects of interval k for the differential states (s * nd; HS:
-                            interpolation then Simpson)
+                            interpolation then Simpson), then with linear_controls the
+                            (s - 1) * nu rows holding the inner controls on the line
         for k in 0..N_p-1:  path constraints with between=True on interval k's inner control
                             points (per constraint, per control point in time order)
         boundary constraints of p, in the order added
@@ -31,7 +32,7 @@ Constraint vector ``g`` (in this order)::
 
 :attr:`MultiPhaseProblem.layout` holds the explicit index maps: ``layout.phases[p]`` has integer
 arrays ``T`` (1), ``x`` (P, nx), ``u`` (P, nu), ``z`` (P, nz), ``g_algebraic`` (P, na), ``g_path``
-(P, rows), ``g_invariant`` (list per point), ``g_defect`` (N, s nd), ``g_between`` (N, rows),
+(P, rows), ``g_invariant`` (list per point), ``g_defect`` (N, s nd [+ (s - 1) nu]), ``g_between`` (N, rows),
 ``g_boundary``;
 ``layout.g_linkage`` lists one array per linkage.
 """
@@ -189,6 +190,12 @@ class MultiPhaseProblem:
                     ub.append(np.broadcast_to(np.asarray(c.ub, float), e.shape[:1]))
         b = ca.vertcat(*between) if between else ca.SX(0, 1)
         bounds = (np.concatenate(lb), np.concatenate(ub)) if between else (np.zeros(0), np.zeros(0))
+        # piecewise-linear controls: inner controls on the line between the end controls
+        off = [U[i] - ((s - i) * U[0] + i * U[s]) / s for i in range(1, s)]
+        lin = off if ph.linear_controls else []
+        if ph.midpoint_control_weight > 0 and off:
+            cost += ph.midpoint_control_weight * h * sum(ca.sumsqr(e) for e in off)
+        d = ca.vertcat(d, *lin)
         return ca.Function(f"interval_{ph.name}", vs + [h], [d, cost, b]), bounds
 
     def build(self):
