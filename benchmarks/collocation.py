@@ -17,20 +17,20 @@ from jumpopt.jump import JumpProblem
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _run(cfg, ns, nf, scheme, symbolic="SX"):
+def _run(cfg, ns, nf, scheme, symbolic="SX", ipopt=None, guess="medium", label=""):
     t = time.perf_counter()
     jp = JumpProblem(cfg, stance_intervals=ns, flight_intervals=nf, scheme=scheme)
     jp.problem.sym = getattr(ca, symbolic)
     jp.problem.build()
     t_build = time.perf_counter() - t
-    js = jp.solve("medium")
+    js = jp.solve(guess, ipopt_options=ipopt)
     st = js.solution
     ip = jp.problem._solver.stats()
     evals = {k: ip.get(f"t_wall_nlp_{k}", 0.0) for k in ("hess_l", "jac_g", "g", "grad_f", "f")}
     rest = st.solve_time - sum(evals.values())           # IPOPT itself and MUMPS
     row = (cfg.name, scheme, symbolic, ns, nf, st.n_variables, t_build, st.build_time - t_build,
            st.solve_time, st.iterations, evals["hess_l"], evals["jac_g"], rest, st.status, st.phases[1].x[-1, 1])
-    print(f"{cfg.name:8s} {scheme:16s} {symbolic} {ns:4d}+{nf:<4d} vars {st.n_variables:6d}  NLP build "
+    print(f"{cfg.name:8s} {scheme:16s} {symbolic} {label:22s} {ns:4d}+{nf:<4d} vars {st.n_variables:6d}  NLP build "
           f"{t_build:5.2f} s  solver build {st.build_time - t_build:5.2f} s  solve {st.solve_time:6.2f} s "
           f"{st.iterations:4d} it ({1e3 * st.solve_time / max(st.iterations, 1):5.1f} ms/it: Hessian "
           f"{evals['hess_l']:5.2f} s, Jacobian {evals['jac_g']:5.2f} s, IPOPT+MUMPS {rest:5.2f} s)  "
@@ -49,9 +49,17 @@ def main(quick: bool = False) -> list:
                 if scheme == "trapezoidal":
                     ns, nf = 2 * ns, 2 * nf          # same number of collocation points
                 rows.append(_run(cfg, ns, nf, scheme))
-        if not quick:                                # the MX transcription on the default mesh
-            rows.append(_run(cfg, cfg.problem.stance_intervals, cfg.problem.flight_intervals, cfg.problem.scheme,
-                             "MX"))
+        if not quick:
+            pr = cfg.problem
+            ns, nf, sch = pr.stance_intervals, pr.flight_intervals, pr.scheme
+            # the MX transcription on the default mesh
+            rows.append(_run(cfg, ns, nf, sch, "MX"))
+            # IPOPT's default barrier strategy and MUMPS ordering (what the configs set instead)
+            rows.append(_run(cfg, ns, nf, sch, ipopt={"mu_strategy": "adaptive", "mumps_pivot_order": 7},
+                             label="adaptive mu, auto order"))
+            # the doubled mesh warm-started from the default one (what `jumpopt solve --refine` does)
+            coarse = JumpProblem(cfg).solve("medium").solution
+            rows.append(_run(cfg, 2 * ns, 2 * nf, sch, guess=coarse, label="warm start (--refine)"))
     return rows
 
 

@@ -108,9 +108,9 @@ solver:
     max_iter: 3000
     print_level: 0
     # Inferred (numerical, measured in benchmarks/ and the README): the monotone (Fiacco-McCormick)
-    # barrier took 200-300 iterations where the adaptive one took 260-370, without its extra
-    # back-solves per iteration; MUMPS with the AMF ordering factorises this KKT system ~25 % faster
-    # than its automatic choice. Both models reach the same optima either way.
+    # barrier needs fewer iterations here (Model A 224 against 410 for the adaptive one) and none of
+    # the adaptive strategy's extra back-solves; MUMPS with the AMF ordering factorises this KKT
+    # system ~25 % faster than its automatic choice. Both reach the same optima.
     mu_strategy: monotone
     mumps_pivot_order: 2
   # Added when a solve starts from an earlier solution (--warm-start, --refine). Inferred
