@@ -119,8 +119,19 @@ def test_coarse_solve_between_points_and_energy(coarse_a):
     assert chk["max_torque_ratio"] <= 1 + 1e-6
     assert chk["max_friction_ratio"] <= 1 + 1e-6
     eb = energy_balance(js.trajectory)
-    # the scheme's quadrature of the actuator power against the change of K + U
-    assert eb["energy_residual_rel"] < 0.03
+    # the scheme's quadrature of the actuator power against the change of K + U (issue: under 1 %)
+    assert eb["energy_residual_rel"] < 0.01, eb["energy_residual_rel"]
+
+
+def test_warm_start_stays_at_the_optimum(coarse_a):
+    """Restarted from its own solution, IPOPT (with solver.warm_start_ipopt) stays at that optimum
+    in a fraction of the iterations (with IPOPT's defaults it wandered for 163-227 iterations)."""
+    jp, js = coarse_a
+    again = jp.solve(js.solution)
+    assert again.success and again.guess == "warm start"
+    assert again.solution.objective == pytest.approx(js.solution.objective, rel=1e-6)
+    assert again.solution.iterations < 0.5 * js.solution.iterations, (again.solution.iterations,
+                                                                      js.solution.iterations)
 
 
 def test_cli_failed_solve_writes_summary(tmp_path):
