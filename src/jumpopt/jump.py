@@ -158,9 +158,10 @@ class JumpProblem:
             for expr, lb, ub in C.motor_envelope(motor):
                 ph.add_path(expr, lb, ub, name="motor envelope", between=True)
             if name == "stance":
-                # f_z >= 0, and >= the contact margin before takeoff (the end-point bound below wins
-                # at the last point): a plain bound, no constraint row
-                ph.bound_algebraic(max(pr.min_normal_force, 0.0), None, index=C.F_Z)
+                # f_z >= the contact margin before takeoff (the end-point bound below wins at the last
+                # point), a plain bound: an arc at f_z = 0 (a free-fall squat) is optimal but cannot be
+                # replayed open loop, since any error lifts the toe off early
+                ph.bound_algebraic(pr.min_normal_force, None, index=C.F_Z)
                 # guard at takeoff: f_z = 0, as an end-point bound (a constraint row would duplicate
                 # the active bound f_z >= 0); the cone then forces f_x = 0 there, so it is stated as a
                 # bound too and the cone rows stop one point short

@@ -72,6 +72,8 @@ class Phase:
     on the straight line between the interval's end controls (piecewise-linear controls; the default
     leaves them free, piecewise-quadratic). On arcs where the objective barely depends on the controls
     a free midpoint control rings (node/midpoint alternation); the linear variant cannot.
+    ``midpoint_control_weight`` w: a softer remedy, adding w h |u_inner - line|^2 per interval to the
+    cost.
     """
     name: str
     dynamics: ca.Function
@@ -85,7 +87,7 @@ class Phase:
     running_cost: ca.Function | None = None
     mesh: object = None          # interval weights (N, normalised): None is a uniform mesh
     linear_controls: bool = False
-    midpoint_control_weight: float = 0.0   # w: adds w h |u_inner - line|^2 per interval to the cost
+    midpoint_control_weight: float = 0.0
     x_scale: object = None       # typical magnitudes: the NLP works with x / x_scale (etc.)
     u_scale: object = None
     z_scale: object = None
