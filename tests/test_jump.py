@@ -186,3 +186,24 @@ def test_model_a_jumps_higher_than_b(coarse_a, cfg_b):
     js_b = JumpProblem(cfg_b, **COARSE).solve("deep")
     assert js_a.success and js_b.success
     assert js_a.solution.phases[1].x[-1, 1] > js_b.solution.phases[1].x[-1, 1]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("model", ["model_a", "model_b"])
+def test_default_config_meets_the_issue_checks(model):
+    """The issue's "done when" at the default mesh, from one structured guess: replay within 2 %,
+    friction and torque ratios <= 1 + 1e-6 on a fine resample, energy residual under 1 %, and the
+    doubled mesh (warm-started, as ``--refine``) moving the height by under 1 %."""
+    from jumpopt.outputs import refine_check
+    from jumpopt.verify import verify
+    cfg = load_config(CONFIGS / f"{model}.yaml")
+    jp = JumpProblem(cfg)
+    js = jp.solve("deep")
+    assert js.success, js.solution.status
+    v = verify(js.trajectory)
+    assert v["resim_status"] == "apex" and v["resim_height_error_rel"] < 0.02, v
+    assert v["max_friction_ratio"] <= 1 + 1e-6 and v["max_torque_ratio"] <= 1 + 1e-6, v
+    assert v["energy_residual_rel"] < 0.01, v
+    assert v["joint_range_violation_rad"] == 0.0, v
+    r = refine_check(cfg, jp, js)
+    assert r["refined_success"] and r["refined_height_change_rel"] < 0.01, r
