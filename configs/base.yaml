@@ -84,7 +84,7 @@ problem:
   flight_torque_regularization_per_Nm2_s: 1.0e-3
   min_normal_force_N: 1.0
   # Inferred (numerical, measured in the README): Hermite-Simpson's midpoint controls are free
-  # (piecewise-quadratic torques). Where f_z rides its 1 N margin early in stance they rang
+  # (torques linear on each half interval, kinked at the midpoint). Where f_z rides its 1 N margin early in stance they rang
   # (node/midpoint alternation of +-0.012 Nm), and Model B's open-loop replay drifted 1.4 deg into
   # the hip stop and slipped. A small cost on the midpoint's offset from the node average removes
   # the ringing (height -0.2 %). linear_controls: true removes it exactly but converges from below

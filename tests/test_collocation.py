@@ -189,9 +189,9 @@ def test_dae_with_algebraic_variable():
 
 
 def _tracking_problem(**phase_options):
-    """Track u = t^2 on t in [0, 1] (x = t, x' = 1; cost the integral of (u - t^2)^2): the optimum
-    is quadratic in t, so free Hermite-Simpson midpoint controls meet it exactly, with the midpoint
-    h^2/4 below the chord of its interval."""
+    """Track u = t^2 on t in [0, 1] (x = t, x' = 1; cost Simpson's quadrature of (u - t^2)^2): with
+    free midpoint controls the optimum takes u = t^2 at all three points of each interval (cost 0),
+    the midpoint h^2/4 below the chord of its interval."""
     x = ca.SX.sym("x", 1)
     u = ca.SX.sym("u", 1)
     z = ca.SX.sym("z", 0)
