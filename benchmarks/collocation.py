@@ -44,7 +44,7 @@ def main(quick: bool = False) -> list:
     rows = []
     for model in ("model_a", "model_b"):
         cfg = load_config(ROOT / "configs" / f"{model}.yaml")
-        for scheme in ("hermite-simpson", "trapezoidal"):
+        for scheme in ("hermite-simpson", "trapezoidal", "radau-3"):
             for ns, nf in meshes:
                 if scheme == "trapezoidal":
                     ns, nf = 2 * ns, 2 * nf          # same number of collocation points

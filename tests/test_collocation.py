@@ -9,7 +9,7 @@ import pytest
 from jumpopt.collocation import Guess, MultiPhaseProblem, Phase
 from jumpopt.collocation.transcription import graded_mesh
 
-SCHEMES = ["trapezoidal", "hermite-simpson"]
+SCHEMES = ["trapezoidal", "hermite-simpson", "radau-3"]
 X2 = ca.SX.sym("x", 2)
 U1 = ca.SX.sym("u", 1)
 Z0 = ca.SX.sym("z", 0)
@@ -81,7 +81,8 @@ def _lq_exact():
 
 
 @pytest.mark.parametrize("ratio", [1.0, 4.0])
-@pytest.mark.parametrize("sch,order", [("trapezoidal", 2), ("hermite-simpson", 4)])
+@pytest.mark.parametrize("sch,order", [("trapezoidal", 2), ("hermite-simpson", 4), ("radau-2", 3),
+                                       ("radau-3", 5)])
 def test_observed_order_of_convergence(sch, order, ratio):
     """Uniform meshes, and geometric ones (last interval 4x the first) refined at a fixed grading."""
     x = ca.SX.sym("x", 1)

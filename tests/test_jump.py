@@ -32,6 +32,16 @@ def test_nlp_builds_for_every_config(name):
     assert lay.phases[0].x.shape == (17, 10) and lay.phases[1].z.shape == (9, 6)
 
 
+@pytest.mark.parametrize("sch,points", [("trapezoidal", 1), ("radau-3", 3)])
+def test_nlp_builds_for_other_schemes(cfg_a, sch, points):
+    """The jump transcribes with every scheme: s N + 1 points per phase."""
+    jp = JumpProblem(cfg_a, stance_intervals=8, flight_intervals=4, scheme=sch)
+    jp.problem.build()
+    lay = jp.problem.layout
+    assert lay.phases[0].x.shape == (points * 8 + 1, 10) and lay.phases[1].x.shape == (points * 4 + 1, 10)
+    assert lay.phases[0].g_between.shape[0] == 8
+
+
 def test_margins_and_graded_mesh_reach_the_nlp(cfg_a):
     """The joint ranges stop joint_limit_margin inside the stops; the cone uses the safety factor;
     the flight mesh is geometric with the configured last/first ratio."""

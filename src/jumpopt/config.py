@@ -232,7 +232,7 @@ class Config:
     source: str = field(default="", metadata={"internal": True})
 
 
-SCHEMES = ("trapezoidal", "hermite-simpson")
+SCHEMES = ("trapezoidal", "hermite-simpson") + tuple(f"radau-{d}" for d in range(1, 7))
 OBJECTIVES = ("paper", "height")
 GUESSES = ("shallow", "medium", "deep")
 
@@ -324,7 +324,7 @@ def _validate(cfg: Config, src: str) -> None:
              "a value below the thigh and foot lengths")
     p = cfg.problem
     if p.scheme not in SCHEMES:
-        fail("problem.scheme", p.scheme, f"one of {', '.join(SCHEMES)}")
+        fail("problem.scheme", p.scheme, "one of trapezoidal, hermite-simpson, radau-1 ... radau-6")
     if p.objective.kind not in OBJECTIVES:
         fail("problem.objective.kind", p.objective.kind, f"one of {', '.join(OBJECTIVES)}")
     for g in p.guesses:

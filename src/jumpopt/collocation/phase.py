@@ -68,12 +68,12 @@ class Phase:
     interval lengths are T times the normalised weights; default uniform). ``algebraic``: optional Function
     (x, u, z) -> residual. ``running_cost``: optional Function (x, u, z) -> scalar, integrated over
     the phase by the scheme's own quadrature. ``duration``: a number (fixed) or (lb, ub) (free).
-    ``linear_controls``: for schemes with inner points (Hermite-Simpson), hold each inner control
-    on the straight line between the interval's end controls (controls linear over each interval; the
-    default leaves the midpoint value free, so they are linear over each half). On arcs where the objective barely depends on the controls
-    a free midpoint control rings (node/midpoint alternation); the linear variant cannot.
-    ``midpoint_control_weight`` w: a softer remedy, adding w h |u_inner - line|^2 per interval to the
-    cost.
+    ``linear_controls``: for schemes with inner points (Hermite-Simpson, Radau), hold each inner
+    control on the straight line between the interval's end controls (controls linear over each
+    interval; by default the inner values are free and the controls linear between consecutive
+    points). On arcs where the objective barely depends on the controls free inner controls can ring
+    (node/midpoint alternation); the linear variant cannot. ``midpoint_control_weight`` w: a softer
+    remedy, adding w h |u_inner - line|^2 per interval to the cost.
     """
     name: str
     dynamics: ca.Function

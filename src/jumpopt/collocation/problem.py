@@ -191,7 +191,7 @@ class MultiPhaseProblem:
         b = ca.vertcat(*between) if between else ca.SX(0, 1)
         bounds = (np.concatenate(lb), np.concatenate(ub)) if between else (np.zeros(0), np.zeros(0))
         # piecewise-linear controls: inner controls on the line between the end controls
-        off = [U[i] - ((s - i) * U[0] + i * U[s]) / s for i in range(1, s)]
+        off = [U[i] - ((1 - c) * U[0] + c * U[s]) for i, c in enumerate(sch.inner_fractions, start=1)]
         lin = off if ph.linear_controls else []
         if ph.midpoint_control_weight > 0 and off:
             cost += ph.midpoint_control_weight * h * sum(ca.sumsqr(e) for e in off)

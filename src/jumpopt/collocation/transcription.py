@@ -12,6 +12,12 @@ equations, the quadrature used for running costs, and the interpolant consistent
   variables piecewise linear through (k, m, k+1). (The quadratic through the three points is the
   textbook choice, but it overshoots bounds at bang-bang switches; the linear one stays inside the
   convex hull of the point values, so bounds on controls and forces hold between the points too.)
+* radau-d (d = 1..6): Legendre-Gauss-Radau collocation of degree d; each interval has its start node
+  and the d Radau points (the last is the next node); defects sum_i C_ij x_i - h f_j = 0 at the d
+  Radau points (C_ij the derivative of the i-th Lagrange basis polynomial there); running costs by
+  the Radau quadrature; states the degree-d Lagrange interpolant; controls and algebraic variables
+  piecewise linear between consecutive points (as for Hermite-Simpson, for the same reason). The
+  node at the start of a phase is not collocated (its controls enter no defect).
 """
 
 from __future__ import annotations
@@ -87,14 +93,83 @@ class HermiteSimpson:
         return xs, us, zs
 
 
+class Radau:
+    """Legendre-Gauss-Radau collocation of degree d (see the module docstring)."""
+    def __init__(self, d: int):
+        self.d = d
+        self.name = f"radau-{d}"
+        self.points_per_interval = d
+        self.order = 2 * d - 1                    # at the mesh nodes, for smooth problems
+        # Radau IIA points on (0, 1]: the roots of P_d(2t-1) - P_{d-1}(2t-1), d-1 inside and t = 1
+        if d == 1:
+            inner = np.zeros(0)
+        else:
+            c = np.polynomial.legendre.Legendre.basis(d) - np.polynomial.legendre.Legendre.basis(d - 1)
+            inner = np.sort((np.real(c.roots()) + 1) / 2)
+            inner = inner[(inner > 1e-12) & (inner < 1 - 1e-12)]
+        self.tau = np.concatenate([[0.0], inner, [1.0]])          # the interval's points
+        self.inner_fractions = self.tau[1:-1]
+        n = d + 1
+        V = np.vander(self.tau, n, increasing=True)                 # V[i, k] = tau_i^k
+        self._coef = np.linalg.inv(V)                               # Lagrange basis: coef[k, i]
+        dV = np.zeros((n, n))
+        for k in range(1, n):
+            dV[:, k] = k * self.tau ** (k - 1)
+        self.C = dV @ self._coef                                    # C[j, i] = l_i'(tau_j)
+        # quadrature weights of the points 1..d (exact for degree 2d - 2)
+        Vq = np.vander(self.tau[1:], d, increasing=True).T          # Vq[k, j] = tau_j^k
+        self.B = np.linalg.solve(Vq, 1.0 / np.arange(1, d + 1))
+        # Bernstein control points of the state polynomial on each sub-segment [tau_j, tau_j+1]:
+        # values at d + 1 equispaced local points, then the inverse Bernstein-Vandermonde
+        from math import comb
+        grid = np.linspace(0, 1, n)
+        Bv = np.array([[comb(d, k) * g ** k * (1 - g) ** (d - k) for k in range(n)] for g in grid])
+        Binv = np.linalg.inv(Bv)
+        self._segments = []
+        for j in range(d):
+            a, b = self.tau[j], self.tau[j + 1]
+            Vs = np.vander(a + (b - a) * grid, n, increasing=True) @ self._coef   # values from x_i
+            self._segments.append(Binv @ Vs)                        # control points from x_i
+
+    def defects(self, xs, fs, h):
+        return [sum(self.C[j, i] * xs[i] for i in range(self.d + 1)) - h * fs[j] for j in range(1, self.d + 1)]
+
+    def quadrature(self, h):
+        return [0.0] + [h * b for b in self.B]
+
+    def inner_control_points(self, xs, fs, us, zs, h):
+        """On each sub-segment between consecutive points: the state polynomial's Bernstein control
+        points (degree d) with the linear u, z degree-elevated; the inner ones of every segment."""
+        d = self.d
+        out = []
+        for j, S in enumerate(self._segments):
+            for k in range(1, d):
+                xc = sum(S[k, i] * xs[i] for i in range(d + 1))
+                a = k / d
+                out.append((xc, (1 - a) * us[j] + a * us[j + 1], (1 - a) * zs[j] + a * zs[j + 1]))
+        return out
+
+    def interpolate(self, s, h, x, f, u, z):
+        basis = np.polynomial.polynomial.polyval(s, self._coef)       # l_i(s)
+        xs = sum(basis[i] * x[i] for i in range(self.d + 1))
+        j = int(min(np.searchsorted(self.tau, s, side="right") - 1, self.d - 1))
+        a = (s - self.tau[j]) / (self.tau[j + 1] - self.tau[j])
+        return xs, (1 - a) * u[j] + a * u[j + 1], (1 - a) * z[j] + a * z[j + 1]
+
+
+Trapezoidal.inner_fractions = np.zeros(0)
+HermiteSimpson.inner_fractions = np.array([0.5])
 SCHEMES = {"trapezoidal": Trapezoidal(), "hermite-simpson": HermiteSimpson()}
+RADAU_DEGREES = range(1, 7)
 
 
 def scheme(name: str):
-    try:
+    if name in SCHEMES:
         return SCHEMES[name]
-    except KeyError:
-        raise ValueError(f"unknown scheme {name!r}: expected one of {', '.join(SCHEMES)}") from None
+    if name.startswith("radau-") and name[6:].isdigit() and int(name[6:]) in RADAU_DEGREES:
+        return SCHEMES.setdefault(name, Radau(int(name[6:])))
+    raise ValueError(f"unknown scheme {name!r}: expected one of {', '.join(list(SCHEMES)[:2])}, "
+                     f"radau-d (d = 1..6)")
 
 
 def mesh_fractions(intervals: int, mesh=None) -> np.ndarray:
@@ -123,12 +198,12 @@ def node_times(fractions) -> np.ndarray:
 
 
 def point_times(sch, intervals: int, mesh=None) -> np.ndarray:
-    """Normalised times in [0, 1] of all collocation points of a phase (nodes, and for
-    Hermite-Simpson the interval midpoints between them)."""
+    """Normalised times in [0, 1] of all collocation points of a phase (nodes, and the scheme's
+    inner points between them: Hermite-Simpson's midpoints, Radau's interior points)."""
     nodes = node_times(mesh_fractions(intervals, mesh))
     s = sch.points_per_interval
     out = np.empty(s * intervals + 1)
     out[::s] = nodes
-    for i in range(1, s):
-        out[i::s] = nodes[:-1] + (nodes[1:] - nodes[:-1]) * i / s
+    for i, c in enumerate(sch.inner_fractions, start=1):
+        out[i::s] = nodes[:-1] + (nodes[1:] - nodes[:-1]) * c
     return out
