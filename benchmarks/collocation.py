@@ -6,6 +6,7 @@ Run: python benchmarks/collocation.py [--quick]   (prints a table; also where IP
 from __future__ import annotations
 
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -17,10 +18,12 @@ from jumpopt.jump import JumpProblem
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _run(cfg, ns, nf, scheme, symbolic="SX", ipopt=None, guess="medium", label=""):
+def _run(cfg, ns, nf, scheme, symbolic="SX", ipopt=None, guess="medium", label="", codegen_dir=None):
     t = time.perf_counter()
     jp = JumpProblem(cfg, stance_intervals=ns, flight_intervals=nf, scheme=scheme)
     jp.problem.sym = getattr(ca, symbolic)
+    if codegen_dir is not None:                  # compiled NLP functions, cached in codegen_dir
+        jp.problem.codegen, jp.problem.codegen_dir = True, codegen_dir
     jp.problem.build()
     t_build = time.perf_counter() - t
     js = jp.solve(guess, ipopt_options=ipopt)
@@ -57,6 +60,11 @@ def main(quick: bool = False) -> list:
             # IPOPT's default barrier strategy and MUMPS ordering (what the configs set instead)
             rows.append(_run(cfg, ns, nf, sch, ipopt={"mu_strategy": "adaptive", "mumps_pivot_order": 7},
                              label="adaptive mu, auto order"))
+            # compiled NLP functions (solver.codegen): the first solve compiles, the second loads
+            with tempfile.TemporaryDirectory() as cache:
+                for n_s, n_f in ((ns, nf), (ns // 2, nf // 2)):
+                    for what in ("compiles", "cached"):
+                        rows.append(_run(cfg, n_s, n_f, sch, "MX", codegen_dir=cache, label=f"codegen, {what}"))
             # the doubled mesh warm-started from the default one (what `jumpopt solve --refine` does)
             coarse = JumpProblem(cfg).solve("medium").solution
             rows.append(_run(cfg, 2 * ns, 2 * nf, sch, guess=coarse, label="warm start (--refine)"))

@@ -1,6 +1,8 @@
 """The generic collocation layer, through its public API, against problems with known optima."""
 
 import math
+import os
+import shutil
 
 import casadi as ca
 import numpy as np
@@ -218,3 +220,27 @@ def test_midpoint_controls_free_linear_and_weighted():
     sol, off = _tracking_problem(midpoint_control_weight=0.1)
     assert np.all(off < -1e-4) and np.all(off > -h ** 2 / 4 + 1e-5)
     assert sol.objective >= 0.1 * h * np.sum(off ** 2) - 1e-12
+
+
+@pytest.mark.skipif(shutil.which(os.environ.get("CC", "gcc")) is None, reason="no C compiler")
+def test_compiled_nlp_matches_and_is_cached(tmp_path):
+    """codegen: the MX transcription's functions compiled once into the cache, then loaded; the
+    optimum is the interpreted one's."""
+    def solve(codegen):
+        ph = Phase("p", DOUBLE_INTEGRATOR, 20, (0.1, 10.0), scheme="hermite-simpson")
+        ph.bound_controls(-1.0, 1.0)
+        ph.add_boundary(lambda e: ca.vertcat(e.x0, e.xf - ca.vertcat(1, 0)), 0.0, 0.0)
+        prob = MultiPhaseProblem(symbolic="MX")
+        prob.codegen, prob.codegen_dir = codegen, tmp_path
+        prob.add_phase(ph)
+        prob.set_objective(lambda ends: ends[0].T)
+        return prob, prob.solve([_rest_guess(1.0, [0, 0], [1, 0])], IPOPT)
+    _, ref = solve(False)
+    p1, s1 = solve(True)
+    p2, s2 = solve(True)
+    assert p1.codegen_info["compiled"] and not p2.codegen_info["compiled"]
+    assert p1.codegen_info["library"] == p2.codegen_info["library"]
+    assert len(list(tmp_path.glob("*.so"))) == 1
+    for s in (s1, s2):
+        assert s.success and s.phases[0].T == pytest.approx(ref.phases[0].T, abs=1e-9)
+        assert np.allclose(s.w, ref.w, atol=1e-7)

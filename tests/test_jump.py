@@ -1,6 +1,7 @@
 """The jump NLP: construction for every config, and a coarse solve checked point by point."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -20,7 +21,7 @@ from .helpers import quick_config
 COARSE = {"stance_intervals": 40, "flight_intervals": 20}
 
 
-@pytest.mark.parametrize("name", ["base.yaml", "model_a.yaml", "model_b.yaml"])
+@pytest.mark.parametrize("name", sorted(p.name for p in CONFIGS.glob("*.yaml")))
 def test_nlp_builds_for_every_config(name):
     cfg = load_config(CONFIGS / name)
     jp = JumpProblem(cfg, stance_intervals=8, flight_intervals=4)
@@ -217,3 +218,14 @@ def test_default_config_meets_the_issue_checks(model):
     assert v["joint_range_violation_rad"] == 0.0, v
     r = refine_check(cfg, jp, js)
     assert r["refined_success"] and r["refined_height_change_rel"] < 0.01, r
+
+
+def test_cli_codegen_without_compiler_is_one_line(tmp_path):
+    cfg = quick_config(tmp_path, problem={"stance_intervals": 4, "flight_intervals": 2, "guesses": ["deep"]},
+                       solver={"codegen": True, "codegen_cache_dir": str(tmp_path / "cache")})
+    env = {**os.environ, "CC": "no-such-compiler"}
+    r = subprocess.run([sys.executable, "-m", "jumpopt", "solve", str(cfg), "--out", str(tmp_path / "out")],
+                       capture_output=True, text=True, env=env)
+    assert r.returncode == 2
+    assert r.stderr.strip().splitlines() == ["jumpopt: error: solver.codegen = true: no C compiler "
+                                             "'no-such-compiler' found (set CC)"]

@@ -14,6 +14,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from .collocation.codegen import CompilerError
 from .config import ConfigError, load_config
 from .results import ResultExistsError
 
@@ -121,6 +122,9 @@ def main(argv: list[str] | None = None) -> int:
         return args.func(args)
     except (ConfigError, UsageError, ResultExistsError) as exc:
         print(f"jumpopt: error: {exc}", file=sys.stderr)
+        return 2
+    except CompilerError as exc:
+        print(f"jumpopt: error: solver.codegen = true: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("jumpopt: interrupted", file=sys.stderr)

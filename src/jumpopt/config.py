@@ -193,6 +193,9 @@ class Solver:
     # IPOPT options added when the solve starts from an earlier solution (warm start, --refine)
     warm_start_ipopt: dict = _f("warm_start_ipopt", factory=dict)
     expand: bool = _f("expand", default=True)
+    # compile the NLP's functions with a C compiler, cached by NLP (implies the MX transcription)
+    codegen: bool = _f("codegen", default=False)
+    codegen_cache_dir: str | None = _f("codegen_cache_dir", default=None)
 
 
 @dataclass(frozen=True, kw_only=True)

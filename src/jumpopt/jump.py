@@ -120,7 +120,9 @@ class JumpProblem:
         pr = cfg.problem
         motor = cfg.robot.motor
         tmax = motor.max_joint_torque
-        prob = MultiPhaseProblem(symbolic="SX" if cfg.solver.expand else "MX")
+        sv = cfg.solver
+        prob = MultiPhaseProblem(symbolic="SX" if sv.expand and not sv.codegen else "MX")
+        prob.codegen, prob.codegen_dir = sv.codegen, sv.codegen_cache_dir
         phases = []
         for name, N, dur, mesh_ratio in (
                 ("stance", self.n_stance, (pr.stance_duration_min, pr.stance_duration_max), pr.stance_mesh_ratio),

@@ -108,6 +108,9 @@ class MultiPhaseProblem:
         self._nlp = None
         self._solver = None
         self._solver_opts = None
+        self.codegen = False          # compile the NLP's functions (see :mod:`.codegen`); use with MX
+        self.codegen_dir = None       # cache of compiled NLPs (None: ~/.cache/jumpopt/codegen)
+        self.codegen_info = None
 
     def add_phase(self, phase: Phase) -> int:
         self.phases.append(phase)
@@ -317,7 +320,11 @@ class MultiPhaseProblem:
             opts.setdefault("ipopt.print_level", 0)
             opts["print_time"] = False
             opts.setdefault("ipopt.sb", "yes")
-            self._solver = ca.nlpsol("nlp", "ipopt", self._nlp, opts)
+            if self.codegen:
+                from .codegen import compiled_nlpsol
+                self._solver, self.codegen_info = compiled_nlpsol(self._nlp, opts, self.codegen_dir)
+            else:
+                self._solver = ca.nlpsol("nlp", "ipopt", self._nlp, opts)
             self._solver_opts = key
             self.build_time += time.perf_counter() - t
         return self._solver
