@@ -24,17 +24,18 @@ def _run(cfg, ns, nf, scheme, symbolic="SX", ipopt=None, guess="medium", label="
     jp.problem.sym = getattr(ca, symbolic)
     if codegen_dir is not None:                  # compiled NLP functions, cached in codegen_dir
         jp.problem.codegen, jp.problem.codegen_dir = True, codegen_dir
-    jp.problem.build()
-    t_build = time.perf_counter() - t
+    t_nlp = jp.problem.build()                    # transcription alone
+    t_build = time.perf_counter() - t            # with the robot model and phase description
     js = jp.solve(guess, ipopt_options=ipopt)
     st = js.solution
+    t_solver = st.build_time - t_nlp             # IPOPT solver creation (and compiling, if any)
     ip = jp.problem._solver.stats()
     evals = {k: ip.get(f"t_wall_nlp_{k}", 0.0) for k in ("hess_l", "jac_g", "g", "grad_f", "f")}
     rest = st.solve_time - sum(evals.values())           # IPOPT itself and MUMPS
-    row = (cfg.name, scheme, symbolic, ns, nf, st.n_variables, t_build, st.build_time - t_build,
+    row = (cfg.name, scheme, symbolic, ns, nf, st.n_variables, t_build, t_solver,
            st.solve_time, st.iterations, evals["hess_l"], evals["jac_g"], rest, st.status, st.phases[1].x[-1, 1])
     print(f"{cfg.name:8s} {scheme:16s} {symbolic} {label:22s} {ns:4d}+{nf:<4d} vars {st.n_variables:6d}  NLP build "
-          f"{t_build:5.2f} s  solver build {st.build_time - t_build:5.2f} s  solve {st.solve_time:6.2f} s "
+          f"{t_build:5.2f} s  solver build {t_solver:5.2f} s  solve {st.solve_time:6.2f} s "
           f"{st.iterations:4d} it ({1e3 * st.solve_time / max(st.iterations, 1):5.1f} ms/it: Hessian "
           f"{evals['hess_l']:5.2f} s, Jacobian {evals['jac_g']:5.2f} s, IPOPT+MUMPS {rest:5.2f} s)  "
           f"{st.status:20s} h = {1e3 * st.phases[1].x[-1, 1]:.1f} mm", flush=True)
