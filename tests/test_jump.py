@@ -2,6 +2,7 @@
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 
@@ -200,14 +201,21 @@ def test_model_a_jumps_higher_than_b(coarse_a, cfg_b):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("model", ["model_a", "model_b"])
-def test_default_config_meets_the_issue_checks(model):
-    """The issue's "done when" at the default mesh, from one structured guess: replay within 2 %,
-    friction and torque ratios <= 1 + 1e-6 on a fine resample, energy residual under 1 %, and the
-    doubled mesh (warm-started, as ``--refine``) moving the height by under 1 %."""
+@pytest.mark.parametrize("model", ["model_a", "model_b", "model_a_fast", "model_b_fast"])
+def test_default_config_meets_the_issue_checks(model, tmp_path):
+    """The issue's "done when" at the default mesh (and the fast configs' 40 + 20 with compiled
+    functions), from one structured guess: replay within 2 %, friction and torque ratios <= 1 + 1e-6
+    on a fine resample, energy residual under 1 %, and the doubled mesh (warm-started, as
+    ``--refine``) moving the height by under 1 %."""
+    import dataclasses
+
     from jumpopt.outputs import refine_check
     from jumpopt.verify import verify
     cfg = load_config(CONFIGS / f"{model}.yaml")
+    if cfg.solver.codegen:
+        if shutil.which(os.environ.get("CC", "gcc")) is None:
+            pytest.skip("no C compiler")
+        cfg = dataclasses.replace(cfg, solver=dataclasses.replace(cfg.solver, codegen_cache_dir=str(tmp_path)))
     jp = JumpProblem(cfg)
     js = jp.solve("deep")
     assert js.success, js.solution.status

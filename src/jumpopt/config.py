@@ -181,6 +181,8 @@ class Problem:
     min_normal_force: float = _f("min_normal_force_N", 1.0, "nonnegative", default=1.0)
     # the optimiser's joint ranges stop this far inside the mechanical stops (eq. 31 acts at the stops)
     joint_limit_margin: float = _f("joint_limit_margin_deg", DEG, "nonnegative", default=0.0)
+    # the joint ranges also on the state interpolant between the points (Bernstein control points)
+    joint_ranges_between_points: bool = _f("joint_ranges_between_points", default=False)
     # the optimiser's cone is |f_x| <= friction_safety_factor * mu * f_z (1 = the measured mu)
     friction_safety_factor: float = _f("friction_safety_factor", 1.0, "fraction", default=1.0)
     guesses: list = _f("guesses", factory=lambda: ["shallow", "medium", "deep"])

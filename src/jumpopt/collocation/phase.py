@@ -52,6 +52,7 @@ class Constraint:
     name: str = ""
     at_end: bool = True        # path constraints: also at the phase's last point
     between: bool = False      # path constraints: also on the interpolant between the points
+    at_points: bool = True     # path constraints: at the collocation points (False: between only)
 
 
 def _bounds(n, lb, ub):
@@ -162,20 +163,25 @@ class Phase:
             hi[idx] = ub
 
     # constraints ---------------------------------------------------------------------------------
-    def add_path(self, fn, lb, ub, name: str = "", at_end: bool = True, between: bool = False):
+    def add_path(self, fn, lb, ub, name: str = "", at_end: bool = True, between: bool = False,
+                 at_points: bool = True):
         """``fn(x, u, z)`` -> SX column, held within [lb, ub] at every collocation point (with
         ``at_end=False`` not at the last one, where end-point bounds may already decide it).
 
         ``between=True`` (for a constraint affine in x, u, z) also holds it everywhere on the
         scheme's interpolant between the points: it is imposed on the interpolant's Bernstein
         control points, whose convex hull contains the curve (sufficient, slightly conservative).
+        ``at_points=False`` leaves out the rows at the points (for a quantity whose point values are
+        already plain bounds, e.g. a state range: a row there would duplicate the bound).
         """
+        if not at_points and not between:
+            raise ValueError(f"phase {self.name}: path constraint {name!r} with at_points=False needs between=True")
         if between:
             x, u, z = ca.SX.sym("x", self.nx), ca.SX.sym("u", self.nu), ca.SX.sym("z", self.nz)
             if not ca.is_linear(ca.vec(fn(x, u, z)), ca.vertcat(x, u, z)):
                 raise ValueError(f"phase {self.name}: path constraint {name!r} with between=True must be "
                                  "affine in (x, u, z)")
-        self.path.append(Constraint(fn, lb, ub, name, at_end, between))
+        self.path.append(Constraint(fn, lb, ub, name, at_end, between, at_points))
 
     def add_boundary(self, fn, lb, ub, name: str = ""):
         """``fn(ends: Ends)`` -> SX column on the phase's end points."""

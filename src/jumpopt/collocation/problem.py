@@ -155,7 +155,7 @@ class MultiPhaseProblem:
         if ph.invariant is not None:
             at = {"first", "mid", "last"} if ph.invariant_at_start else {"mid", "last"}
             pieces.append((ca.vec(ph.invariant(x, u, z)), "invariant", 0.0, 0.0, at))
-        for c in ph.path:
+        for c in (c for c in ph.path if c.at_points):
             pieces.append((ca.vec(c.fn(x, u, z)), "path", c.lb, c.ub,
                            {"first", "mid", "last"} if c.at_end else {"first", "mid"}))
         out = {}
