@@ -170,6 +170,23 @@ def test_path_constraint_between_points(sch):
         v = np.array([sol.sample(t)["x"][0][1] for t in np.linspace(0, sol.t_end, 4001)])
         overshoot[between] = v.max() - 0.8
     assert overshoot[True] <= 1e-7 and overshoot[False] > 1e-4, overshoot
+    # a plain state bound at the points plus rows between them only (at_points=False): same optimum,
+    # no point rows, the interpolant inside the bound
+    ph = Phase("p", DOUBLE_INTEGRATOR, 40, (0.1, 10.0), scheme=sch)
+    ph.bound_controls(-1.0, 1.0)
+    ph.bound_states(None, 0.8, index=1)
+    ph.add_path(lambda x, u, z: x[1], -np.inf, 0.8, between=True, at_points=False)
+    ph.add_boundary(lambda e: ca.vertcat(e.x0, e.xf - ca.vertcat(1, 0)), 0.0, 0.0)
+    prob = MultiPhaseProblem()
+    prob.add_phase(ph)
+    prob.set_objective(lambda ends: ends[0].T)
+    sol = prob.solve([_rest_guess(2.0, [0, 0], [1, 0])], IPOPT)
+    assert sol.success and sol.phases[0].T == pytest.approx(2.05, abs=2e-3)
+    assert all(len(g) == 0 for g in prob.layout.phases[0].g_path)
+    v = np.array([sol.sample(t)["x"][0][1] for t in np.linspace(0, sol.t_end, 4001)])
+    assert v.max() - 0.8 <= 1e-7
+    with pytest.raises(ValueError, match="between=True"):
+        ph.add_path(lambda x, u, z: x[1], -np.inf, 0.8, at_points=False)
     with pytest.raises(ValueError, match="affine"):
         ph.add_path(lambda x, u, z: x[1] ** 2, -np.inf, 0.64, between=True)
 
