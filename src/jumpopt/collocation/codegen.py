@@ -67,7 +67,7 @@ def compiled_nlpsol(nlp: dict, opts: dict, cache_dir: Path | str | None = None, 
         with tempfile.TemporaryDirectory(dir=cache) as tmp:
             src = Path(tmp) / f"nlp_{key}.c"
             cwd = os.getcwd()
-            os.chdir(tmp)                   # generate_dependencies writes where it is told, but be safe
+            os.chdir(tmp)                   # generate_dependencies takes a bare name, writes to the cwd
             try:
                 gen.generate_dependencies(src.name)
             finally:

@@ -22,6 +22,8 @@ equations, the quadrature used for running costs, and the interpolant consistent
 
 from __future__ import annotations
 
+from math import comb
+
 import numpy as np
 
 
@@ -121,7 +123,6 @@ class Radau:
         self.B = np.linalg.solve(Vq, 1.0 / np.arange(1, d + 1))
         # Bernstein control points of the state polynomial on each sub-segment [tau_j, tau_j+1]:
         # values at d + 1 equispaced local points, then the inverse Bernstein-Vandermonde
-        from math import comb
         grid = np.linspace(0, 1, n)
         Bv = np.array([[comb(d, k) * g ** k * (1 - g) ** (d - k) for k in range(n)] for g in grid])
         Binv = np.linalg.inv(Bv)
