@@ -23,18 +23,28 @@ def _rest_guess(T, x0, x1):
     return Guess(T, np.array([0.0, 1.0]), np.array([x0, x1], float), np.zeros((2, 1)), np.zeros((2, 0)))
 
 
+def _min_time_rest_to_rest(N, sch="hermite-simpson", symbolic="SX", T_guess=1.0, setup=None, codegen_dir=None):
+    """x'' = u, |u| <= 1, rest at 0 to rest at 1 in minimum time; ``setup(phase)`` adds constraints.
+    Returns (problem, solution)."""
+    ph = Phase("p", DOUBLE_INTEGRATOR, N, (0.1, 10.0), scheme=sch)
+    ph.bound_controls(-1.0, 1.0)
+    if setup is not None:
+        setup(ph)
+    ph.add_boundary(lambda e: ca.vertcat(e.x0, e.xf - ca.vertcat(1, 0)), 0.0, 0.0)
+    prob = MultiPhaseProblem(symbolic=symbolic)
+    if codegen_dir is not None:
+        prob.codegen, prob.codegen_dir = True, codegen_dir
+    prob.add_phase(ph)
+    prob.set_objective(lambda ends: ends[0].T)
+    return prob, prob.solve([_rest_guess(T_guess, [0, 0], [1, 0])], IPOPT)
+
+
 @pytest.mark.parametrize("sch", SCHEMES)
 def test_min_time_double_integrator(sch):
     """x'' = u, |u| <= 1, rest at 0 to rest at 1: T* = 2 (bang-bang, switch at t = 1)."""
     errs = []
     for N in (10, 20, 40):
-        ph = Phase("p", DOUBLE_INTEGRATOR, N, (0.1, 10.0), scheme=sch)
-        ph.bound_controls(-1.0, 1.0)
-        ph.add_boundary(lambda e: ca.vertcat(e.x0, e.xf - ca.vertcat(1, 0)), 0.0, 0.0)
-        prob = MultiPhaseProblem()
-        prob.add_phase(ph)
-        prob.set_objective(lambda ends: ends[0].T)
-        sol = prob.solve([_rest_guess(1.0, [0, 0], [1, 0])], IPOPT)
+        _, sol = _min_time_rest_to_rest(N, sch)
         assert sol.success
         errs.append(abs(sol.phases[0].T - 2.0))
         # the interpolant reproduces the boundary values and the bang-bang control
@@ -116,13 +126,7 @@ def test_mx_transcription_matches_sx():
     """The MX build (phase functions kept as call nodes) solves to the same optimum as the SX one."""
     out = []
     for sym in ("SX", "MX"):
-        ph = Phase("p", DOUBLE_INTEGRATOR, 20, (0.1, 10.0), scheme="hermite-simpson")
-        ph.bound_controls(-1.0, 1.0)
-        ph.add_boundary(lambda e: ca.vertcat(e.x0, e.xf - ca.vertcat(1, 0)), 0.0, 0.0)
-        prob = MultiPhaseProblem(symbolic=sym)
-        prob.add_phase(ph)
-        prob.set_objective(lambda ends: ends[0].T)
-        sol = prob.solve([_rest_guess(1.0, [0, 0], [1, 0])], IPOPT)
+        _, sol = _min_time_rest_to_rest(20, symbolic=sym)
         assert sol.success
         out.append(sol.phases[0].T)
     assert out[0] == pytest.approx(2.0, abs=1e-6) and out[1] == pytest.approx(out[0], abs=1e-8)
@@ -157,14 +161,8 @@ def test_path_constraint_between_points(sch):
     overshoots it where the arc starts. A non-affine constraint is refused."""
     overshoot = {}
     for between in (False, True):
-        ph = Phase("p", DOUBLE_INTEGRATOR, 40, (0.1, 10.0), scheme=sch)
-        ph.bound_controls(-1.0, 1.0)
-        ph.add_path(lambda x, u, z: x[1], -np.inf, 0.8, between=between)
-        ph.add_boundary(lambda e: ca.vertcat(e.x0, e.xf - ca.vertcat(1, 0)), 0.0, 0.0)
-        prob = MultiPhaseProblem()
-        prob.add_phase(ph)
-        prob.set_objective(lambda ends: ends[0].T)
-        sol = prob.solve([_rest_guess(2.0, [0, 0], [1, 0])], IPOPT)
+        prob, sol = _min_time_rest_to_rest(40, sch, T_guess=2.0, setup=lambda ph, between=between: ph.add_path(
+            lambda x, u, z: x[1], -np.inf, 0.8, between=between))
         assert sol.success
         assert sol.phases[0].T == pytest.approx(2.05, abs=2e-3)
         v = np.array([sol.sample(t)["x"][0][1] for t in np.linspace(0, sol.t_end, 4001)])
@@ -172,15 +170,11 @@ def test_path_constraint_between_points(sch):
     assert overshoot[True] <= 1e-7 and overshoot[False] > 1e-4, overshoot
     # a plain state bound at the points plus rows between them only (at_points=False): same optimum,
     # no point rows, the interpolant inside the bound
-    ph = Phase("p", DOUBLE_INTEGRATOR, 40, (0.1, 10.0), scheme=sch)
-    ph.bound_controls(-1.0, 1.0)
-    ph.bound_states(None, 0.8, index=1)
-    ph.add_path(lambda x, u, z: x[1], -np.inf, 0.8, between=True, at_points=False)
-    ph.add_boundary(lambda e: ca.vertcat(e.x0, e.xf - ca.vertcat(1, 0)), 0.0, 0.0)
-    prob = MultiPhaseProblem()
-    prob.add_phase(ph)
-    prob.set_objective(lambda ends: ends[0].T)
-    sol = prob.solve([_rest_guess(2.0, [0, 0], [1, 0])], IPOPT)
+    def range_between_only(ph):
+        ph.bound_states(None, 0.8, index=1)
+        ph.add_path(lambda x, u, z: x[1], -np.inf, 0.8, between=True, at_points=False)
+    prob, sol = _min_time_rest_to_rest(40, sch, T_guess=2.0, setup=range_between_only)
+    ph = prob.phases[0]
     assert sol.success and sol.phases[0].T == pytest.approx(2.05, abs=2e-3)
     assert all(len(g) == 0 for g in prob.layout.phases[0].g_path)
     v = np.array([sol.sample(t)["x"][0][1] for t in np.linspace(0, sol.t_end, 4001)])
@@ -244,14 +238,7 @@ def test_compiled_nlp_matches_and_is_cached(tmp_path):
     """codegen: the MX transcription's functions compiled once into the cache, then loaded; the
     optimum is the interpreted one's."""
     def solve(codegen):
-        ph = Phase("p", DOUBLE_INTEGRATOR, 20, (0.1, 10.0), scheme="hermite-simpson")
-        ph.bound_controls(-1.0, 1.0)
-        ph.add_boundary(lambda e: ca.vertcat(e.x0, e.xf - ca.vertcat(1, 0)), 0.0, 0.0)
-        prob = MultiPhaseProblem(symbolic="MX")
-        prob.codegen, prob.codegen_dir = codegen, tmp_path
-        prob.add_phase(ph)
-        prob.set_objective(lambda ends: ends[0].T)
-        return prob, prob.solve([_rest_guess(1.0, [0, 0], [1, 0])], IPOPT)
+        return _min_time_rest_to_rest(20, symbolic="MX", codegen_dir=tmp_path if codegen else None)
     _, ref = solve(False)
     p1, s1 = solve(True)
     p2, s2 = solve(True)
