@@ -22,6 +22,8 @@ from typing import Any
 
 import yaml
 
+from .collocation.transcription import SCHEME_NAMES
+
 DEG = math.pi / 180.0
 
 
@@ -237,7 +239,6 @@ class Config:
     source: str = field(default="", metadata={"internal": True})
 
 
-SCHEMES = ("trapezoidal", "hermite-simpson") + tuple(f"radau-{d}" for d in range(1, 7))
 OBJECTIVES = ("paper", "height")
 GUESSES = ("shallow", "medium", "deep")
 
@@ -328,7 +329,7 @@ def _validate(cfg: Config, src: str) -> None:
         fail("robot.parallel_link_offset_mm", cfg.robot.parallel_link_offset * 1e3,
              "a value below the thigh and foot lengths")
     p = cfg.problem
-    if p.scheme not in SCHEMES:
+    if p.scheme not in SCHEME_NAMES:
         fail("problem.scheme", p.scheme, "one of trapezoidal, hermite-simpson, radau-1 ... radau-6")
     if p.objective.kind not in OBJECTIVES:
         fail("problem.objective.kind", p.objective.kind, f"one of {', '.join(OBJECTIVES)}")

@@ -149,11 +149,10 @@ class JumpProblem:
                        control_names=["tau1", "tau2"],
                        algebraic_names=[f"dd{n}" for n in Q_NAMES]
                        + (["f_x", "f_z", "f_guide"] if nc == 3 else ["f_guide"]))
-            m = pr.joint_limit_margin                                            # joint ranges: bounds
-            ph.bound_states(r.joint_min + m, r.joint_max - m, index=slice(3, 5))
+            lo, hi = r.joint_min + pr.joint_limit_margin, r.joint_max - pr.joint_limit_margin
+            ph.bound_states(lo, hi, index=slice(3, 5))                           # joint ranges: bounds
             if pr.joint_ranges_between_points:          # and on the interpolant between the points
-                ph.add_path(lambda x, u, z: x[3:5], r.joint_min + m, r.joint_max - m, name="joint ranges",
-                            between=True, at_points=False)
+                ph.add_path(lambda x, u, z: x[3:5], lo, hi, name="joint ranges", between=True, at_points=False)
             # joint speeds within the motor model's domain, |omega_M| <= omega_n (eq. 40-41)
             w_n = motor_speeds(motor)[1] / motor.gear_ratio
             ph.bound_states(-w_n, w_n, index=slice(8, 10))

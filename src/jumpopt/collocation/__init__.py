@@ -3,6 +3,6 @@
 from .phase import Ends, Phase
 from .problem import Guess, Layout, MultiPhaseProblem
 from .solution import PhaseSolution, Solution
-from .transcription import SCHEMES
+from .transcription import SCHEME_NAMES
 
-__all__ = ["Ends", "Guess", "Layout", "MultiPhaseProblem", "Phase", "PhaseSolution", "SCHEMES", "Solution"]
+__all__ = ["Ends", "Guess", "Layout", "MultiPhaseProblem", "Phase", "PhaseSolution", "SCHEME_NAMES", "Solution"]

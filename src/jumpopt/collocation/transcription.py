@@ -30,6 +30,7 @@ import numpy as np
 class Trapezoidal:
     name = "trapezoidal"
     points_per_interval = 1          # new points added by each interval
+    inner_fractions = np.zeros(0)    # where the inner points sit in an interval (normalised)
     order = 2
 
     def defects(self, xs, fs, h):
@@ -57,6 +58,7 @@ class Trapezoidal:
 class HermiteSimpson:
     name = "hermite-simpson"
     points_per_interval = 2
+    inner_fractions = np.array([0.5])
     order = 4
 
     def defects(self, xs, fs, h):
@@ -158,19 +160,20 @@ class Radau:
         return xs, (1 - a) * u[j] + a * u[j + 1], (1 - a) * z[j] + a * z[j + 1]
 
 
-Trapezoidal.inner_fractions = np.zeros(0)
-HermiteSimpson.inner_fractions = np.array([0.5])
-SCHEMES = {"trapezoidal": Trapezoidal(), "hermite-simpson": HermiteSimpson()}
 RADAU_DEGREES = range(1, 7)
+SCHEME_NAMES = ("trapezoidal", "hermite-simpson") + tuple(f"radau-{d}" for d in RADAU_DEGREES)
+_SCHEMES = {"trapezoidal": Trapezoidal(), "hermite-simpson": HermiteSimpson()}
 
 
 def scheme(name: str):
-    if name in SCHEMES:
-        return SCHEMES[name]
-    if name.startswith("radau-") and name[6:].isdigit() and int(name[6:]) in RADAU_DEGREES:
-        return SCHEMES.setdefault(name, Radau(int(name[6:])))
-    raise ValueError(f"unknown scheme {name!r}: expected one of {', '.join(list(SCHEMES)[:2])}, "
-                     f"radau-d (d = 1..6)")
+    """The scheme object of a name in :data:`SCHEME_NAMES` (Radau tables built once per degree)."""
+    sch = _SCHEMES.get(name)
+    if sch is None:
+        if name not in SCHEME_NAMES:
+            raise ValueError(f"unknown scheme {name!r}: expected trapezoidal, hermite-simpson or radau-d "
+                             f"(d = 1..6)")
+        sch = _SCHEMES[name] = Radau(int(name[len("radau-"):]))
+    return sch
 
 
 def mesh_fractions(intervals: int, mesh=None) -> np.ndarray:
