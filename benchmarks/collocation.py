@@ -21,24 +21,24 @@ ROOT = Path(__file__).resolve().parents[1]
 def _run(cfg, ns, nf, scheme, symbolic="SX", ipopt=None, guess="medium", label="", codegen_dir=None):
     t = time.perf_counter()
     jp = JumpProblem(cfg, stance_intervals=ns, flight_intervals=nf, scheme=scheme)
-    jp.problem.sym = getattr(ca, symbolic)
+    jp.ocp.sym = getattr(ca, symbolic)
     if codegen_dir is not None:                  # compiled NLP functions, cached in codegen_dir
-        jp.problem.codegen, jp.problem.codegen_dir = True, codegen_dir
-    t_nlp = jp.problem.build()                    # transcription alone
+        jp.ocp.codegen, jp.ocp.codegen_dir = True, codegen_dir
+    t_nlp = jp.ocp.build()                    # transcription alone
     t_build = time.perf_counter() - t            # with the robot model and phase description
     js = jp.solve(guess, ipopt_options=ipopt)
-    st = js.solution
+    st = js.collocation
     t_solver = st.build_time - t_nlp             # IPOPT solver creation (and compiling, if any)
-    ip = jp.problem._solver.stats()
+    ip = js.collocation.info["ipopt_stats"]
     evals = {k: ip.get(f"t_wall_nlp_{k}", 0.0) for k in ("hess_l", "jac_g", "g", "grad_f", "f")}
     rest = st.solve_time - sum(evals.values())           # IPOPT itself and MUMPS
     row = (cfg.name, scheme, symbolic, ns, nf, st.n_variables, t_build, t_solver,
-           st.solve_time, st.iterations, evals["hess_l"], evals["jac_g"], rest, st.status, st.phases[1].x[-1, 1])
+           st.solve_time, st.iterations, evals["hess_l"], evals["jac_g"], rest, st.status, js.apex_height_m)
     print(f"{cfg.name:8s} {scheme:16s} {symbolic} {label:22s} {ns:4d}+{nf:<4d} vars {st.n_variables:6d}  NLP build "
           f"{t_build:5.2f} s  solver build {t_solver:5.2f} s  solve {st.solve_time:6.2f} s "
           f"{st.iterations:4d} it ({1e3 * st.solve_time / max(st.iterations, 1):5.1f} ms/it: Hessian "
           f"{evals['hess_l']:5.2f} s, Jacobian {evals['jac_g']:5.2f} s, IPOPT+MUMPS {rest:5.2f} s)  "
-          f"{st.status:20s} h = {1e3 * st.phases[1].x[-1, 1]:.1f} mm", flush=True)
+          f"{st.status:20s} h = {1e3 * js.apex_height_m:.1f} mm", flush=True)
     return row
 
 
@@ -67,7 +67,7 @@ def main(quick: bool = False) -> list:
                     for what in ("compiles", "cached"):
                         rows.append(_run(cfg, n_s, n_f, sch, "MX", codegen_dir=cache, label=f"codegen, {what}"))
             # the doubled mesh warm-started from the default one (what `jumpopt solve --refine` does)
-            coarse = JumpProblem(cfg).solve("medium").solution
+            coarse = JumpProblem(cfg).solve("medium")
             rows.append(_run(cfg, 2 * ns, 2 * nf, sch, guess=coarse, label="warm start (--refine)"))
     return rows
 

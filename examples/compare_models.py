@@ -29,8 +29,8 @@ def main(quick: bool = False, out: Path = ROOT / "results" / "examples") -> dict
         problem = JumpProblem(cfg, **mesh)                  # the multi-phase NLP, built through the API
         sol = problem.solve("deep" if quick else "auto")    # IPOPT from the structured guess(es)
         check = verify(sol.trajectory)                      # open-loop re-simulation and checks
-        h = sol.solution.phases[1].x[-1, 1]
-        print(f"{cfg.name}: {sol.solution.status}, apex CoG {h * 1e3:.1f} mm, re-simulated "
+        h = sol.apex_height_m
+        print(f"{cfg.name}: {sol.collocation.status}, apex CoG {h * 1e3:.1f} mm, re-simulated "
               f"{check['resim_jump_height_m'] * 1e3:.1f} mm")
         heights[cfg.name] = h
         trajs.append(sol.trajectory)

@@ -28,10 +28,10 @@ def sweep(cfg, stiffnesses_N_per_mm, pretension_N=None, mesh=None, progress=True
                                      pretension=cfg.robot.spring.pretension if pretension_N is None else pretension_N)
         c = dataclasses.replace(cfg, robot=dataclasses.replace(cfg.robot, spring=spring))
         jp = JumpProblem(c, robot=Robot(c.robot), **(mesh or {}))
-        js = jp.solve(prev.solution if prev is not None else "deep")      # warm start from the neighbour
+        js = jp.solve(prev if prev is not None else "deep")      # warm start from the neighbour
         if not js.success and prev is not None:
             js = jp.solve("deep")
-        heights.append(js.solution.phases[1].x[-1, 1] if js.success else np.nan)
+        heights.append(js.apex_height_m if js.success else np.nan)
         prev = js if js.success else prev
     return np.array(heights)
 

@@ -135,7 +135,7 @@ def test_mx_transcription_matches_sx():
 def test_layout_index_maps_cover_vectors():
     ph = Phase("p", DOUBLE_INTEGRATOR, 5, (0.1, 10.0), scheme="hermite-simpson")
     ph.add_path(lambda x, u, z: x[0] + u, -5, 5)
-    ph.add_path(lambda x, u, z: x[1], -3, 3, between=True)
+    ph.add_path(lambda x, u, z: x[1], -3, 3, where="everywhere")
     ph.add_boundary(lambda e: e.x0, 0, 0)
     prob = MultiPhaseProblem()
     prob.add_phase(ph)
@@ -156,33 +156,33 @@ def test_layout_index_maps_cover_vectors():
 @pytest.mark.parametrize("sch", SCHEMES)
 def test_path_constraint_between_points(sch):
     """Min time 0 -> 1 at rest with |u| <= 1 and the speed v <= 0.8 held on the whole interpolant:
-    accelerate 0.8 s, cruise 0.45 s, brake 0.8 s, T* = 2.05. With between=True the fine resample
+    accelerate 0.8 s, cruise 0.45 s, brake 0.8 s, T* = 2.05. With where="everywhere" the fine resample
     stays within the bound (to IPOPT's feasibility); held at the points only, the interpolant
     overshoots it where the arc starts. A non-affine constraint is refused."""
     overshoot = {}
     for between in (False, True):
         prob, sol = _min_time_rest_to_rest(40, sch, T_guess=2.0, setup=lambda ph, between=between: ph.add_path(
-            lambda x, u, z: x[1], -np.inf, 0.8, between=between))
+            lambda x, u, z: x[1], -np.inf, 0.8, where="everywhere" if between else "points"))
         assert sol.success
         assert sol.phases[0].T == pytest.approx(2.05, abs=2e-3)
         v = np.array([sol.sample(t)["x"][0][1] for t in np.linspace(0, sol.t_end, 4001)])
         overshoot[between] = v.max() - 0.8
     assert overshoot[True] <= 1e-7 and overshoot[False] > 1e-4, overshoot
-    # a plain state bound at the points plus rows between them only (at_points=False): same optimum,
+    # a plain state bound at the points plus rows between them only (where="between"): same optimum,
     # no point rows, the interpolant inside the bound
     def range_between_only(ph):
         ph.bound_states(None, 0.8, index=1)
-        ph.add_path(lambda x, u, z: x[1], -np.inf, 0.8, between=True, at_points=False)
+        ph.add_path(lambda x, u, z: x[1], -np.inf, 0.8, where="between")
     prob, sol = _min_time_rest_to_rest(40, sch, T_guess=2.0, setup=range_between_only)
     ph = prob.phases[0]
     assert sol.success and sol.phases[0].T == pytest.approx(2.05, abs=2e-3)
     assert all(len(g) == 0 for g in prob.layout.phases[0].g_path)
     v = np.array([sol.sample(t)["x"][0][1] for t in np.linspace(0, sol.t_end, 4001)])
     assert v.max() - 0.8 <= 1e-7
-    with pytest.raises(ValueError, match="between=True"):
-        ph.add_path(lambda x, u, z: x[1], -np.inf, 0.8, at_points=False)
+    with pytest.raises(ValueError, match="where = 'nowhere'"):
+        ph.add_path(lambda x, u, z: x[1], -np.inf, 0.8, where="nowhere")
     with pytest.raises(ValueError, match="affine"):
-        ph.add_path(lambda x, u, z: x[1] ** 2, -np.inf, 0.64, between=True)
+        ph.add_path(lambda x, u, z: x[1] ** 2, -np.inf, 0.64, where="everywhere")
 
 
 def test_dae_with_algebraic_variable():

@@ -24,7 +24,7 @@ def _set(path, value):
     def mutate(d):
         keys = path.split(".")
         for k in keys[:-1]:
-            d = d[k]
+            d = d.setdefault(k, {})
         d[keys[-1]] = value
     return mutate
 

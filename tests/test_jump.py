@@ -26,8 +26,8 @@ COARSE = {"stance_intervals": 40, "flight_intervals": 20}
 def test_nlp_builds_for_every_config(name):
     cfg = load_config(CONFIGS / name)
     jp = JumpProblem(cfg, stance_intervals=8, flight_intervals=4)
-    jp.problem.build()
-    lay = jp.problem.layout
+    jp.ocp.build()
+    lay = jp.ocp.layout
     # HS: 2N + 1 points per phase; stance z = [a (5), f (3)], flight z = [a (5), f_guide]
     expected = (1 + 17 * (10 + 2 + 8)) + (1 + 9 * (10 + 2 + 6))
     assert lay.n_w == expected
@@ -38,8 +38,8 @@ def test_nlp_builds_for_every_config(name):
 def test_nlp_builds_for_other_schemes(cfg_a, sch, points):
     """The jump transcribes with every scheme: s N + 1 points per phase."""
     jp = JumpProblem(cfg_a, stance_intervals=8, flight_intervals=4, scheme=sch)
-    jp.problem.build()
-    lay = jp.problem.layout
+    jp.ocp.build()
+    lay = jp.ocp.layout
     assert lay.phases[0].x.shape == (points * 8 + 1, 10) and lay.phases[1].x.shape == (points * 4 + 1, 10)
     assert lay.phases[0].g_between.shape[0] == 8
 
@@ -50,8 +50,8 @@ def test_margins_and_graded_mesh_reach_the_nlp(cfg_a):
     pr = cfg_a.problem
     assert pr.joint_limit_margin > 0 and pr.friction_safety_factor < 1 and pr.flight_mesh_ratio > 1
     jp = JumpProblem(cfg_a, stance_intervals=8, flight_intervals=4)
-    jp.problem.build()
-    P = jp.problem
+    jp.ocp.build()
+    P = jp.ocp
     for ph, lay in zip(P.phases, P.layout.phases):
         th = lay.x[1:-1, 3:5]
         assert np.allclose(P.lbw[th] * ph.x_scale[3:5], jp.robot.joint_min + pr.joint_limit_margin)
@@ -105,8 +105,8 @@ def coarse_a(cfg_a):
 
 def test_coarse_solve_satisfies_constraints_at_points(coarse_a, cfg_a):
     jp, js = coarse_a
-    assert js.success, js.solution.status
-    st, fl = js.solution.phases
+    assert js.success, js.collocation.status
+    st, fl = js.collocation.phases
     r = jp.robot
     for q in st.x[:, :5]:                                  # toe held at position level: no drift
         p = r.positions(q)
@@ -139,11 +139,11 @@ def test_warm_start_stays_at_the_optimum(coarse_a):
     """Restarted from its own solution, IPOPT (with solver.warm_start_ipopt) stays at that optimum
     in a fraction of the iterations (with IPOPT's defaults it wandered for 163-227 iterations)."""
     jp, js = coarse_a
-    again = jp.solve(js.solution)
+    again = jp.solve(js.collocation)
     assert again.success and again.guess == "warm start"
-    assert again.solution.objective == pytest.approx(js.solution.objective, rel=1e-6)
-    assert again.solution.iterations < 0.5 * js.solution.iterations, (again.solution.iterations,
-                                                                      js.solution.iterations)
+    assert again.collocation.objective == pytest.approx(js.collocation.objective, rel=1e-6)
+    assert again.collocation.iterations < 0.5 * js.collocation.iterations, (again.collocation.iterations,
+                                                                      js.collocation.iterations)
 
 
 def test_cli_failed_solve_writes_summary(tmp_path):
@@ -154,7 +154,7 @@ def test_cli_failed_solve_writes_summary(tmp_path):
     assert r.returncode == 1, r.stderr
     s = json.loads((out / "summary.json").read_text())
     assert s["success"] is False and "Maximum" in s["status"] and s["method"] == "collocation"
-    assert "solve failed" in r.stdout
+    assert "solve failed" in r.stderr and "SOLVE FAILED" in r.stdout
     r2 = subprocess.run([sys.executable, "-m", "jumpopt", "solve", str(cfg), "--out", str(out)],
                         capture_output=True, text=True)
     assert r2.returncode == 2 and "--force" in r2.stderr and len(r2.stderr.strip().splitlines()) == 1
@@ -197,7 +197,7 @@ def test_model_a_jumps_higher_than_b(coarse_a, cfg_b):
     _, js_a = coarse_a
     js_b = JumpProblem(cfg_b, **COARSE).solve("deep")
     assert js_a.success and js_b.success
-    assert js_a.solution.phases[1].x[-1, 1] > js_b.solution.phases[1].x[-1, 1]
+    assert js_a.apex_height_m > js_b.apex_height_m
 
 
 @pytest.mark.slow
@@ -210,6 +210,7 @@ def test_default_config_meets_the_issue_checks(model, tmp_path):
     import dataclasses
 
     from jumpopt.outputs import refine_check
+
     from jumpopt.verify import verify
     cfg = load_config(CONFIGS / f"{model}.yaml")
     if cfg.solver.codegen:
@@ -218,7 +219,7 @@ def test_default_config_meets_the_issue_checks(model, tmp_path):
         cfg = dataclasses.replace(cfg, solver=dataclasses.replace(cfg.solver, codegen_cache_dir=str(tmp_path)))
     jp = JumpProblem(cfg)
     js = jp.solve("deep")
-    assert js.success, js.solution.status
+    assert js.success, js.collocation.status
     v = verify(js.trajectory)
     assert v["resim_status"] == "apex" and v["resim_height_error_rel"] < 0.02, v
     assert v["max_friction_ratio"] <= 1 + 1e-6 and v["max_torque_ratio"] <= 1 + 1e-6, v

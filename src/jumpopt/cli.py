@@ -1,22 +1,29 @@
-"""The ``jumpopt`` command: a thin layer over the same API the examples use.
+"""The ``jumpopt`` command: a thin layer over the same API the examples use (:mod:`jumpopt.commands`).
 
-    jumpopt statics CONFIG [--out DIR] [--force]
-    jumpopt solve CONFIG [--out DIR] [--force] [--warm-start DIR] [--refine] [--no-verify]
-    jumpopt baseline CONFIG [--starts N] [--workers W] [--seed S] [--scheduler ADDR] [--out DIR] [--force]
-    jumpopt compare CONFIG [CONFIG ...] [--out DIR] [--baseline-starts N] [--force]
-
-Bad input exits with status 2 and one line; a failed solve writes its summary and exits 1.
+Exit status: 0 a verified result; 1 the solver found no optimum (IPOPT failed, or no shooting start
+succeeded); 2 bad input (one line on stderr naming what was wrong); 3 an optimum that failed its
+verification (summary.json says which check); 130 interrupted (Ctrl-C: nothing of the run is kept,
+except the finished starts of ``baseline``, marked interrupted).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import signal
 import sys
 from pathlib import Path
 
+from . import __version__
+from .collocation import SolverAborted
 from .collocation.codegen import CompilerError
+from .commands import EXIT
 from .config import ConfigError, load_config
-from .results import ResultExistsError
+from .result_files import TrajectoryFileError
+from .results import OutputError, ResultExistsError
+from .shooting import SchedulerError
+
+MAX_MESSAGE = 300
 
 
 class UsageError(ValueError):
@@ -27,11 +34,16 @@ def _default_out(cfg_path: str, sub: str) -> Path:
     return Path("results") / sub / Path(cfg_path).stem
 
 
-def cmd_statics(args) -> int:
-    from .outputs import write_statics
+def _count(name: str, value, lo: int = 1, hi: int = 10 ** 6):
+    if value is not None and not lo <= value <= hi:
+        raise UsageError(f"--{name} = {value}: expected an integer in {lo} ... {hi}")
+
+
+def cmd_statics(args, stop) -> int:
+    from .commands import run_statics
     cfg = load_config(args.config)
     out = Path(args.out) if args.out else _default_out(args.config, "statics")
-    res = write_statics(cfg, out, force=args.force)
+    res = run_statics(cfg, out, force=args.force)
     print(f"{cfg.name}: static power analysis, knee {res.knee_deg[0]:.0f}..{res.knee_deg[-1]:.0f} deg")
     print(f"{'knee [deg]':>10} {'hip [deg]':>9} {'P_A [W]':>8} {'P_B [W]':>8} {'reduction':>9}")
     step = max(1, len(res.knee_deg) // 10)
@@ -40,95 +52,153 @@ def cmd_statics(args) -> int:
               f"{res.power_without_spring_W[i]:8.3f} {100 * res.reduction[i]:8.1f}%")
     print(f"max reduction {100 * res.max_reduction:.1f} % at knee {res.max_reduction_knee_deg:.0f} deg; "
           f"min {100 * res.min_reduction:.1f} %  ->  {out}/statics.json, statics.png")
-    return 0
+    return EXIT["ok"]
 
 
-def cmd_solve(args) -> int:
-    from .outputs import solve_and_write
+def cmd_solve(args, stop) -> int:
+    from .commands import run_solve
     cfg = load_config(args.config)
     out = Path(args.out) if args.out else _default_out(args.config, "solve")
-    summary = solve_and_write(cfg, out, force=args.force, warm_start=args.warm_start,
-                              refine=args.refine, verify=not args.no_verify, progress=True)
-    return 0 if summary["success"] else 1
+    run = run_solve(cfg, out, force=args.force, warm_start=args.warm_start, refine_mesh=args.refine,
+                    check=not args.no_verify, progress=True)
+    status = run.exit_status
+    if status == EXIT["solve_failed"]:
+        print(f"jumpopt: solve failed: IPOPT status {run.summary['status']} (summary in {out / 'summary.json'})",
+              file=sys.stderr)
+    elif status == EXIT["verification_failed"]:
+        print(f"jumpopt: the optimum failed its verification: {', '.join(run.verification.failed_checks)} "
+              f"(summary in {out / 'summary.json'})", file=sys.stderr)
+    return status
 
 
-def cmd_baseline(args) -> int:
-    from .outputs import baseline_and_write
+def cmd_baseline(args, stop) -> int:
+    from .commands import run_baseline
+    _count("starts", args.starts)
+    _count("workers", args.workers, hi=256)
+    _count("seed", args.seed, lo=0, hi=2 ** 32 - 1)
     cfg = load_config(args.config)
     out = Path(args.out) if args.out else _default_out(args.config, "baseline")
-    for name in ("starts", "workers"):
-        v = getattr(args, name)
-        if v is not None and v < 1:
-            raise UsageError(f"--{name} = {v}: expected an integer >= 1")
-    summary = baseline_and_write(cfg, out, force=args.force, starts=args.starts, workers=args.workers,
-                                 seed=args.seed, scheduler=args.scheduler)
+    summary = run_baseline(cfg, out, force=args.force, starts=args.starts, workers=args.workers,
+                           seed=args.seed, scheduler=args.scheduler, should_stop=stop)
     if summary["interrupted"]:
-        return 130
-    return 0 if summary["success"] else 1
+        return EXIT["interrupted"]
+    return EXIT["ok"] if summary["success"] else EXIT["solve_failed"]
 
 
-def cmd_compare(args) -> int:
-    from .compare import compare_and_write
+def cmd_compare(args, stop) -> int:
+    from .compare import compare
+    _count("baseline-starts", args.baseline_starts)
     cfgs = [load_config(p) for p in args.configs]
     out = Path(args.out) if args.out else Path("results") / "compare"
-    if args.baseline_starts is not None and args.baseline_starts < 1:
-        raise UsageError(f"--baseline-starts = {args.baseline_starts}: expected an integer >= 1")
-    result = compare_and_write(cfgs, args.configs, out, force=args.force,
-                               baseline_starts=args.baseline_starts)
-    return 0 if all(e["success"] for e in result["models"]) else 1
+    result = compare(cfgs, args.configs, out, force=args.force, baseline_starts=args.baseline_starts)
+    if result["ok"]:
+        return EXIT["ok"]
+    worst = max(m["exit_status"] for m in result["models"])
+    bad = [f"{m['name']} ({'solve failed' if m['exit_status'] == 1 else 'verification failed'})"
+           for m in result["models"] if m["exit_status"]]
+    print(f"jumpopt: not every model has a verified optimum: {', '.join(bad)}", file=sys.stderr)
+    return worst
+
+
+class _Formatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
+    pass
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="jumpopt", description=__doc__.splitlines()[0])
-    sub = p.add_subparsers(dest="command", required=True)
-    s = sub.add_parser("statics", help="static posture power analysis (paper §III)")
-    s.add_argument("config")
-    s.add_argument("--out")
-    s.add_argument("--force", action="store_true", help="overwrite an existing result")
-    s.set_defaults(func=cmd_statics)
+    p = argparse.ArgumentParser(prog="jumpopt", description=__doc__.split("\n\n")[0].replace("``", ""),
+                                epilog=__doc__.split("\n\n")[1].replace("``", ""), formatter_class=_Formatter)
+    p.add_argument("--version", action="version", version=f"jumpopt {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    s = sub.add_parser("solve", help="optimal jump by multi-phase direct collocation (IPOPT)")
-    s.add_argument("config")
-    s.add_argument("--out")
-    s.add_argument("--force", action="store_true")
-    s.add_argument("--warm-start", metavar="DIR", help="a result folder (trajectory.csv) as initial guess")
-    s.add_argument("--refine", action="store_true", help="also solve on a mesh twice as fine")
-    s.add_argument("--no-verify", action="store_true", help="skip the re-simulation check")
-    s.set_defaults(func=cmd_solve)
+    def command(name, help_, func):
+        s = sub.add_parser(name, help=help_, description=help_, formatter_class=_Formatter)
+        s.set_defaults(func=func)
+        return s
 
-    s = sub.add_parser("baseline", help="the paper's B-spline single shooting with multistart")
-    s.add_argument("config")
-    s.add_argument("--starts", type=int)
-    s.add_argument("--workers", type=int)
-    s.add_argument("--seed", type=int)
-    s.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler address (jumpopt[dask])")
-    s.add_argument("--out")
-    s.add_argument("--force", action="store_true")
-    s.set_defaults(func=cmd_baseline)
+    def out_force(s, default):
+        s.add_argument("--out", metavar="DIR", default=None,
+                       help=f"result folder (default: {default})")
+        s.add_argument("--force", action="store_true", help="replace an existing result folder whole")
 
-    s = sub.add_parser("compare", help="Model A against Model B (or any configs)")
-    s.add_argument("configs", nargs="+")
-    s.add_argument("--out")
-    s.add_argument("--baseline-starts", type=int)
-    s.add_argument("--force", action="store_true")
-    s.set_defaults(func=cmd_compare)
+    s = command("statics", "static posture power analysis (paper §III)", cmd_statics)
+    s.add_argument("config", help="YAML config")
+    out_force(s, "results/statics/<config name>")
+
+    s = command("solve", "optimal jump by multi-phase direct collocation (IPOPT), verified", cmd_solve)
+    s.add_argument("config", help="YAML config")
+    out_force(s, "results/solve/<config name>")
+    s.add_argument("--warm-start", metavar="DIR", help="a result folder (its trajectory.csv) as the initial guess")
+    s.add_argument("--refine", action="store_true",
+                   help="also solve on a mesh twice as fine and check how much the height moves")
+    s.add_argument("--no-verify", action="store_true", help="skip the verification (re-simulation and checks)")
+
+    s = command("baseline", "the paper's B-spline single shooting with multistart", cmd_baseline)
+    s.add_argument("config", help="YAML config")
+    s.add_argument("--starts", type=int, metavar="N", help="number of starts (default: baseline.starts)")
+    s.add_argument("--workers", type=int, metavar="W", help="parallel processes (default: baseline.workers)")
+    s.add_argument("--seed", type=int, metavar="S", help="seed of the Sobol starts (default: baseline.seed)")
+    s.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler address (pip install -e '.[dask]')")
+    out_force(s, "results/baseline/<config name>")
+
+    s = command("compare", "Model A against Model B (or any configs), solved, verified, side by side", cmd_compare)
+    s.add_argument("configs", nargs="+", metavar="CONFIG", help="YAML configs (distinct names)")
+    out_force(s, "results/compare")
+    s.add_argument("--baseline-starts", type=int, metavar="N", help="also run the shooting baseline with N starts")
     return p
+
+
+def _one_line(exc) -> str:
+    text = " ".join(str(exc).split())
+    return text if len(text) <= MAX_MESSAGE - 16 else text[:MAX_MESSAGE - 20] + " ..."
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    hit = {"n": 0}
+
+    def on_sigint(signum, frame):
+        # the first Ctrl-C stops the run (CasADi turns it into an aborted solve); a second one while
+        # the run cleans up ends the process at once
+        hit["n"] += 1
+        if hit["n"] > 1:
+            os._exit(EXIT["interrupted"])
+        raise KeyboardInterrupt
+
+    def stop() -> bool:
+        return hit["n"] > 0
+
+    import matplotlib
+    matplotlib.use("Agg")            # the CLI draws into files only
+    previous = signal.signal(signal.SIGINT, on_sigint)
     try:
-        return args.func(args)
-    except (ConfigError, UsageError, ResultExistsError) as exc:
-        print(f"jumpopt: error: {exc}", file=sys.stderr)
-        return 2
+        return args.func(args, stop)
+    except (ConfigError, UsageError, ResultExistsError, OutputError, TrajectoryFileError, SchedulerError) as exc:
+        print(f"jumpopt: error: {_one_line(exc)}", file=sys.stderr)
+        return EXIT["bad_input"]
     except CompilerError as exc:
-        print(f"jumpopt: error: solver.codegen = true: {exc}", file=sys.stderr)
-        return 2
+        print(f"jumpopt: error: solver.codegen = true: {_one_line(exc)}", file=sys.stderr)
+        return EXIT["bad_input"]
     except KeyboardInterrupt:
-        print("jumpopt: interrupted", file=sys.stderr)
-        return 130
+        print("jumpopt: interrupted (nothing of this run was kept)", file=sys.stderr)
+        return EXIT["interrupted"]
+    except SolverAborted as exc:
+        if stop():
+            print("jumpopt: interrupted (nothing of this run was kept)", file=sys.stderr)
+            return EXIT["interrupted"]
+        print(f"jumpopt: error: {_one_line(exc)}", file=sys.stderr)
+        return EXIT["solve_failed"]
+    except OSError as exc:
+        where = f" {exc.filename}" if exc.filename else ""
+        print(f"jumpopt: error: cannot write{where}: {exc.strerror or exc}", file=sys.stderr)
+        return EXIT["bad_input"]
+    except Exception:
+        if stop():            # an interrupt surfaced through a CasADi call as another exception
+            print("jumpopt: interrupted (nothing of this run was kept)", file=sys.stderr)
+            return EXIT["interrupted"]
+        raise
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 if __name__ == "__main__":

@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import re
+import subprocess
+import time
+from pathlib import Path
 
 import matplotlib.pyplot as plt
 
-from .config import Config
-from .outputs import baseline_and_write, solve_write_trajectory
-from .results import atomic_write_text, prepare_out_dir, save_figure, write_json
+from .commands import baseline_into, solve_into
+from .config import Config, ConfigError
+from .results import ResultFolder, atomic_write_text, save_figure, write_json
 from .statics import static_power_analysis
 
 #: the paper's figures, by model name: Table 3 (simulation), Table 4 (experiment), §III-C (statics)
@@ -38,7 +41,8 @@ def comparison_markdown(result: dict) -> str:
         lambda m: _fmt(PAPER.get(m["name"], {}).get("jump_height_m"), 1e3, 0))
     row("jump height [mm] (paper Table 4, experiment)",
         lambda m: _fmt(PAPER.get(m["name"], {}).get("experiment_jump_height_m"), 1e3, 0))
-    row(f"height ratio to {models[0]['name']} (ours)", lambda m: f"{m['height_ratio_to_first']:.3f}")
+    row(f"height ratio to {models[0]['name']} (ours)", lambda m: f"{m['height_ratio_to_first']:.3f}"
+        + ("" if m.get("verified") and models[0].get("verified") else " (not verified)"))
     pa = PAPER.get(models[0]["name"], {}).get("jump_height_m")
     row(f"height ratio to {models[0]['name']} (paper)",
         lambda m: "–" if pa is None or m["name"] not in PAPER else f"{PAPER[m['name']]['jump_height_m'] / pa:.3f}")
@@ -56,10 +60,20 @@ def comparison_markdown(result: dict) -> str:
         v = m.get("verification")
         return "–" if not v else f"{v['resim_jump_height_m'] * 1e3:.1f} ({100 * v['resim_height_error_rel']:.1f} %)"
     row("re-simulated height [mm] (error)", resim)
-    row("solve time [s] (iterations)", lambda m: f"{m['solve_time_s']:.1f} ({m['iterations']})")
+    row("verification", lambda m: "passed" if m.get("verified") else
+        ("FAILED: " + ", ".join(m.get("verification", {}).get("failed_checks", [])) if m.get("verification")
+         else ("solve failed" if not m.get("success") else "not run")))
+    row("IPOPT time, all guesses [s] (winner's iterations)",
+        lambda m: f"{m['solve_time_s']:.1f} ({m['iterations']})")
     if any("baseline" in m for m in models):
         row("shooting baseline height [mm] (starts)", lambda m: "–" if "baseline" not in m else
             f"{_fmt(m['baseline'].get('jump_height_m'), 1e3)} ({m['baseline']['starts']})")
+    prov = result.get("provenance")
+    if prov:
+        lines.append("")
+        lines.append(f"Configs {', '.join(prov['configs'])}; mesh {prov['mesh']}; commit {prov['commit']}; "
+                     f"{prov['date']}. A model whose optimum fails its verification is marked, and its "
+                     "height ratio is not a result.")
     st = result.get("statics")
     if st:
         lines.append("")
@@ -69,44 +83,76 @@ def comparison_markdown(result: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def compare_and_write(cfgs: list[Config], paths: list, out, force: bool = False, baseline_starts=None,
-                      progress: bool = True, gif: bool = True) -> dict:
+def _commit_id() -> str:
+    here = Path(__file__).resolve().parent
+    try:
+        r = subprocess.run(["git", "-C", str(here), "rev-parse", "--short", "HEAD"], capture_output=True,
+                           text=True, timeout=10)
+        dirty = subprocess.run(["git", "-C", str(here), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=10).stdout.strip()
+        return (r.stdout.strip() + ("+changes" if dirty else "")) if r.returncode == 0 else "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def compare(cfgs: list[Config], paths: list, out, force: bool = False, baseline_starts=None,
+            progress: bool = True, gif: bool = True) -> dict:
+    """``jumpopt compare``: each config solved and verified into ``out/<name>``, then the table, the
+    figures and the GIF; the whole folder is written at once (nothing on Ctrl-C).
+
+    ``result["ok"]`` is True only when every model solved and passed its verification."""
+    slugs = [slug(c.name) for c in cfgs]
+    dup = next((s for s in slugs if slugs.count(s) > 1), None)
+    if dup is not None:
+        names = [c.name for c in cfgs if slug(c.name) == dup]
+        raise ConfigError(f"{paths[slugs.index(dup)]}: name = {names[-1]!r}: expected a name distinct from the "
+                          f"other configs' (two would share the folder {dup}/)")
+    with ResultFolder(out, force) as folder:
+        result = _compare_into(folder.path, cfgs, paths, baseline_starts, progress, gif)
+        folder.commit()
+    if progress:
+        print(f"-> {out}/comparison.json, comparison.md, motion_strips.png, fig11_comparison.png, jumps.gif")
+    return result
+
+
+def _compare_into(root: Path, cfgs, paths, baseline_starts, progress, gif) -> dict:
     from .plot_jump import animate, plot_comparison, plot_strips
-    out = prepare_out_dir(out, "comparison.json", force)
     models, trajs = [], []
     for cfg, path in zip(cfgs, paths):
-        summary, traj = solve_write_trajectory(cfg, out / slug(cfg.name), force=True, progress=progress)
-        entry = {"name": cfg.name, "config": str(path), **summary}
+        sub = root / slug(cfg.name)
+        sub.mkdir()
+        run = solve_into(sub, cfg, progress=progress)
+        entry = {"name": cfg.name, "config": str(path), **run.summary, "exit_status": run.exit_status}
         if baseline_starts:
-            b = baseline_and_write(cfg, out / slug(cfg.name) / "baseline", force=True, starts=baseline_starts,
-                                   progress=progress)
+            (sub / "baseline").mkdir()
+            b = baseline_into(sub / "baseline", cfg, starts=baseline_starts, progress=progress)
             entry["baseline"] = {k: b.get(k) for k in ("success", "jump_height_m", "inclination_deg", "starts",
                                                       "successful_starts", "distinct_optima", "wall_time_s")}
         models.append(entry)
-        trajs.append(traj)
+        trajs.append(run.trajectory)
     h0 = models[0]["jump_height_m"]
     for m in models:
         m["height_ratio_to_first"] = m["jump_height_m"] / h0
-    result = {"models": models}
+    meshes = sorted({f"{m['scheme']} {m['stance_intervals']}+{m['flight_intervals']}" for m in models})
+    result = {"models": models, "ok": all(m["exit_status"] == 0 for m in models),
+              "provenance": {"configs": [str(p) for p in paths], "mesh": ", ".join(meshes), "commit": _commit_id(),
+                             "date": time.strftime("%Y-%m-%d")}}
     spring_cfg = next((c for c in cfgs if c.robot.spring is not None), None)
     if spring_cfg is not None:
         st = static_power_analysis(spring_cfg)
         result["statics"] = {"config": spring_cfg.name, "max_reduction": st.max_reduction,
                              "min_reduction": st.min_reduction, "max_reduction_knee_deg": st.max_reduction_knee_deg}
-    write_json(out / "comparison.json", result)
-    atomic_write_text(out / "comparison.md", "# Model comparison\n\n" + comparison_markdown(result))
+    write_json(root / "comparison.json", result)
+    atomic_write_text(root / "comparison.md", "# Model comparison\n\n" + comparison_markdown(result))
     labels = [c.name for c in cfgs]
     fig, _ = plot_strips(trajs, labels)
-    save_figure(fig, out / "motion_strips.png")
+    save_figure(fig, root / "motion_strips.png")
     plt.close(fig)
     fig, _ = plot_comparison(trajs, labels)
-    save_figure(fig, out / "fig11_comparison.png")
+    save_figure(fig, root / "fig11_comparison.png")
     plt.close(fig)
     if gif:
-        tmp = out / ".jumps.gif.tmp.gif"
-        animate(trajs, labels, tmp)
-        tmp.replace(out / "jumps.gif")
+        animate(trajs, labels, root / "jumps.gif")
     if progress:
         print(comparison_markdown(result))
-        print(f"-> {out}/comparison.json, comparison.md, motion_strips.png, fig11_comparison.png, jumps.gif")
     return result

@@ -14,6 +14,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
+import re
 import types
 import typing
 from dataclasses import dataclass, field
@@ -47,12 +48,27 @@ def _f(key: str, scale: float = 1.0, check: str | None = None, default: Any = da
     return field(default=default, metadata=md)
 
 
+#: input sizes a config may ask for (a mesh of 10^9 intervals would try to allocate gigabytes)
+MAX_INTERVALS = 2000
+MAX_STARTS = 1_000_000
+MAX_CONFIG_BYTES = 1 << 20
+MAX_VALUE_CHARS = 60
+
 _CHECKS = {
     "positive": (lambda v: v > 0, "a number > 0"),
     "nonnegative": (lambda v: v >= 0, "a number >= 0"),
     "fraction": (lambda v: 0 < v <= 1, "a number in (0, 1]"),
     "positive_int": (lambda v: v >= 1, "an integer >= 1"),
+    "intervals": (lambda v: 1 <= v <= MAX_INTERVALS, f"an integer in 1 ... {MAX_INTERVALS}"),
+    "starts": (lambda v: 1 <= v <= MAX_STARTS, f"an integer in 1 ... {MAX_STARTS}"),
+    "ratio": (lambda v: 1 <= v <= 1.01, "a number in [1, 1.01]"),
 }
+
+
+def short(value: Any) -> str:
+    """repr(value), cut to a few dozen characters (a message must stay one short line)."""
+    r = repr(value)
+    return r if len(r) <= MAX_VALUE_CHARS else r[:MAX_VALUE_CHARS - 5] + " ...)"
 
 
 # --------------------------------------------------------------------------------------------------
@@ -102,6 +118,8 @@ class Spring:
     knee_pulley_radius: float = _f("knee_pulley_radius_mm", 1e-3, "nonnegative")
     hip_natural_angle: float = _f("hip_natural_angle_deg", DEG)
     knee_natural_angle: float = _f("knee_natural_angle_deg", DEG)
+    # Inferred (a numerical choice, not physics): width of the smooth max that makes the cable's
+    # slack/taut switch continuously differentiable for IPOPT (docs/modelling.md)
     smoothing_width: float = _f("smoothing_width_mm", 1e-3, "nonnegative", default=0.2e-3,
                                 doc="width of the smooth max that makes the slack/taut switch C1")
 
@@ -160,71 +178,140 @@ class Objective:
 
 @dataclass(frozen=True, kw_only=True)
 class Problem:
-    stance_intervals: int = _f("stance_intervals", check="positive_int", default=60)
-    flight_intervals: int = _f("flight_intervals", check="positive_int", default=30)
-    scheme: str = _f("scheme", default="hermite-simpson")
-    # Hermite-Simpson midpoint controls on the line between the node controls (piecewise-linear)
-    linear_controls: bool = _f("linear_controls", default=False)
-    # weight of the cost w * h * |u_mid - (u_k + u_k+1)/2|^2 per interval (damps midpoint ringing)
-    midpoint_control_weight: float = _f("midpoint_control_weight_per_Nm2_s", 1.0, "nonnegative", default=0.0)
-    # geometric meshes: the last interval this many times as long as the first (1 = uniform); the
-    # ratio, not the per-interval growth, so a finer mesh keeps the same grading
-    stance_mesh_ratio: float = _f("stance_mesh_ratio", 1.0, "positive", default=1.0)
-    flight_mesh_ratio: float = _f("flight_mesh_ratio", 1.0, "positive", default=1.0)
-    stance_duration_min: float = _f("stance_duration_min_s", 1.0, "positive", default=0.05)
+    """The jump NLP. Every default is a numerical or design choice of ours (*inferred*: the paper
+    solved by shooting), measured in docs/measurements.md."""
+    stance_intervals: int = _f("stance_intervals", check="intervals", default=80,
+                               doc="collocation intervals of the stance phase")
+    flight_intervals: int = _f("flight_intervals", check="intervals", default=40,
+                               doc="collocation intervals of the flight phase")
+    scheme: str = _f("scheme", default="hermite-simpson",
+                     doc="trapezoidal, hermite-simpson or radau-1 ... radau-6")
+    linear_controls: bool = _f("linear_controls", default=False,
+                               doc="hold inner (midpoint) controls on the line between the node controls")
+    # Hermite-Simpson midpoints rang where f_z rides its margin; this weight removes it (height -0.2 %)
+    midpoint_control_weight: float = _f("midpoint_control_weight_per_Nm2_s", 1.0, "nonnegative", default=0.1,
+                                        doc="cost w h |u_mid - (u_k + u_k+1)/2|^2 per interval (damps ringing)")
+    stance_mesh_ratio: float = _f("stance_mesh_ratio", 1.0, "positive", default=1.0,
+                                  doc="geometric mesh: last interval / first (1 = uniform)")
+    # a geometric flight mesh resolves the shank's reversal right after takeoff (first interval ~4 ms)
+    flight_mesh_ratio: float = _f("flight_mesh_ratio", 1.0, "positive", default=3.0,
+                                  doc="geometric mesh: last interval / first (kept when refined)")
+    # wide enough not to bind (the paper's control time was 0.6 s, §IV-C)
+    stance_duration_min: float = _f("stance_duration_min_s", 1.0, "positive", default=0.05,
+                                    doc="bounds of the free stance duration")
     stance_duration_max: float = _f("stance_duration_max_s", 1.0, "positive", default=0.6)
-    flight_duration_min: float = _f("flight_duration_min_s", 1.0, "positive", default=0.02)
+    flight_duration_min: float = _f("flight_duration_min_s", 1.0, "positive", default=0.02,
+                                    doc="bounds of the free flight duration")
     flight_duration_max: float = _f("flight_duration_max_s", 1.0, "positive", default=0.6)
-    body_angle_min: float | None = _f("body_angle_min_deg", DEG, default=None)
-    body_angle_max: float | None = _f("body_angle_max_deg", DEG, default=None)
-    torque_regularization: float = _f("torque_regularization_per_Nm2_s", 1.0, "nonnegative", default=1e-4)
+    body_angle_min: float | None = _f("body_angle_min_deg", DEG, default=None, doc="optional bound on phi")
+    body_angle_max: float | None = _f("body_angle_max_deg", DEG, default=None, doc="optional bound on phi")
+    # removes chattering on directions the objective does not see
+    torque_regularization: float = _f("torque_regularization_per_Nm2_s", 1.0, "nonnegative", default=1e-4,
+                                      doc="weight of the integral of tau1^2 + tau2^2 in stance")
+    # flight: the leg's motion only matters through beta at the apex, so it is damped harder
     flight_torque_regularization: float = _f("flight_torque_regularization_per_Nm2_s", 1.0, "nonnegative",
-                                             default=1e-3)
-    min_normal_force: float = _f("min_normal_force_N", 1.0, "nonnegative", default=1.0)
-    # the optimiser's joint ranges stop this far inside the mechanical stops (eq. 31 acts at the stops)
-    joint_limit_margin: float = _f("joint_limit_margin_deg", DEG, "nonnegative", default=0.0)
-    # the joint ranges also on the state interpolant between the points (Bernstein control points)
-    joint_ranges_between_points: bool = _f("joint_ranges_between_points", default=False)
-    # the optimiser's cone is |f_x| <= friction_safety_factor * mu * f_z (1 = the measured mu)
-    friction_safety_factor: float = _f("friction_safety_factor", 1.0, "fraction", default=1.0)
-    guesses: list = _f("guesses", factory=lambda: ["shallow", "medium", "deep"])
+                                             default=1e-3, doc="the same in flight")
+    # an arc at f_z = 0 (a free-fall squat) cannot be replayed open loop
+    min_normal_force: float = _f("min_normal_force_N", 1.0, "nonnegative", default=1.0,
+                                 doc="the toe stays loaded by at least this before takeoff")
+    # design margin: an open-loop replay that meets the eq. (31) stops slips
+    joint_limit_margin: float = _f("joint_limit_margin_deg", DEG, "nonnegative", default=3.0 * DEG,
+                                   doc="the optimiser's joint ranges stop this far inside the mechanical stops")
+    joint_ranges_between_points: bool = _f("joint_ranges_between_points", default=False,
+                                           doc="also hold the joint ranges on the interpolant between the points")
+    # design margin: without it the optimum rides the cone's edge and the replay slips
+    friction_safety_factor: float = _f("friction_safety_factor", 1.0, "fraction", default=0.9,
+                                       doc="the optimiser's cone is |f_x| <= factor mu f_z")
+    guesses: list = _f("guesses", factory=lambda: ["medium", "deep"],
+                       doc="structured initial guesses to try (shallow, medium, deep); the best wins")
     objective: Objective = _f("objective", factory=Objective)
 
 
 @dataclass(frozen=True, kw_only=True)
 class Solver:
-    ipopt: dict = _f("ipopt", factory=dict)
-    # IPOPT options added when the solve starts from an earlier solution (warm start, --refine)
-    warm_start_ipopt: dict = _f("warm_start_ipopt", factory=dict)
-    expand: bool = _f("expand", default=True)
-    # compile the NLP's functions with a C compiler, cached by NLP (implies the MX transcription)
-    codegen: bool = _f("codegen", default=False)
-    codegen_cache_dir: str | None = _f("codegen_cache_dir", default=None)
+    # tol 1e-8: tight enough that the verification, not IPOPT, limits the accuracy; the monotone
+    # barrier and MUMPS's AMF ordering (mumps_pivot_order 2) take fewer iterations and less time per
+    # iteration on this NLP, to the same optima (docs/performance.md)
+    ipopt: dict = _f("ipopt", factory=lambda: {"tol": 1e-8, "max_iter": 3000, "print_level": 0,
+                                               "mu_strategy": "monotone", "mumps_pivot_order": 2},
+                     doc="options passed to IPOPT (checked against IPOPT's own list)")
+    # a small barrier and bound push keep IPOPT at the given optimum (with IPOPT's defaults the
+    # iterate is pushed off its active bounds and wanders)
+    warm_start_ipopt: dict = _f("warm_start_ipopt",
+                                factory=lambda: {"mu_init": 1e-6, "bound_push": 1e-8, "bound_frac": 1e-8},
+                                doc="added to ipopt when a solve starts from an earlier optimum")
+    expand: bool = _f("expand", default=True, doc="SX transcription (true) or MX map nodes (false)")
+    codegen: bool = _f("codegen", default=False,
+                       doc="compile the NLP's functions with a C compiler, cached by NLP (implies MX)")
+    codegen_cache_dir: str | None = _f("codegen_cache_dir", default=None,
+                                       doc="cache of compiled NLPs (default ~/.cache/jumpopt/codegen)")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Verification:
+    """Thresholds of the checks that decide whether an optimum is trusted (all *inferred*: ours)."""
+    # the open-loop replay's apex against the plan's; measured 0.7 % at the defaults
+    max_replay_height_error_percent: float = _f("max_replay_height_error_percent", 1.0, "positive", default=2.0,
+                                                doc="replayed apex against the optimiser's")
+    # |f_x| / (mu f_z) on a fine resample with the measured mu (the optimiser used 0.9 mu)
+    max_friction_ratio: float = _f("max_friction_ratio", 1.0, "positive", default=1.0,
+                                   doc="largest |f_x| / (mu f_z) where f_z >= 5 N")
+    # the envelope of eqs (39)-(41) on a fine resample; IPOPT's feasibility tolerance allows 1e-8
+    max_torque_ratio: float = _f("max_torque_ratio", 1.0, "ratio", default=1.001,
+                                 doc="largest share of the motor envelope used")
+    # work-energy balance, share of the actuators' positive work; measured 0.05 %
+    max_energy_residual_percent: float = _f("max_energy_residual_percent", 1.0, "positive", default=1.0,
+                                            doc="work-energy residual, share of the positive actuator work")
+    max_joint_range_violation_deg: float = _f("max_joint_range_violation_deg", 1.0, "nonnegative", default=0.1,
+                                              doc="excursion past the mechanical ranges on a fine resample")
+    max_toe_drift_mm: float = _f("max_toe_drift_mm", 1.0, "nonnegative", default=0.1,
+                                 doc="toe motion in stance on a fine resample")
+    # the doubled mesh (--refine); measured 0.3-0.7 % at the defaults
+    max_refined_height_change_percent: float = _f("max_refined_height_change_percent", 1.0, "positive",
+                                                  default=1.0, doc="height change on the doubled mesh (--refine)")
 
 
 @dataclass(frozen=True, kw_only=True)
 class Baseline:
     """The paper's B-spline single shooting, eqs (35)-(38)."""
-    degree: int = _f("degree", check="positive_int", default=3)                 # §IV-C: n = 3
-    last_index: int = _f("last_index", check="positive_int", default=13)        # §IV-C: N = 13
-    control_time: float = _f("control_time_s", 1.0, "positive", default=0.6)    # §IV-C: T_control
-    fixed_start: int = _f("fixed_start_points", check="nonnegative", default=3)
-    fixed_end: int = _f("fixed_end_points", check="nonnegative", default=3)
-    end_value: str = _f("fixed_end_value", default="zero")      # "zero" or "holding"
-    starts: int = _f("starts", check="positive_int", default=64)
-    workers: int = _f("workers", check="positive_int", default=2)
-    seed: int = _f("seed", default=0)
-    max_iterations: int = _f("max_iterations", check="positive_int", default=30)
-    rtol: float = _f("rtol", 1.0, "positive", default=1e-3)     # §IV-C: ode45 relative error 0.001
-    atol: float = _f("atol", 1.0, "positive", default=1e-3)     # §IV-C: absolute error bound 0.001
-    max_time: float = _f("max_time_s", 1.0, "positive", default=1.0)
-    max_simulations_per_start: int = _f("max_simulations_per_start", check="positive_int", default=150)
-    max_rhs_per_simulation: int = _f("max_rhs_per_simulation", check="positive_int", default=4000)
+    degree: int = _f("degree", check="positive_int", default=3, doc="B-spline degree n")   # §IV-C: n = 3
+    last_index: int = _f("last_index", check="positive_int", default=13,
+                         doc="last control-point index N")                                   # §IV-C: N = 13
+    control_time: float = _f("control_time_s", 1.0, "positive", default=0.6,
+                             doc="T_control of the spline")                                  # §IV-C
+    # Inferred (the paper fixes 2n = 6 points without saying which): the first 3 at the holding
+    # torque (p_0 is, §IV-C; p_1 = p_2 = p_0 start from rest), the last 3 at zero
+    fixed_start: int = _f("fixed_start_points", check="nonnegative", default=3,
+                          doc="first control points held at the holding torque")
+    fixed_end: int = _f("fixed_end_points", check="nonnegative", default=3,
+                        doc="last control points held at fixed_end_value")
+    end_value: str = _f("fixed_end_value", default="zero", doc="zero or holding")
+    starts: int = _f("starts", check="starts", default=64, doc="multistart: number of starts")
+    workers: int = _f("workers", check="positive_int", default=2, doc="parallel processes")
+    seed: int = _f("seed", check="nonnegative", default=0, doc="seed of the scrambled Sobol starts")
+    max_iterations: int = _f("max_iterations", check="positive_int", default=30,
+                             doc="L-BFGS-B iterations per start")
+    rtol: float = _f("rtol", 1.0, "positive", default=1e-3, doc="RK45 relative tolerance")   # §IV-C: 0.001
+    atol: float = _f("atol", 1.0, "positive", default=1e-3, doc="RK45 absolute tolerance")   # §IV-C: 0.001
+    max_time: float = _f("max_time_s", 1.0, "positive", default=1.0, doc="simulated time per trial")
+    # Inferred budgets (ours): simulations per local optimisation, and RK45 rhs evaluations per
+    # simulation (past it the trial fails: the eq. (31) stop makes RK45 crawl)
+    max_simulations_per_start: int = _f("max_simulations_per_start", check="positive_int", default=150,
+                                        doc="simulations per local optimisation")
+    max_rhs_per_simulation: int = _f("max_rhs_per_simulation", check="positive_int", default=4000,
+                                     doc="RK45 rhs evaluations per simulation")
+    # Inferred: a trial counts as a jump only if the toe clears the ground by this at the apex
+    min_toe_clearance: float = _f("min_toe_clearance_mm", 1e-3, "nonnegative", default=10.0e-3,
+                                  doc="a trial is a jump only if the toe clears the ground by this")
+    # §IV-C: slip is detected while f_z >= 5 N
+    slip_force_min: float = _f("slip_force_min_N", 1.0, "nonnegative", default=5.0,
+                               doc="slip (|f_x| > mu f_z) is detected while f_z >= this")
 
 
 @dataclass(frozen=True, kw_only=True)
 class Statics:
-    knee_step: float = _f("knee_step_deg", DEG, "positive", default=1.0 * DEG)  # §III-B: 1 deg steps
+    knee_step: float = _f("knee_step_deg", DEG, "positive", default=1.0 * DEG,
+                          doc="knee step of the posture sweep")                  # §III-B: 1 deg steps
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -234,6 +321,7 @@ class Config:
     initial_posture: Posture = _f("initial_posture")
     problem: Problem = _f("problem", factory=Problem)
     solver: Solver = _f("solver", factory=Solver)
+    verification: Verification = _f("verification", factory=Verification)
     baseline: Baseline = _f("baseline", factory=Baseline)
     statics: Statics = _f("statics", factory=Statics)
     source: str = field(default="", metadata={"internal": True})
@@ -264,7 +352,7 @@ def _unwrap_optional(tp):
 
 def _build(cls, data: Any, path: str, src: str):
     def fail(key_path: str, value: Any, expected: str):
-        raise ConfigError(f"{src}: {key_path or '<top level>'} = {value!r}: expected {expected}")
+        raise ConfigError(f"{src}: {key_path or '<top level>'} = {short(value)}: expected {expected}")
 
     if not isinstance(data, dict):
         fail(path, data, "a mapping")
@@ -273,8 +361,8 @@ def _build(cls, data: Any, path: str, src: str):
     known = {f.metadata["key"]: f for f in fields}
     for key in data:
         if key not in known:
-            fail(f"{path}.{key}".lstrip("."), data[key],
-                 f"one of the known keys ({', '.join(sorted(known))}); unknown key")
+            fail(f"{path}.{short(key) if not isinstance(key, str) else key[:MAX_VALUE_CHARS]}".lstrip("."),
+                 data[key], f"one of the known keys ({', '.join(sorted(known))}); unknown key")
     kwargs = {}
     for f in fields:
         key = f.metadata["key"]
@@ -314,7 +402,7 @@ def _build(cls, data: Any, path: str, src: str):
 
 def _validate(cfg: Config, src: str) -> None:
     def fail(kp, value, expected):
-        raise ConfigError(f"{src}: {kp} = {value!r}: expected {expected}")
+        raise ConfigError(f"{src}: {kp} = {short(value)}: expected {expected}")
 
     for name in ("hip", "knee"):
         j = getattr(cfg.robot.joints, name)
@@ -329,6 +417,30 @@ def _validate(cfg: Config, src: str) -> None:
         fail("robot.parallel_link_offset_mm", cfg.robot.parallel_link_offset * 1e3,
              "a value below the thigh and foot lengths")
     p = cfg.problem
+    joints = cfg.robot.joints
+    post = cfg.initial_posture
+    for key, name, value in (("hip_deg", "hip", post.hip), ("knee_deg", "knee", post.knee)):
+        j = getattr(joints, name)
+        lo, hi = j.min + p.joint_limit_margin, j.max - p.joint_limit_margin
+        if not lo <= value <= hi:
+            fail(f"initial_posture.{key}", round(value / DEG, 6),
+                 f"an angle within the {name}'s range less problem.joint_limit_margin_deg "
+                 f"({round(lo / DEG, 3)} ... {round(hi / DEG, 3)} deg)")
+    for j in ("hip", "knee"):
+        jj = getattr(joints, j)
+        if 2 * p.joint_limit_margin >= jj.max - jj.min:
+            fail("problem.joint_limit_margin_deg", round(p.joint_limit_margin / DEG, 6),
+                 f"a margin below half the {j}'s range ({round((jj.max - jj.min) / DEG / 2, 3)} deg)")
+    if abs(cfg.initial_posture.body_angle) >= math.pi / 2:
+        fail("initial_posture.body_angle_deg", round(cfg.initial_posture.body_angle / DEG, 6),
+             "an angle strictly between -90 and 90 deg")
+    if p.body_angle_min is not None and p.body_angle_max is not None and p.body_angle_min >= p.body_angle_max:
+        fail("problem.body_angle_min_deg", round(p.body_angle_min / DEG, 6),
+             f"a value below problem.body_angle_max_deg ({round(p.body_angle_max / DEG, 6)})")
+    for key, bound, ok in (("body_angle_min_deg", p.body_angle_min, lambda b: b <= cfg.initial_posture.body_angle),
+                           ("body_angle_max_deg", p.body_angle_max, lambda b: b >= cfg.initial_posture.body_angle)):
+        if bound is not None and not ok(bound):
+            fail(f"problem.{key}", round(bound / DEG, 6), "a bound that admits initial_posture.body_angle_deg")
     if p.scheme not in SCHEME_NAMES:
         fail("problem.scheme", p.scheme, "one of trapezoidal, hermite-simpson, radau-1 ... radau-6")
     if p.objective.kind not in OBJECTIVES:
@@ -336,15 +448,15 @@ def _validate(cfg: Config, src: str) -> None:
     for g in p.guesses:
         if g not in GUESSES:
             fail("problem.guesses", g, f"a list drawn from {', '.join(GUESSES)}")
-    if not p.guesses:
-        fail("problem.guesses", [], "at least one guess")
+    if not p.guesses or len(set(p.guesses)) != len(p.guesses):
+        fail("problem.guesses", p.guesses, f"at least one guess, each of {', '.join(GUESSES)} at most once")
     if p.stance_duration_min >= p.stance_duration_max:
         fail("problem.stance_duration_min_s", p.stance_duration_min, "a value below stance_duration_max_s")
     if p.flight_duration_min >= p.flight_duration_max:
         fail("problem.flight_duration_min_s", p.flight_duration_min, "a value below flight_duration_max_s")
     b = cfg.baseline
-    if b.last_index < b.degree:
-        fail("baseline.last_index", b.last_index, f"N >= n (degree {b.degree})")
+    if b.last_index <= b.degree:
+        fail("baseline.last_index", b.last_index, f"N > n (degree {b.degree}): the knots of eq. (38) divide by N - n")
     if b.fixed_start < 1:
         fail("baseline.fixed_start_points", b.fixed_start, "at least 1 (p_0 is the holding torque)")
     if b.fixed_start + b.fixed_end > b.last_index:
@@ -352,6 +464,12 @@ def _validate(cfg: Config, src: str) -> None:
              f"fixed_start_points + fixed_end_points < N + 1 = {b.last_index + 1}")
     if b.end_value not in ("zero", "holding"):
         fail("baseline.fixed_end_value", b.end_value, "zero or holding")
+    from .ipopt_options import IpoptOptionError, check_ipopt_options
+    for key in ("ipopt", "warm_start_ipopt"):
+        try:
+            check_ipopt_options(getattr(cfg.solver, key))
+        except IpoptOptionError as exc:
+            raise ConfigError(f"{src}: solver.{key}.{exc.key} = {short(exc.value)}: expected {exc.expected}") from None
 
 
 # --------------------------------------------------------------------------------------------------
@@ -368,19 +486,88 @@ def _deep_merge(base: dict, over: dict) -> dict:
     return out
 
 
-def _read_yaml(path: Path, chain: tuple = ()) -> dict:
-    if path in chain:
-        raise ConfigError(f"{chain[0]}: extends = {str(path)!r}: expected no cycle of extends")
-    if not path.is_file():
-        where = f"{chain[-1]}: extends = {str(path)!r}" if chain else f"{path}: <file>"
-        raise ConfigError(f"{where}: expected an existing YAML file (not found)")
+class _Loader(yaml.SafeLoader):
+    """PyYAML's safe loader with what a person writing a config expects: YAML 1.2 floats (``1e-6``
+    is a number, not a string), an error on a duplicate key, and no anchors or aliases (a config is
+    plain data; aliases are how hostile YAML explodes in size)."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+                  |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+                  |\.[0-9_]+(?:[eE][-+][0-9]+)?
+                  |[-+]?\.(?:inf|Inf|INF)
+                  |\.(?:nan|NaN|NAN))$""", re.X),
+    list("-+0123456789."))
+
+
+def _mapping(loader, node, deep=False):
+    loader.flatten_mapping(node)
+    seen = set()
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        try:
+            dup = key in seen
+        except TypeError:
+            raise yaml.constructor.ConstructorError(None, None, f"unhashable key {short(key)}",
+                                                    key_node.start_mark) from None
+        if dup:
+            raise yaml.constructor.ConstructorError(None, None, f"duplicate key {short(key)}", key_node.start_mark)
+        seen.add(key)
+    return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
+
+
+def _no_alias(self):
+    raise yaml.composer.ComposerError(None, None, "anchors and aliases are not supported in a config",
+                                      self.peek_event().start_mark)
+
+
+_Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _mapping)
+_Loader.compose_alias = _no_alias
+
+
+def _compose_node(self, parent, index):
+    if self.check_event(yaml.events.AliasEvent):
+        _no_alias(self)
+    event = self.peek_event()
+    if getattr(event, "anchor", None) is not None:
+        raise yaml.composer.ComposerError(None, None, "anchors and aliases are not supported in a config",
+                                          event.start_mark)
+    return yaml.SafeLoader.compose_node(self, parent, index)
+
+
+_Loader.compose_node = _compose_node
+
+
+def parse_yaml(text: str, where: str) -> Any:
+    """YAML text as data with :class:`_Loader`; a :class:`ConfigError` naming line and column."""
     try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+        return yaml.load(text, Loader=_Loader)  # noqa: S506 - _Loader is a SafeLoader
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "?"
+        at = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "?"
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise ConfigError(f"{path}: <yaml syntax> at {where}: expected valid YAML ({problem})") from None
+        raise ConfigError(f"{where}: <yaml syntax> at {at}: expected valid YAML ({problem[:120]})") from None
+
+
+def _read_yaml(path: Path, chain: tuple = ()) -> dict:
+    if path in chain:
+        raise ConfigError(f"{chain[-1]}: extends = {str(path)!r}: expected no cycle of extends "
+                          f"({' -> '.join(p.name for p in chain + (path,))})")
+    where = f"{chain[-1]}: extends = {str(path)!r}" if chain else f"{path}: <file>"
+    if not path.is_file():
+        raise ConfigError(f"{where}: expected an existing YAML file (not found)")
+    try:
+        if path.stat().st_size > MAX_CONFIG_BYTES:
+            raise ConfigError(f"{where}: expected a config of at most {MAX_CONFIG_BYTES} bytes "
+                              f"(this one has {path.stat().st_size})")
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{where}: expected a UTF-8 text file (byte {exc.start} is not UTF-8)") from None
+    except OSError as exc:
+        raise ConfigError(f"{where}: expected a readable file ({exc.strerror})") from None
+    data = parse_yaml(text, str(path))
     if data is None:
         data = {}
     if not isinstance(data, dict):
@@ -388,7 +575,7 @@ def _read_yaml(path: Path, chain: tuple = ()) -> dict:
     parent = data.pop("extends", None)
     if parent is not None:
         if not isinstance(parent, str):
-            raise ConfigError(f"{path}: extends = {parent!r}: expected a path string")
+            raise ConfigError(f"{path}: extends = {short(parent)}: expected a path string")
         base = _read_yaml((path.parent / parent).resolve(), chain + (path,))
         data = _deep_merge(base, data)
     return data

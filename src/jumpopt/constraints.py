@@ -1,9 +1,8 @@
 """Constraints of the jump as small functions that return an expression builder with its bounds.
 
 Path constraints take (x, u, z) of one collocation point; boundary constraints take the phase's
-:class:`~jumpopt.collocation.Ends`; linkage guards take the ends of two phases. Index conventions
-are those of :mod:`jumpopt.jump`: x = [q (5), v (5)], u = [tau1, tau2], stance z = [a (5),
-f_x, f_z, f_guide, mu (3)].
+:class:`~jumpopt.collocation.Ends`; linkage guards take the ends of two phases. Variables are read
+by name from :mod:`jumpopt.layout`.
 """
 
 from __future__ import annotations
@@ -11,9 +10,10 @@ from __future__ import annotations
 import casadi as ca
 
 from .config import Motor, Posture
+from .layout import CONTROL_NAMES, JOINTS, U, X, Z
 from .motor import envelope_line
 
-F_X, F_Z = 5, 6      # indices of f_x, f_z in the stance algebraic vector
+F_X, F_Z = Z["stance"]["f_x"], Z["stance"]["f_z"]
 
 
 def friction_cone(mu: float):
@@ -30,11 +30,11 @@ def motor_envelope(motor: Motor):
     The flat top |tau| <= gamma tau_M,max is a plain control bound (set by the caller).
     """
     out = []
-    for i in range(2):
+    for joint, torque in zip(JOINTS, CONTROL_NAMES):      # tau1 drives theta1, tau2 theta2
         _, lb, ub = envelope_line(motor, 0.0, 0.0)
 
-        def fn(x, u, z, i=i):
-            return envelope_line(motor, u[i], x[8 + i])[0]
+        def fn(x, u, z, joint=joint, torque=torque):
+            return envelope_line(motor, u[U[torque]], x[X[f"d{joint}"]])[0]
         out.append((fn, lb, ub))
     return out
 
@@ -43,14 +43,15 @@ def initial_posture(post: Posture):
     """Start at rest in the initial posture: theta1, theta2 and their rates (the holonomic
     constraints pin x_G, z_G and phi; E v = 0 pins the other rates)."""
     def fn(e):
-        return ca.vertcat(e.x0[3] - post.hip, e.x0[4] - post.knee, e.x0[8], e.x0[9])
+        return ca.vertcat(e.x0[X["theta1"]] - post.hip, e.x0[X["theta2"]] - post.knee,
+                          e.x0[X["dtheta1"]], e.x0[X["dtheta2"]])
     return fn
 
 
 def apex():
     """The CoG's apex: dz_G = 0 at the end of the flight."""
     def fn(e):
-        return e.xf[6]
+        return e.xf[X["dz_G"]]
     return fn
 
 

@@ -28,47 +28,37 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
-from scipy.optimize import brentq
 
 from . import constraints as C
 from .collocation import Guess, MultiPhaseProblem, Phase, Solution
 from .collocation.transcription import graded_mesh
 from .config import Config
+from .layout import CONTROL_NAMES, DIFFERENTIAL, STATE_NAMES, U, X, Z
 from .model import Robot
 from .motor import motor_speeds
+from .objective import inclination_deg_sym, objective_function
 from .trajectory import JumpTrajectory
 
-STATE_NAMES = ["x_G", "z_G", "phi", "theta1", "theta2", "dx_G", "dz_G", "dphi", "dtheta1", "dtheta2"]
-Q_NAMES = STATE_NAMES[:5]
 GUESS_SQUAT_KNEE_DEG = {"shallow": 95.0, "medium": 110.0, "deep": 124.0}   # inferred: spread over the range
-
-
-def paper_objective(height_m, beta_deg, cfg: Config):
-    """Eq. (46): w1 (1 - h_max)/(1 m - 0) + w2 beta^2 / (90^2 - 0^2), or -h_max for kind = height."""
-    ob = cfg.problem.objective
-    if ob.kind == "height":
-        return -height_m
-    return ob.height_weight * (1.0 - height_m) / 1.0 + ob.inclination_weight * beta_deg ** 2 / 90.0 ** 2
-
-
-def inclination_deg_sym(robot: Robot, q):
-    """beta of eqs (43)-(45) in degrees as an expression: the hip-toe line against the vertical."""
-    p = robot.sym_positions(q)
-    d = p["hip"] - p["toe"]
-    return ca.atan2(-d[0], d[1]) * 180.0 / np.pi
+#: typical magnitudes of each variable (inferred from solutions; the NLP works with value / scale)
+X_SCALE = {"x_G": 0.1, "z_G": 0.3, "phi": 1, "theta1": 1, "theta2": 1,                 # m, rad
+           "dx_G": 1, "dz_G": 3, "dphi": 10, "dtheta1": 10, "dtheta2": 10}             # m/s, rad/s
+Z_SCALE = {"ddx_G": 10, "ddz_G": 30, "ddphi": 100, "ddtheta1": 100, "ddtheta2": 100,   # m/s^2, rad/s^2
+           "f_x": 10, "f_z": 10, "f_guide": 10}                                          # N
 
 
 def _phase_functions(robot: Robot, phase: str):
-    nc = 3 if phase == "stance" else 1
-    x = ca.SX.sym("x", 10)
-    u = ca.SX.sym("u", 2)
-    z = ca.SX.sym("z", 5 + nc)
-    q, v = x[:5], x[5:]
-    a, f = z[:5], z[5:5 + nc]
+    zn = Z[phase]
+    x = ca.SX.sym("x", len(X))
+    u = ca.SX.sym("u", len(U))
+    z = ca.SX.sym("z", len(zn))
+    q, v = x[X.q], x[X.dq]
+    a, f = z[zn.ddq], z[zn.forces]
     E = robot.f_jacobian[phase](q)
     g = robot.f_constraint[phase](q)
     Edv = ca.jtimes(E @ v, q, v)
     dyn = ca.Function(f"dyn_{phase}", [x, u, z], [ca.vertcat(v, a)], ["x", "u", "z"], ["xdot"])
+    nc = f.shape[0]
     # M a + H + G by inverse dynamics (the same expression, ~4x cheaper to evaluate and differentiate)
     res = ca.cse(ca.vertcat(robot.f_inverse_dynamics(q, v, a) - ca.DM(robot.B) @ u - E.T @ f, E @ a + Edv))
     alg = ca.Function(f"alg_{phase}", [x, u, z], [res], ["x", "u", "z"], ["residual"])
@@ -76,26 +66,77 @@ def _phase_functions(robot: Robot, phase: str):
     return dyn, alg, inv, nc
 
 
-def stance_posture(robot: Robot, th1: float, th2: float, d0: float) -> np.ndarray:
-    """q with joint angles (th1, th2), toe on the ground at x = d0 and the hip on the guide (x = 0)."""
-    def dx(phi):
-        p = robot.positions(np.array([0.0, 0.0, phi, th1, th2]))
-        return p["toe"][0] - p["hip"][0] - d0
-    phi = brentq(dx, -1.2, 1.2, xtol=1e-14)
-    return robot.posture_q(phi, th1, th2)
-
-
 @dataclass
 class JumpSolution:
-    """A solved jump: the collocation solution, its trajectory view, and what produced it."""
-    solution: Solution
+    """A solved jump: named values of the optimum, its collocation solution, its trajectory view.
+
+    ``collocation`` is the :class:`~jumpopt.collocation.Solution` (phase 0 stance, phase 1 flight);
+    ``trajectory`` the :class:`~jumpopt.trajectory.JumpTrajectory` view of it; ``guess`` the guess
+    that won and ``attempts`` one record per guess tried.
+    """
+    collocation: Solution
     trajectory: JumpTrajectory
     guess: str
     attempts: list = field(default_factory=list)
 
     @property
     def success(self) -> bool:
-        return self.solution.success
+        return self.collocation.success
+
+    @property
+    def status(self) -> str:
+        return self.collocation.status
+
+    @property
+    def objective(self) -> float:
+        return self.collocation.objective
+
+    @property
+    def iterations(self) -> int:
+        return self.collocation.iterations
+
+    @property
+    def stance(self):
+        return self.collocation.phases[0]
+
+    @property
+    def flight(self):
+        return self.collocation.phases[1]
+
+    @property
+    def apex_height_m(self) -> float:
+        """The CoG's height above the ground at the apex (the paper's jump height)."""
+        return float(self.flight.x[-1, X["z_G"]])
+
+    @property
+    def takeoff_time_s(self) -> float:
+        return float(self.stance.tf)
+
+    @property
+    def apex_time_s(self) -> float:
+        return float(self.flight.tf)
+
+    @property
+    def inclination_deg(self) -> float:
+        """beta at the apex, eqs (43)-(45)."""
+        return float(np.rad2deg(self.trajectory.robot.inclination(self.flight.x[-1, X.q])))
+
+    def times(self) -> np.ndarray:
+        """Times of the collocation points, stance then flight (the takeoff point appears in both)."""
+        return np.concatenate([self.stance.t, self.flight.t])
+
+    def state(self, name: str) -> np.ndarray:
+        """A state (``"theta1"``, ``"dz_G"``, ...) at the collocation points of :meth:`times`."""
+        return np.concatenate([self.stance.x[:, X[name]], self.flight.x[:, X[name]]])
+
+    def control(self, name: str) -> np.ndarray:
+        """A control (``"tau1"``, ``"tau2"``) at the collocation points of :meth:`times`."""
+        return np.concatenate([self.stance.u[:, U[name]], self.flight.u[:, U[name]]])
+
+    def algebraic(self, phase: str, name: str) -> np.ndarray:
+        """An algebraic variable of one phase (``"f_z"`` in stance, ``"ddphi"``, ...) at its points."""
+        ps = self.stance if phase == "stance" else self.flight
+        return ps.z[:, Z[phase][name]]
 
 
 class JumpProblem:
@@ -111,8 +152,8 @@ class JumpProblem:
         self.n_flight = flight_intervals or pr.flight_intervals
         self.q0 = self.robot.initial_q(cfg.initial_posture)
         p0 = self.robot.positions(self.q0)
-        self.g0 = np.array([p0["toe"][0], p0["toe"][1], p0["hip"][0]])
-        self.problem = self._describe()
+        self.g0 = np.array([p0["toe"][0], p0["toe"][1], p0["hip"][0]])   # stance g = [x_toe, z_toe, x_hip]
+        self.ocp = self._describe()
 
     # ------------------------------------------------------------------------------------------
     def _describe(self) -> MultiPhaseProblem:
@@ -128,60 +169,59 @@ class JumpProblem:
                 ("stance", self.n_stance, (pr.stance_duration_min, pr.stance_duration_max), pr.stance_mesh_ratio),
                 ("flight", self.n_flight, (pr.flight_duration_min, pr.flight_duration_max), pr.flight_mesh_ratio)):
             dyn, alg, inv, nc = _phase_functions(r, name)
-            g0 = self.g0 if name == "stance" else self.g0[2:]
+            g0 = self.g0[-nc:]                    # flight: the guide constraint alone
             inv_shift = ca.Function(f"inv0_{name}", inv.sx_in(), [
                 inv(*inv.sx_in()) - ca.vertcat(ca.DM(g0), ca.DM.zeros(nc))])
             # the flight's first point is the stance's last: its guide constraint already holds there
-            # typical magnitudes (inferred from solutions): m, rad, m/s, rad/s, m/s^2, rad/s^2, N
-            x_scale = [0.1, 0.3, 1, 1, 1, 1, 3, 10, 10, 10]
-            z_scale = [10, 30, 100, 100, 100] + [10] * nc
-            differential = [3, 4, 8, 9] if name == "stance" else [1, 2, 3, 4, 6, 7, 8, 9]
-            u = ca.SX.sym("u", 2)
+            x_scale = [X_SCALE[n] for n in X]
+            z_scale = [Z_SCALE[n] for n in Z[name]]
+            u = ca.SX.sym("u", len(U))
             w_reg = pr.torque_regularization if name == "stance" else pr.flight_torque_regularization
-            reg = ca.Function("reg", [ca.SX.sym("x", 10), u, ca.SX.sym("z", 5 + nc)], [w_reg * ca.sumsqr(u)])
+            reg = ca.Function("reg", [ca.SX.sym("x", len(X)), u, ca.SX.sym("z", len(Z[name]))],
+                              [w_reg * ca.sumsqr(u)])
             ph = Phase(name, dyn, N, dur, scheme=self.scheme, algebraic=alg, invariant=inv_shift,
                        mesh=graded_mesh(N, mesh_ratio), linear_controls=pr.linear_controls,
                        midpoint_control_weight=pr.midpoint_control_weight,
-                       differential=differential,
+                       differential=DIFFERENTIAL[name],
                        x_scale=x_scale, z_scale=z_scale, u_scale=1.0,
                        running_cost=reg if w_reg > 0 else None,
-                       invariant_at_start=(name == "stance"), state_names=STATE_NAMES,
-                       control_names=["tau1", "tau2"],
-                       algebraic_names=[f"dd{n}" for n in Q_NAMES]
-                       + (["f_x", "f_z", "f_guide"] if nc == 3 else ["f_guide"]))
+                       invariant_at_start=(name == "stance"), state_names=list(STATE_NAMES),
+                       control_names=list(CONTROL_NAMES), algebraic_names=list(Z[name]))
             lo, hi = r.joint_min + pr.joint_limit_margin, r.joint_max - pr.joint_limit_margin
-            ph.bound_states(lo, hi, index=slice(3, 5))                           # joint ranges: bounds
+            ph.bound_states(lo, hi, index=X.joints)                              # joint ranges: bounds
             if pr.joint_ranges_between_points:          # and on the interpolant between the points
-                ph.add_path(lambda x, u, z: x[3:5], lo, hi, name="joint ranges", between=True, at_points=False)
+                ph.add_path(lambda x, u, z: x[X.joints], lo, hi, name="joint ranges", where="between")
             # joint speeds within the motor model's domain, |omega_M| <= omega_n (eq. 40-41)
             w_n = motor_speeds(motor)[1] / motor.gear_ratio
-            ph.bound_states(-w_n, w_n, index=slice(8, 10))
+            ph.bound_states(-w_n, w_n, index=X.joint_rates)
             if pr.body_angle_min is not None or pr.body_angle_max is not None:
-                ph.bound_states(pr.body_angle_min, pr.body_angle_max, index=2)
+                ph.bound_states(pr.body_angle_min, pr.body_angle_max, index=X["phi"])
             ph.bound_controls(-tmax, tmax)                                       # flat top of (40)-(41)
             for expr, lb, ub in C.motor_envelope(motor):
-                ph.add_path(expr, lb, ub, name="motor envelope", between=True)
+                ph.add_path(expr, lb, ub, name="motor envelope", where="everywhere")
             if name == "stance":
                 # f_z >= the contact margin before takeoff (the end-point bound below wins at the last
                 # point), a plain bound: an arc at f_z = 0 (a free-fall squat) is optimal but cannot be
                 # replayed open loop, since any error lifts the toe off early
-                ph.bound_algebraic(pr.min_normal_force, None, index=C.F_Z)
+                ph.bound_algebraic(pr.min_normal_force, None, index=Z["stance"]["f_z"])
                 # guard at takeoff: f_z = 0, as an end-point bound (a constraint row would duplicate
                 # the active bound f_z >= 0); the cone then forces f_x = 0 there, so it is stated as a
                 # bound too and the cone rows stop one point short
                 for idx, value in C.takeoff_guard():
                     ph.bound_at("end", "z", idx, value, value)
                 ph.add_path(C.friction_cone(r.mu * pr.friction_safety_factor), -np.inf, 0.0, name="friction cone",
-                            at_end=False)
+                            where="points-but-last")
                 ph.add_boundary(C.initial_posture(cfg.initial_posture), 0.0, 0.0, name="initial posture")
             else:
                 ph.add_boundary(C.apex(), 0.0, 0.0, name="apex")
             phases.append(prob.add_phase(ph))
         prob.link_states(phases[0], phases[1])
 
+        F = objective_function(pr.objective)
+
         def objective(ends):
             xf = ends[1].xf
-            return paper_objective(xf[1], inclination_deg_sym(r, xf[:5]), cfg)
+            return F(xf[X["z_G"]], inclination_deg_sym(r.f_inclination, xf[X.q]))
         prob.set_objective(objective)
         return prob
 
@@ -203,55 +243,67 @@ class JumpProblem:
                         squat + (k_to - squat) * (1 - np.cos(0.5 * np.pi * (tau - s1) / (1 - s1))))
         # hip keeps the toe roughly under the hip: theta1 follows theta2 as in the initial posture
         hip = post.hip + 0.5 * (knee - post.knee)
-        qs = np.array([stance_posture(r, h, k, d0) for h, k in zip(hip, knee)])
+        qs = np.array([r.posture_with_toe_at(d0, k, hip=h, bracket=(-1.2, 1.2)) for h, k in zip(hip, knee)])
         vs = np.gradient(qs, tau * T_st, axis=0)
         vs[0] = 0
         acc = np.gradient(vs, tau * T_st, axis=0)
         Mg = r.total_mass * r.g
-        f = np.column_stack([np.zeros(n), Mg * (1 - tau ** 4) + 1e-3, np.zeros(n)])
+        zs = Z["stance"]
+        z_st = np.zeros((n, len(zs)))
+        z_st[:, zs.ddq] = acc
+        # unloading towards takeoff, within the NLP's bounds: >= the contact margin until just before
+        # takeoff (a guess point at 1 - 1e-9), 0 at takeoff
+        z_st[:, zs["f_z"]] = np.maximum(Mg * (1 - tau ** 4), self.cfg.problem.min_normal_force)
+        z_st = np.vstack([z_st, z_st[-1]])
+        z_st[-1, zs["f_z"]] = 0.0
         tau0, _ = r.holding_torques(self.q0)
         u = np.tile(tau0, (n, 1))
-        z_st = np.column_stack([acc, f])
         x_st = np.column_stack([qs, vs])
         # flight: joints frozen at the takeoff posture, CoG ballistic up to its apex
-        vz = max(vs[-1, 1], 0.5)
+        vz = max(x_st[-1, X["dz_G"]], 0.5)
         T_fl = vz / r.g
         tf = np.linspace(0, 1, 21) * T_fl
         x_fl = np.tile(x_st[-1], (len(tf), 1))
-        x_fl[:, 1] = qs[-1, 1] + vz * tf - 0.5 * r.g * tf ** 2
-        x_fl[:, 6] = vz - r.g * tf
-        x_fl[:, 5:6] = 0
-        x_fl[:, 7:10] = 0
-        z_fl = np.zeros((len(tf), 6))
-        z_fl[:, 1] = -r.g
-        u_fl = np.zeros((len(tf), 2))
-        return [Guess(T_st, tau, x_st, u, z_st), Guess(T_fl, tf / T_fl, x_fl, u_fl, z_fl)]
+        x_fl[:, X["z_G"]] = x_st[-1, X["z_G"]] + vz * tf - 0.5 * r.g * tf ** 2
+        x_fl[:, X.dq] = 0
+        x_fl[:, X["dz_G"]] = vz - r.g * tf
+        z_fl = np.zeros((len(tf), len(Z["flight"])))
+        z_fl[:, Z["flight"]["ddz_G"]] = -r.g
+        u_fl = np.zeros((len(tf), len(U)))
+        tau_st = np.append(tau[:-1], [1 - 1e-9, 1.0])
+        x_st, u = np.vstack([x_st, x_st[-1]]), np.vstack([u, u[-1]])
+        return [Guess(T_st, tau_st, x_st, u, z_st), Guess(T_fl, tf / T_fl, x_fl, u_fl, z_fl)]
 
     def solve(self, guess="auto", ipopt_options: dict | None = None, progress=None) -> JumpSolution:
         """Solve from the config's structured guesses (keeping the best), or from a given guess.
 
         ``guess``: "auto" (every guess in ``problem.guesses``), a guess name, a list of
-        :class:`Guess`, or a :class:`Solution` (warm start: ``solver.warm_start_ipopt`` is added to
-        the IPOPT options).
+        :class:`Guess` (one per phase), or a :class:`Solution` / :class:`JumpSolution` (a warm start
+        from an optimum: only then is ``solver.warm_start_ipopt`` added to the IPOPT options).
+        Raises :class:`~jumpopt.collocation.SolverAborted` when IPOPT was stopped (e.g. Ctrl-C).
         """
         opts = dict(self.cfg.solver.ipopt)
-        if guess == "auto":
+        if isinstance(guess, JumpSolution):
+            guess = guess.collocation
+        if isinstance(guess, str) and guess == "auto":
             items = [(g, self.structured_guess(g)) for g in self.cfg.problem.guesses]
         elif isinstance(guess, str):
             items = [(guess, self.structured_guess(guess))]
-        else:
+        elif isinstance(guess, Solution):
             items = [("warm start", guess)]
             opts.update(self.cfg.solver.warm_start_ipopt)
+        else:
+            items = [("given", guess)]
         opts.update(ipopt_options or {})
         attempts = []
         best = None
         for name, g in items:
             t = time.perf_counter()
-            sol = self.problem.solve(g, opts)
+            sol = self.ocp.solve(g, opts)
             attempts.append({"guess": name, "status": sol.status, "success": sol.success,
                              "objective": sol.objective, "iterations": sol.iterations,
                              "solve_time_s": sol.solve_time, "wall_time_s": time.perf_counter() - t,
-                             "jump_height_m": float(sol.phases[1].x[-1, 1])})
+                             "jump_height_m": float(sol.phases[-1].x[-1, X["z_G"]])})
             if progress is not None:
                 progress(attempts[-1])
             better = best is None or (sol.success and (not best[1].success or sol.objective < best[1].objective))

@@ -20,20 +20,31 @@ from functools import cached_property
 
 import casadi as ca
 import numpy as np
+from scipy.optimize import brentq
 
 from .config import Posture, RobotParams
+from .layout import JOINTS, PHASES, Q
 
 LINKS = ("body", "thigh", "shin", "rl", "foot")
 POINTS = ("hip", "knee", "ankle", "toe") + tuple(f"cog_{n}" for n in LINKS) + ("cog",)
-PHASES = ("stance", "flight")
-Q_NAMES = ("x_G", "z_G", "phi", "theta1", "theta2")
-#: rows of the constraint force f: stance [f_x, f_z, f_guide], flight [f_guide]
-FORCE_NAMES = {"stance": ("f_x", "f_z", "f_guide"), "flight": ("f_guide",)}
 
 
 def _u(angle):
     """Unit vector of a link that hangs down at ``angle`` (eqs 11-17: (sin a, -cos a))."""
     return ca.vertcat(ca.sin(angle), -ca.cos(angle))
+
+
+def cog_polar(cog_x: float, cog_z: float) -> tuple[float, float]:
+    """(l_g, psi) of eqs (8)-(9) for a CoG offset (x_g, z_g) from the proximal joint.
+
+    Eq. (9) takes psi = arctan(z_g / x_g), not atan2: the CoG lies on the distal side of the joint
+    whatever the sign of x_g. At x_g = 0 that arctan is +-pi/2 with the sign of z_g (its limit as x_g
+    -> +0), and psi = 0 when both offsets vanish.
+    """
+    lg = float(np.hypot(cog_x, cog_z))
+    if cog_x != 0:
+        return lg, float(np.arctan(cog_z / cog_x))
+    return lg, float(np.sign(cog_z) * np.pi / 2)
 
 
 def smooth_positive_part(x, width: float):
@@ -74,17 +85,14 @@ class Robot:
     def _build(self) -> None:
         p = self.params
         L = p.links
-        q = ca.SX.sym("q", 5)
-        dq = ca.SX.sym("dq", 5)
-        tau = ca.SX.sym("tau", 2)
+        q = ca.SX.sym("q", len(Q))
+        dq = ca.SX.sym("dq", len(Q))
+        tau = ca.SX.sym("tau", len(JOINTS))
         self.q_sym, self.dq_sym, self.tau_sym = q, dq, tau
-        xG, zG, phi, th1, th2 = (q[i] for i in range(5))
+        xG, zG, phi, th1, th2 = (q[Q[n]] for n in Q)
 
         def lg_psi(link):
-            # eqs (8)-(9): arctan, not atan2 (the CoG is on the distal side of the proximal joint)
-            lg = float(np.hypot(link.cog_x, link.cog_z))
-            psi = float(np.arctan(link.cog_z / link.cog_x)) if link.cog_x != 0 else np.pi / 2
-            return lg, psi
+            return cog_polar(link.cog_x, link.cog_z)
 
         lg0, psi0 = lg_psi(L.body)
         lg1, psi1 = lg_psi(L.thigh)
@@ -159,7 +167,7 @@ class Robot:
         # (d'Alembert) form, sum_i J_i^T m_i (J_i ddq + dJ_i/dt dq) + J_w,i^T I_i J_w,i ddq + G:
         # identical to Euler-Lagrange for these planar rigid links (tested), and ~4x fewer operations
         # than multiplying out M and H, which is what the collocation NLP evaluates at every point
-        ddq = ca.SX.sym("ddq", 5)
+        ddq = ca.SX.sym("ddq", len(Q))
         lhs = G
         for i, n in enumerate(LINKS):
             Jv = ca.jacobian(pos[f"cog_{n}"], q)
@@ -170,9 +178,9 @@ class Robot:
 
         # joint-stop reaction torque, eq. (31) (Table 2 coefficients); exact, non-smooth
         tr = []
-        for i, jn in enumerate(("hip", "knee")):
+        for jn, qn in zip(("hip", "knee"), JOINTS):
             j = getattr(p.joints, jn)
-            th, dth = q[3 + i], dq[3 + i]
+            th, dth = q[Q[qn]], dq[Q[qn]]
             em = j.min - th
             eM = th - j.max
             below = j.stop_kp * ca.fmax(em, 0) ** 1.2 - ca.if_else(dth < 0, j.stop_kd * dth, 0)
@@ -186,20 +194,25 @@ class Robot:
         self._E = {ph: ca.jacobian(self._g[ph], q) for ph in PHASES}
         self._Edq = {ph: ca.jtimes(self._E[ph] @ dq, q, dq) for ph in PHASES}
 
-        B = ca.DM.zeros(5, 2)
-        B[3, 0] = 1
-        B[4, 1] = 1
+        B = ca.DM.zeros(len(Q), len(JOINTS))
+        for i, qn in enumerate(JOINTS):
+            B[Q[qn], i] = 1
         self.B = np.array(B)
         # constrained forward dynamics, eqs (32)-(34), solved as one KKT system
-        Q = B @ (tau + self._tau_stop)
+        Q_gen = B @ (tau + self._tau_stop)
         self._fd = {}
         for ph in PHASES:
             E = self._E[ph]
             nc = E.shape[0]
             kkt = ca.blockcat([[M, -E.T], [E, ca.SX.zeros(nc, nc)]])
-            rhs = ca.vertcat(Q - H - G, -self._Edq[ph])
+            rhs = ca.vertcat(Q_gen - H - G, -self._Edq[ph])
             sol = ca.solve(kkt, rhs)
-            self._fd[ph] = (sol[:5], sol[5:])
+            self._fd[ph] = (sol[:len(Q)], sol[len(Q):])
+
+        # inclination beta of eqs (43)-(45): the hip-toe line against the vertical, positive if the
+        # toe is ahead of (x greater than) the hip
+        d = pos["hip"] - pos["toe"]
+        self._beta = ca.atan2(-d[0], d[1])
 
         # --- named Functions ------------------------------------------------------------------
         F = ca.Function
@@ -216,8 +229,9 @@ class Robot:
         # Jacobians w.r.t. the joint angles in the hip-fixed frame: of the toe (a serial chain from a
         # fixed hip, the paper's J of eqs 20-21) and of the model's CoG (its weight's lever)
         rel_toe = rel["toe"]
-        self.f_toe_jacobian = F("J_toe", [q], [ca.jacobian(rel_toe, q)[:, 3:5],
-                                               ca.jacobian(c_rel, q)[:, 3:5]],
+        self.f_inclination = F("inclination", [q], [self._beta], ["q"], ["beta"])
+        self.f_toe_jacobian = F("J_toe", [q], [ca.jacobian(rel_toe, q)[:, Q.joints],
+                                               ca.jacobian(c_rel, q)[:, Q.joints]],
                                 ["q"], ["J_toe", "J_cog"])
         self.f_spring_gradient = F("dUs_dq", [q], [ca.densify(ca.jacobian(Us, q).T)], ["q"], ["dUs_dq"])
         self.f_stop = F("tau_stop", [q, dq], [self._tau_stop], ["q", "dq"], ["tau_stop"])
@@ -287,11 +301,32 @@ class Robot:
     # ------------------------------------------------------------------------------------------
     def posture_q(self, body_angle: float, hip: float, knee: float) -> np.ndarray:
         """q of a posture with the hip on the guide (x = 0) and the toe on the ground (z = 0)."""
-        q = np.array([0.0, 0.0, body_angle, hip, knee])
+        q = np.zeros(len(Q))
+        q[Q["phi"]], q[Q["theta1"]], q[Q["theta2"]] = body_angle, hip, knee
         pts = self.positions(q)        # with x_G = z_G = 0
-        q[0] = -pts["hip"][0]
-        q[1] = -pts["toe"][1]
+        q[Q["x_G"]] = -pts["hip"][0]
+        q[Q["z_G"]] = -pts["toe"][1]
         return q
+
+    def posture_with_toe_at(self, toe_offset: float, knee: float, body_angle: float | None = None,
+                            hip: float | None = None, bracket=(-np.pi / 2 + 1e-6, np.pi / 2 - 1e-6)) -> np.ndarray:
+        """q of a stance posture whose toe stands ``toe_offset`` ahead of the hip (x_toe - x_hip).
+
+        Exactly one of ``body_angle`` and ``hip`` is None: that angle is found (within ``bracket``)
+        by root finding; the other and the knee are given. The hip is on the guide, the toe on the
+        ground (:meth:`posture_q`).
+        """
+        if (body_angle is None) == (hip is None):
+            raise ValueError("posture_with_toe_at: give exactly one of body_angle and hip")
+
+        def angles(a):
+            return (a, hip) if body_angle is None else (body_angle, a)
+
+        def dx(a):
+            pts = self.positions(self.posture_q(*angles(a), knee))
+            return pts["toe"][0] - pts["hip"][0] - toe_offset
+        a = brentq(dx, *bracket, xtol=1e-14)
+        return self.posture_q(*angles(a), knee)
 
     def initial_q(self, posture: Posture) -> np.ndarray:
         return self.posture_q(posture.body_angle, posture.hip, posture.knee)
@@ -312,6 +347,4 @@ class Robot:
     def inclination(self, q) -> float:
         """beta of eqs (43)-(45) [rad]: the hip-toe line against the vertical, positive if the toe is
         ahead of (x greater than) the hip."""
-        pts = self.positions(q)
-        d = pts["hip"] - pts["toe"]
-        return float(np.arctan2(-d[0], d[1]))
+        return float(self.f_inclination(np.asarray(q, float)))

@@ -3,15 +3,13 @@ returns ``(fig, axes)``, accepts ``ax=``, and never calls ``plt.show()``."""
 
 from __future__ import annotations
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from .metrics import spring_joint_torques, spring_signals  # noqa: E402
-from .motor import joint_torque_limits  # noqa: E402
-from .trajectory import JumpTrajectory  # noqa: E402
+from .layout import F, Q, U
+from .metrics import spring_joint_torques, spring_signals
+from .motor import joint_torque_limits
+from .trajectory import JumpTrajectory
 
 SEGMENTS = (("hip", "knee"), ("knee", "ankle"), ("ankle", "toe"))
 
@@ -29,7 +27,7 @@ def _takeoff(ax, traj):
 
 def _torque_panel(ax, traj, t, s, joint: int, curves, title: str, label_limit: bool = True):
     """Torque curves (list of (values, style kwargs)) of one joint with its envelope (39)-(41)."""
-    lo, hi = joint_torque_limits(traj.robot.params.motor, s["dq"][:, 3 + joint])
+    lo, hi = joint_torque_limits(traj.robot.params.motor, s["dq"][:, Q.indices(("theta1", "theta2"))[joint]])
     for values, kw in curves:
         ax.plot(t, values, **kw)
     ax.plot(t, lo, color="0.4", lw=0.8, ls="-.", label="envelope" if label_limit else None)
@@ -43,8 +41,8 @@ def plot_joint_angles(traj: JumpTrajectory, ax=None, label: str = ""):
     fig, ax = _ax(ax)
     t = traj.grid()
     s = traj.sample(t)
-    for i, (name, c) in enumerate((("φ body", "C7"), ("θ1 hip", "C2"), ("θ2 knee", "C1"))):
-        ax.plot(t, np.rad2deg(s["q"][:, 2 + i]), color=c, label=f"{label}{name}")
+    for qn, name, c in (("phi", "φ body", "C7"), ("theta1", "θ1 hip", "C2"), ("theta2", "θ2 knee", "C1")):
+        ax.plot(t, np.rad2deg(s["q"][:, Q[qn]]), color=c, label=f"{label}{name}")
     r = traj.robot
     for lim in np.rad2deg(np.concatenate([r.joint_min, r.joint_max])):
         ax.axhline(lim, color="0.85", lw=0.6)
@@ -59,9 +57,10 @@ def plot_knee_torque(traj: JumpTrajectory, ax=None, label: str = "", color="C0")
     fig, ax = _ax(ax)
     t = traj.grid()
     s = traj.sample(t)
-    curves = [(s["tau"][:, 1], {"color": color, "label": f"{label}actuator"})]
+    knee = U["tau2"]
+    curves = [(s["tau"][:, knee], {"color": color, "label": f"{label}actuator"})]
     if traj.robot.has_spring:
-        curves.append((s["tau"][:, 1] + spring_joint_torques(traj, s["q"])[:, 1],
+        curves.append((s["tau"][:, knee] + spring_joint_torques(traj, s["q"])[:, knee],
                        {"color": color, "ls": "--", "label": f"{label}actuator + spring"}))
     _torque_panel(ax, traj, t, s, 1, curves, "knee torque (Fig. 11a)", label_limit=not label)
     return fig, ax
@@ -89,9 +88,10 @@ def plot_forces(traj: JumpTrajectory, ax=None, label: str = "", color="C0"):
     t = np.linspace(0, traj.t_takeoff, 400)
     s = traj.sample(t)
     mu = traj.robot.mu
-    ax.plot(t, s["f"][:, 1], color=color, label=f"{label}f_z")
-    ax.plot(t, s["f"][:, 0], color=color, ls="--", label=f"{label}f_x")
-    ax.fill_between(t, -mu * s["f"][:, 1], mu * s["f"][:, 1], color=color, alpha=0.12,
+    fx, fz = s["f"][:, F["f_x"]], s["f"][:, F["f_z"]]
+    ax.plot(t, fz, color=color, label=f"{label}f_z")
+    ax.plot(t, fx, color=color, ls="--", label=f"{label}f_x")
+    ax.fill_between(t, -mu * fz, mu * fz, color=color, alpha=0.12,
                     label=f"{label}±μ f_z")
     ax.set(xlabel="time [s]", ylabel="ground force [N]", title="ground reaction (Fig. 11c)")
     ax.legend(fontsize=7)
@@ -117,10 +117,10 @@ def draw_robot(ax, robot, q, color="k", alpha=1.0, dx=0.0):
     for a, b in SEGMENTS:
         ax.plot([p[a][0] + dx, p[b][0] + dx], [p[a][1], p[b][1]], color=color, alpha=alpha, lw=2)
     ax.plot(p["hip"][0] + dx, p["hip"][1], "o", color=color, alpha=alpha, ms=6)
-    ang = q[2] + np.pi / 2
+    ang = q[Q["phi"]] + np.pi / 2
     ax.plot([p["hip"][0] + dx, p["hip"][0] + dx + 0.04 * np.cos(ang)],
             [p["hip"][1], p["hip"][1] + 0.04 * np.sin(ang)], color=color, alpha=alpha, lw=3)   # body
-    ax.plot(q[0] + dx, q[1], "x", color="C3", alpha=alpha, ms=5)                                 # CoG
+    ax.plot(q[Q["x_G"]] + dx, q[Q["z_G"]], "x", color="C3", alpha=alpha, ms=5)                                 # CoG
 
 
 def plot_snapshots(traj: JumpTrajectory, ax=None, n: int = 9, title: str = ""):
@@ -167,18 +167,19 @@ def plot_strips(trajs: list, labels: list, n: int = 9):
     """Fig. 10 side by side: one strip of snapshots per model."""
     fig, axes = plt.subplots(len(trajs), 1, figsize=(11, 3.6 * len(trajs)), squeeze=False)
     for ax, tr, lab in zip(axes[:, 0], trajs, labels):
-        plot_snapshots(tr, ax=ax, n=n, title=f"{lab}: apex {tr.sample([tr.t_end])['q'][0, 1] * 1e3:.0f} mm")
+        plot_snapshots(tr, ax=ax, n=n, title=f"{lab}: apex {tr.sample([tr.t_end])['q'][0, Q['z_G']] * 1e3:.0f} mm")
     fig.tight_layout()
     return fig, axes
 
 
 def animate(trajs: list, labels: list, path, fps: int = 25, slow: float = 4.0):
-    """Both jumps side by side as an animated GIF (Pillow), slowed down ``slow`` times."""
+    """Both jumps side by side as an animated GIF (Pillow), slowed down ``slow`` times (the title
+    says so), with the axes in metres."""
     from matplotlib.animation import FuncAnimation, PillowWriter
     T = max(tr.t_end for tr in trajs)
     frames = max(2, int(T * slow * fps))
     fig, ax = plt.subplots(figsize=(3 * len(trajs), 4))
-    top = max(float(np.max(tr.sample(tr.grid(50, 50))["q"][:, 1])) for tr in trajs) + 0.1
+    top = max(float(np.max(tr.sample(tr.grid(50, 50))["q"][:, Q["z_G"]])) for tr in trajs) + 0.1
 
     def draw(k):
         ax.clear()
@@ -191,7 +192,9 @@ def animate(trajs: list, labels: list, path, fps: int = 25, slow: float = 4.0):
         ax.set_xlim(-0.15, 0.3 * (len(trajs) - 1) + 0.15)
         ax.set_ylim(-0.02, top)
         ax.set_aspect("equal")
-        ax.set_title(f"t = {t:.3f} s")
+        ax.set_title(f"t = {t:.3f} s (played {slow:g}x slower than real time)", fontsize=9)
+        ax.set_xlabel("x [m] (models side by side)")
+        ax.set_ylabel("height z [m]")
     anim = FuncAnimation(fig, draw, frames=frames)
     anim.save(str(path), writer=PillowWriter(fps=fps))
     plt.close(fig)

@@ -2,13 +2,10 @@
 
 from __future__ import annotations
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from .statics import StaticsResult  # noqa: E402
+from .statics import StaticsResult
 
 
 def plot_statics(res: StaticsResult, axes=None):

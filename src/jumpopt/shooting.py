@@ -7,9 +7,11 @@ held at the holding torque (a smooth start from rest) and the ``fixed_end_points
 (or the holding torque); the N - 2n + 1 = 8 in between are design variables per joint, bounded by
 +-(torque margin x peak torque x gamma). Every evaluation runs the event-driven simulator with the
 paper's settings (RK45, rtol = atol = 1e-3, saturating motor, takeoff at f_z < 0, slip at f_z >= 5 N)
-up to the apex and scores eq. (46). A trial that slips, falls or times out is a failed trial; it
-scores eq. (46) with the highest CoG height it reached and the worst inclination (90 deg), plus
-w2, so every jump beats every failure while the optimiser still sees a slope (a flat penalty would
+up to the apex and scores eq. (46). A trial is a jump only if it reaches an apex with the toe at
+least ``baseline.min_toe_clearance_mm`` above the ground (a slip or a toe that barely lifts is not
+a jump). Any other trial (slip, fall, timeout, no clearance) is a failed trial, scored by
+:func:`~jumpopt.objective.failed_trial_objective`: above every possible jump whatever the objective
+kind, and falling as its CoG got higher, so the optimiser still sees a slope (a flat penalty would
 stop a gradient method at its first failed start).
 
 Budgets (stated in the config): at most ``max_simulations_per_start`` simulations per local
@@ -33,8 +35,9 @@ from scipy.stats import qmc
 
 from .bspline import TorqueSpline
 from .config import Config, dump_config
-from .jump import paper_objective
+from .layout import Q
 from .model import Robot
+from .objective import failed_trial_objective, objective_value
 from .simulate import Simulator
 from .trajectory import JumpTrajectory
 
@@ -43,9 +46,8 @@ class _OutOfBudget(Exception):
     pass
 
 
-#: set by the multistart's SIGINT handler. CasADi's function calls swallow a KeyboardInterrupt that
-#: arrives while they run, so the flag is checked between simulations as well.
-_STOP = {"flag": False}
+class SchedulerError(ValueError):
+    """The Dask scheduler named by ``--scheduler`` cannot be reached."""
 
 
 @dataclass
@@ -54,6 +56,7 @@ class Trial:
     status: str
     height: float | None
     beta_deg: float | None
+    toe_clearance: float | None = None
 
 
 class ShootingProblem:
@@ -64,7 +67,7 @@ class ShootingProblem:
         b = cfg.baseline
         self.robot = Robot(cfg.robot, spring_width=0.0)       # the paper's exact spring
         self.sim = Simulator(self.robot, rtol=b.rtol, atol=b.atol, method="RK45", saturating=True,
-                             max_rhs=b.max_rhs_per_simulation)
+                             max_rhs=b.max_rhs_per_simulation, slip_force_min=b.slip_force_min)
         self.q0 = self.robot.initial_q(cfg.initial_posture)
         self.hold, _ = self.robot.holding_torques(self.q0)
         self.n_points = b.last_index + 1
@@ -72,6 +75,7 @@ class ShootingProblem:
         self.n_free = len(self.free)
         self.tau_max = cfg.robot.motor.max_joint_torque
         self.nsim = 0
+        self.should_stop = None       # a callable: True stops the run between simulations (Ctrl-C)
 
     @property
     def dimension(self) -> int:
@@ -95,15 +99,19 @@ class ShootingProblem:
         return res, tau
 
     def trial(self, z) -> Trial:
-        if _STOP["flag"]:
+        if self.should_stop is not None and self.should_stop():
             raise KeyboardInterrupt
         res, _ = self.simulate(z)
+        ob = self.cfg.problem.objective
+        highest = float(res.q[:, Q["z_G"]].max())
         if res.status != "apex":
-            w2 = self.cfg.problem.objective.inclination_weight
-            return Trial(float(paper_objective(float(res.q[:, 1].max()), 90.0, self.cfg)) + w2, res.status, None, None)
+            return Trial(failed_trial_objective(ob, highest), res.status, None, None)
+        clearance = float(self.robot.positions(res.q[-1])["toe"][1])
+        if clearance < self.cfg.baseline.min_toe_clearance:
+            return Trial(failed_trial_objective(ob, highest), "no clearance", None, None, clearance)
         h = res.apex_height
         beta = float(np.rad2deg(self.robot.inclination(res.q[-1])))
-        return Trial(float(paper_objective(h, beta, self.cfg)), res.status, h, beta)
+        return Trial(objective_value(ob, h, beta), res.status, h, beta, clearance)
 
     def trajectory(self, z) -> JumpTrajectory:
         """The trial replayed without the rhs budget, as a trajectory view."""
@@ -116,27 +124,31 @@ class ShootingProblem:
         n0 = self.nsim
         budget = self.cfg.baseline.max_simulations_per_start
         cache: dict = {}
-        best = [np.inf, np.asarray(z0, float)]
+        best = [np.inf, np.asarray(z0, float), None]
 
         def f(z):
             key = np.asarray(z).tobytes()
             if key not in cache:
                 if self.nsim - n0 >= budget:       # finite-difference calls count too
                     raise _OutOfBudget
-                cache[key] = self.trial(z).objective
-                if cache[key] < best[0]:
-                    best[0], best[1] = cache[key], np.array(z, float)
-            return cache[key]
+                cache[key] = self.trial(z)
+                if cache[key].objective < best[0]:
+                    best[0], best[1], best[2] = cache[key].objective, np.array(z, float), cache[key]
+            return cache[key].objective
         bounds = [(-self.tau_max, self.tau_max)] * self.dimension
         try:
             r = minimize(f, np.asarray(z0, float), method="L-BFGS-B", bounds=bounds,
                          options={"maxiter": max_iterations or self.cfg.baseline.max_iterations, "eps": 1e-2})
-            z_best, nit, msg = (r.x if r.fun <= best[0] else best[1]), int(r.nit), str(r.message)
+            nit, msg = int(r.nit), str(r.message)
         except _OutOfBudget:
-            z_best, nit, msg = best[1], -1, f"simulation budget ({budget}) used up"
-        final = self.trial(z_best)
+            nit, msg = -1, f"simulation budget ({budget}) used up"
+        # the best trial simulated (L-BFGS-B's own x was evaluated too): no simulation past the budget
+        z_best, final = best[1], best[2]
+        if final is None:
+            final = Trial(np.inf, "no trial", None, None)
         return {"z": np.asarray(z_best).tolist(), "objective": final.objective, "status": final.status,
-                "jump_height_m": final.height, "inclination_deg": final.beta_deg, "iterations": nit,
+                "jump_height_m": final.height, "inclination_deg": final.beta_deg,
+                "toe_clearance_m": final.toe_clearance, "iterations": nit,
                 "simulations": self.nsim - n0, "wall_time_s": time.perf_counter() - t, "optimizer_message": msg}
 
 
@@ -154,7 +166,8 @@ def sobol_starts(dim: int, n: int, seed: int, bound: float) -> np.ndarray:
 _CACHE: dict = {}
 
 
-def _problem_for(cfg: Config) -> ShootingProblem:
+def shooting_problem(cfg: Config) -> ShootingProblem:
+    """The process's :class:`ShootingProblem` for ``cfg`` (built once per process and config)."""
     key = dump_config(cfg)
     if key not in _CACHE:
         _CACHE.clear()
@@ -164,7 +177,7 @@ def _problem_for(cfg: Config) -> ShootingProblem:
 
 def run_start(cfg: Config, index: int, z0) -> dict:
     """Run start ``index`` from ``z0`` (picklable entry point for process pools and Dask)."""
-    prob = _problem_for(cfg)
+    prob = shooting_problem(cfg)
     out = prob.local_solve(z0)
     out["start"] = index
     out["z0"] = list(map(float, z0))
@@ -192,39 +205,30 @@ def cluster_optima(results: list, tau_max: float, tol_objective: float = 2e-3, t
     return [{k: v for k, v in c.items() if k != "_z"} for c in clusters]
 
 
-def _drain(futs, as_completed, done) -> None:
-    """Hand each finished future to ``done``; on Ctrl-C cancel the rest and re-raise."""
-    try:
-        for fut in as_completed(futs):
-            done(fut.result())
-    except KeyboardInterrupt:
-        for f in futs:
-            f.cancel()
-        raise
+def _ignore_sigint() -> None:
+    """Pool worker initializer: the parent alone handles Ctrl-C (and ends the workers)."""
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _run_start_args(args):
+    return run_start(*args)
 
 
 def multistart(cfg: Config, starts: int, workers: int, seed: int, scheduler: str | None = None,
-               progress: bool = True, on_result=None) -> tuple[list, bool]:
-    """Run the starts; returns (results, interrupted). Ctrl-C keeps the finished starts."""
-    prob = _problem_for(cfg)
+               progress: bool = True, on_result=None, should_stop=None) -> tuple[list, bool]:
+    """Run the starts; returns (results, interrupted).
+
+    A KeyboardInterrupt (Ctrl-C) ends the run: pool workers are terminated, Dask futures cancelled,
+    and the finished starts are returned with ``interrupted = True``. ``should_stop``: a callable
+    checked between simulations of in-process starts (a signal that arrives while CasADi computes
+    cannot raise there; the caller's handler can set what it returns).
+    """
+    prob = shooting_problem(cfg)
     Z0 = sobol_starts(prob.dimension, starts, seed, prob.tau_max)
     results: list = []
     interrupted = False
     bar = None
-    import signal
-    import threading
-    previous = None
-    _STOP["flag"] = False
-    # in-process starts (workers <= 1) only set the flag: an exception raised while a CasADi call
-    # runs surfaces as a SystemError, so the trials check the flag between simulations instead;
-    # waiting on a pool or cluster is plain Python and is interrupted at once
-    in_process = not scheduler and workers <= 1
-    if threading.current_thread() is threading.main_thread():
-        def on_sigint(signum, frame):
-            _STOP["flag"] = True
-            if not in_process:
-                raise KeyboardInterrupt
-        previous = signal.signal(signal.SIGINT, on_sigint)
     if progress:
         from tqdm import tqdm
         bar = tqdm(total=starts, desc=f"{cfg.name}: shooting starts", unit="start")
@@ -239,37 +243,55 @@ def multistart(cfg: Config, starts: int, workers: int, seed: int, scheduler: str
             bar.update(1)
     try:
         if scheduler:
-            from dask.distributed import Client, as_completed
-            client = scheduler if not isinstance(scheduler, str) else Client(scheduler)
-            futs = [client.submit(run_start, cfg, i, Z0[i], pure=False) for i in range(starts)]
-            try:
-                _drain(futs, as_completed, done)
-            finally:
-                if isinstance(scheduler, str):
-                    client.close()
+            _multistart_dask(cfg, scheduler, Z0, done)
         elif workers <= 1:
-            for i in range(starts):
-                done(run_start(cfg, i, Z0[i]))
-                if _STOP["flag"]:
-                    raise KeyboardInterrupt
+            prob.should_stop = should_stop
+            try:
+                for i in range(starts):
+                    done(run_start(cfg, i, Z0[i]))
+                    if should_stop is not None and should_stop():
+                        raise KeyboardInterrupt
+            finally:
+                prob.should_stop = None
         else:
             import multiprocessing as mp
-            from concurrent.futures import ProcessPoolExecutor, as_completed
-            ctx = mp.get_context("spawn")
-            with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
-                futs = [ex.submit(run_start, cfg, i, Z0[i]) for i in range(starts)]
-                try:
-                    _drain(futs, as_completed, done)
-                except KeyboardInterrupt:
-                    ex.shutdown(wait=False, cancel_futures=True)
-                    raise
+            pool = mp.get_context("spawn").Pool(min(workers, starts), initializer=_ignore_sigint)
+            try:
+                for r in pool.imap_unordered(_run_start_args, [(cfg, i, Z0[i]) for i in range(starts)]):
+                    done(r)
+                pool.close()
+            except BaseException:
+                pool.terminate()
+                raise
+            finally:
+                pool.join()
     except KeyboardInterrupt:
         interrupted = True
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGINT, previous)
-        _STOP["flag"] = False
         if bar is not None:
             bar.close()
     results.sort(key=lambda r: r["start"])
     return results, interrupted
+
+
+def _multistart_dask(cfg, scheduler, Z0, done) -> None:
+    from dask.distributed import Client, as_completed
+    if isinstance(scheduler, str):
+        try:
+            client = Client(scheduler, timeout="5s")
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise SchedulerError(f"--scheduler = {scheduler!r}: expected a reachable Dask scheduler "
+                                 f"({type(exc).__name__}: {str(exc)[:100]})") from None
+    else:
+        client = scheduler
+    futs = [client.submit(run_start, cfg, i, Z0[i], pure=False) for i in range(len(Z0))]
+    try:
+        for fut in as_completed(futs):
+            done(fut.result())
+    except KeyboardInterrupt:
+        for f in futs:
+            f.cancel()
+        raise
+    finally:
+        if isinstance(scheduler, str):
+            client.close()

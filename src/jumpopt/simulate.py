@@ -25,8 +25,12 @@ import casadi as ca
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .model import Robot
+from .layout import FORCE_NAMES, Q, X
+from .layout import F as FORCES
+from .model import POINTS, Robot
 from .motor import saturate
+
+FX, FZ = FORCES["f_x"], FORCES["f_z"]
 
 STATUSES = ("apex", "slip", "timeout", "fell")     #: SimResult.status values
 
@@ -36,13 +40,15 @@ class _Budget(Exception):
 
 
 def _phase_rhs(robot: Robot, phase: str) -> ca.Function:
-    x = ca.SX.sym("x", 10)
-    tau = ca.SX.sym("tau", 2)
-    ddq, f = robot.f_forward[phase](x[:5], x[5:], tau)
-    f3 = ca.vertcat(f[0], f[1], f[2]) if phase == "stance" else ca.vertcat(0, 0, f[0])
-    pts = robot.f_positions(x[:5])
-    hip_z, toe_z = pts[0][1], pts[3][1]
-    return ca.Function(f"rhs_{phase}", [x, tau], [ca.vertcat(x[5:], ddq), f3, ca.vertcat(hip_z, toe_z)],
+    x = ca.SX.sym("x", len(X))
+    tau = ca.SX.sym("tau", robot.B.shape[1])
+    ddq, f = robot.f_forward[phase](x[X.q], x[X.dq], tau)
+    f3 = ca.SX.zeros(len(FORCES))           # [f_x, f_z, f_guide] in both phases
+    for i, name in enumerate(FORCE_NAMES[phase]):
+        f3[FORCES[name]] = f[i]
+    pts = robot.f_positions(x[X.q])
+    hip_z, toe_z = pts[POINTS.index("hip")][1], pts[POINTS.index("toe")][1]
+    return ca.Function(f"rhs_{phase}", [x, tau], [ca.vertcat(x[X.dq], ddq), f3, ca.vertcat(hip_z, toe_z)],
                        ["x", "tau"], ["xdot", "f", "heights"])
 
 
@@ -71,7 +77,7 @@ class SimResult:
     @property
     def apex_height(self) -> float:
         """The CoG's height above the ground at the apex (or at the end of the run)."""
-        return float(self.q[-1, 1])
+        return float(self.q[-1, Q["z_G"]])
 
     def state_at(self, t: float) -> np.ndarray:
         """Interpolated state [q, dq] from the integrator's dense output."""
@@ -101,7 +107,7 @@ class Simulator:
         """The joint torque the actuators deliver: the command, saturated if the model says so."""
         tau = np.asarray(tau_fn(t), float).ravel()
         if self.saturating:
-            tau = saturate(self.motor, tau, x[8:10])
+            tau = saturate(self.motor, tau, x[X.joint_rates])
         return tau
 
     def run(self, tau_fn: Callable[[float], np.ndarray], q0, dq0=None, t_max: float = 1.0,
@@ -112,7 +118,7 @@ class Simulator:
         """
         budget = self.max_rhs if max_rhs == -1 else max_rhs
         q0 = np.asarray(q0, float)
-        x0 = np.concatenate([q0, np.zeros(5) if dq0 is None else np.asarray(dq0, float)])
+        x0 = np.concatenate([q0, np.zeros_like(q0) if dq0 is None else np.asarray(dq0, float)])
         mu = self.robot.mu
         nfev = [0]
         memo: dict = {}
@@ -138,17 +144,17 @@ class Simulator:
             return fun
 
         def ev_takeoff(t, x):
-            return evaluate("stance", t, x)[1][1]
+            return evaluate("stance", t, x)[1][FZ]
 
         def ev_slip(t, x):
             f = evaluate("stance", t, x)[1]
-            return max(self.slip_force_min - f[1], mu * f[1] - abs(f[0]))
+            return max(self.slip_force_min - f[FZ], mu * f[FZ] - abs(f[FX]))
 
         def ev_fall(t, x):
             return evaluate("stance", t, x)[2][0] - self.fall_height
 
         def ev_apex(t, x):
-            return x[6]
+            return x[X["dz_G"]]
 
         def ev_touchdown(t, x):
             return evaluate("flight", t, x)[2][1] + 1e-6
@@ -166,7 +172,7 @@ class Simulator:
             events: dict = {}
             status = "timeout"
             f_start = evaluate("stance", 0.0, x0)[1]
-            if f_start[1] >= self.slip_force_min and abs(f_start[0]) > mu * f_start[1]:
+            if f_start[FZ] >= self.slip_force_min and abs(f_start[FX]) > mu * f_start[FZ]:
                 sol = integrate("stance", 0.0, x0, stance_events, t_end=0.0)
                 segs.append(("stance", sol))
                 events["slip"] = 0.0
@@ -188,7 +194,7 @@ class Simulator:
                     status = "fell"
             if flight_from is not None:
                 t0, xf = flight_from
-                if xf[6] <= 0:          # left the ground descending: apex already passed
+                if xf[X["dz_G"]] <= 0:          # left the ground descending: apex already passed
                     events["apex"] = t0
                     status = "apex"
                 else:
@@ -206,8 +212,9 @@ class Simulator:
         try:
             return body()
         except _Budget:
-            return SimResult(t=np.array([0.0]), q=x0[None, :5], dq=x0[None, 5:], tau=np.zeros((1, 2)),
-                             f=np.zeros((1, 3)), phase=np.array(["stance"]), status="timeout",
+            return SimResult(t=np.array([0.0]), q=x0[None, X.q], dq=x0[None, X.dq],
+                             tau=np.zeros((1, self.robot.B.shape[1])), f=np.zeros((1, len(FORCES))),
+                             phase=np.array(["stance"]), status="timeout",
                              events={"budget": nfev[0]}, nfev=nfev[0])
 
     def run_phase(self, phase: str, tau_fn, x0, t_end: float, t_eval=None):
@@ -239,7 +246,7 @@ class Simulator:
             dense.append((float(t[0]), float(t[-1]), sol.sol))
         t = np.concatenate(ts)
         x = np.vstack(xs)
-        return SimResult(t=t, q=x[:, :5], dq=x[:, 5:], tau=np.array(taus), f=np.array(fs),
+        return SimResult(t=t, q=x[:, X.q], dq=x[:, X.dq], tau=np.array(taus), f=np.array(fs),
                          phase=np.array(phases), status=status, events=events, nfev=nfev, _dense=dense)
 
 

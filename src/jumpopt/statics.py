@@ -15,20 +15,15 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 
 from .config import Config
+from .layout import Q
 from .model import Robot
 
 
 def toe_under_hip_posture(robot: Robot, knee: float, body_angle: float = 0.0) -> np.ndarray:
     """q with the given knee angle, body angle and the toe directly under the hip (hip at x = 0)."""
-    def dx(hip):
-        pts = robot.positions(np.array([0.0, 0.0, body_angle, hip, knee]))
-        return pts["toe"][0] - pts["hip"][0]
-    # the toe sweeps forward of the hip as theta1 grows; bracket within (-pi/2, pi/2)
-    hip = brentq(dx, -np.pi / 2 + 1e-6, np.pi / 2 - 1e-6, xtol=1e-14)
-    return robot.posture_q(body_angle, hip, knee)
+    return robot.posture_with_toe_at(0.0, knee, body_angle=body_angle)
 
 
 def static_torques(robot: Robot, q, f_toe, with_spring: bool = True,
@@ -46,7 +41,7 @@ def static_torques(robot: Robot, q, f_toe, with_spring: bool = True,
     if leg_weight:
         tau = tau + robot.total_mass * robot.g * J_c[1]
     if with_spring and robot.has_spring:
-        tau = tau + np.array(robot.f_spring_gradient(np.asarray(q, float))).ravel()[3:5]
+        tau = tau + np.array(robot.f_spring_gradient(np.asarray(q, float))).ravel()[Q.joints]
     return tau
 
 
@@ -90,7 +85,7 @@ def static_power_analysis(cfg: Config, robot: Robot | None = None,
         q = toe_under_hip_posture(robot, kn)
         tA = static_torques(robot, q, f, with_spring=True, leg_weight=leg_weight)
         tB = static_torques(robot, q, f, with_spring=False, leg_weight=leg_weight)
-        rows.append((q[3], tA / gamma, tB / gamma, motor_power(robot, tA), motor_power(robot, tB),
+        rows.append((q[Q["theta1"]], tA / gamma, tB / gamma, motor_power(robot, tA), motor_power(robot, tB),
                      robot.spring_force(q)))
     hip = np.array([r[0] for r in rows])
     tmA = np.array([r[1] for r in rows])

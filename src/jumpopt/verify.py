@@ -1,22 +1,80 @@
-"""Always-on verification of an optimal jump.
+"""Always-on verification of an optimal jump, with a verdict.
 
 * Re-simulation: the optimal torques replayed open loop by the event-driven simulator at tight
   tolerance, with the paper's exact (unsmoothed) spring, joint stops and saturating actuator; the
   apex height is compared with the optimiser's.
 * Fine resampling between the collocation points: friction cone (where f_z >= 5 N, the paper's
-  slip-detection threshold), f_z >= 0, joint ranges, the motor envelope.
+  slip-detection threshold), f_z >= 0, joint ranges, the motor envelope, the toe's drift in stance.
 * Work-energy balance: actuator work against the change of kinetic + potential (gravity and
   spring) energy; the constraint forces do no work (toe fixed, guide force normal to the hip's path).
+
+Each number is compared with its threshold in the config's ``verification`` section; a
+:class:`Verification` holds the numbers, one :class:`Check` per threshold and the verdict
+(``passed``, ``failed_checks``). A non-finite number (e.g. an infinite torque ratio where the
+envelope vanishes) fails its check.
 """
 
 from __future__ import annotations
 
-import numpy as np
+import math
+from dataclasses import dataclass, field
 
+import numpy as np
+from scipy.integrate import trapezoid
+
+from .collocation.transcription import scheme
+from .config import DEG
+from .config import Verification as Thresholds
+from .layout import F, Q, U, X
 from .model import Robot
 from .motor import torque_ratio
 from .simulate import Simulator
 from .trajectory import JumpTrajectory
+
+
+@dataclass
+class Check:
+    name: str
+    value: float | str | None
+    threshold: float | str
+    passed: bool
+
+    def to_dict(self) -> dict:
+        return {"value": self.value, "threshold": self.threshold, "passed": self.passed}
+
+
+@dataclass
+class Verification:
+    """The numbers of the checks (``values``), the checks themselves and the verdict."""
+    values: dict
+    checks: list = field(default_factory=list)
+
+    @property
+    def passed(self) -> bool:
+        return all(c.passed for c in self.checks)
+
+    @property
+    def failed_checks(self) -> list[str]:
+        return [c.name for c in self.checks if not c.passed]
+
+    def __getitem__(self, key):
+        return self.values[key]
+
+    def get(self, key, default=None):
+        return self.values.get(key, default)
+
+    def add(self, values: dict, checks: list) -> None:
+        self.values.update(values)
+        self.checks += checks
+
+    def to_dict(self) -> dict:
+        return {**self.values, "passed": self.passed, "failed_checks": self.failed_checks,
+                "checks": {c.name: c.to_dict() for c in self.checks}}
+
+
+def _at_most(name: str, value, threshold: float) -> Check:
+    ok = value is not None and math.isfinite(value) and value <= threshold
+    return Check(name, value, threshold, bool(ok))
 
 
 def resimulate(traj: JumpTrajectory, rtol: float = 1e-10, atol: float = 1e-10):
@@ -37,11 +95,11 @@ def check_resampled(traj: JumpTrajectory, n_stance: int = 2000, n_flight: int = 
     s = traj.sample(t)
     motor = r.params.motor
     st = s["phase"] == "stance"
-    fx, fz = s["f"][st, 0], s["f"][st, 1]
+    fx, fz = s["f"][st, F["f_x"]], s["f"][st, F["f_z"]]
     loaded = fz >= slip_force_min
     fric = float(np.max(np.abs(fx[loaded]) / (r.mu * fz[loaded]))) if loaded.any() else 0.0
-    ratios = torque_ratio(motor, s["tau"], s["dq"][:, 3:5])
-    th = s["q"][:, 3:5]
+    ratios = torque_ratio(motor, s["tau"], s["dq"][:, Q.joints])
+    th = s["q"][:, Q.joints]
     range_violation = float(max(np.max(r.joint_min - th), np.max(th - r.joint_max), 0.0))
     # toe drift in stance (position-level constraint between points)
     toe0 = r.positions(s["q"][0])["toe"]
@@ -56,12 +114,11 @@ def _power_quadrature(traj: JumpTrajectory, n_stance: int, n_flight: int):
     over its collocation points (what the NLP integrates); otherwise trapezoidal on a fine grid."""
     sol = traj.solution
     if sol is not None:
-        from .collocation.transcription import scheme
         W = Wp = 0.0
         for ph in sol.phases:
             sch = scheme(ph.scheme)
             s = sch.points_per_interval
-            P = np.sum(ph.u * ph.x[:, 8:10], axis=1)
+            P = np.sum(ph.u[:, [U["tau1"], U["tau2"]]] * ph.x[:, X.joint_rates], axis=1)
             for k in range(ph.intervals):
                 for w, j in zip(sch.quadrature(ph.h[k]), range(s * k, s * k + s + 1)):
                     W += w * P[j]
@@ -69,10 +126,10 @@ def _power_quadrature(traj: JumpTrajectory, n_stance: int, n_flight: int):
         return W, Wp
     t = traj.grid(n_stance, n_flight)
     s = traj.sample(t)
-    power = np.sum(s["tau"] * s["dq"][:, 3:5], axis=1)
+    power = np.sum(s["tau"] * s["dq"][:, Q.joints], axis=1)
     st = s["phase"] == "stance"       # split at takeoff: no quadrature across the switch
-    W = np.trapezoid(power[st], t[st]) + np.trapezoid(power[~st], t[~st])
-    Wp = np.trapezoid(np.maximum(power[st], 0), t[st]) + np.trapezoid(np.maximum(power[~st], 0), t[~st])
+    W = trapezoid(power[st], t[st]) + trapezoid(power[~st], t[~st])
+    Wp = trapezoid(np.maximum(power[st], 0), t[st]) + trapezoid(np.maximum(power[~st], 0), t[~st])
     return W, Wp
 
 
@@ -87,12 +144,31 @@ def energy_balance(traj: JumpTrajectory, n_stance: int = 4000, n_flight: int = 2
             "energy_residual_rel": float(abs(W - (E1 - E0)) / max(W_pos, 1e-12))}
 
 
-def verify(traj: JumpTrajectory) -> dict:
+def verify(traj: JumpTrajectory, thresholds: Thresholds | None = None) -> Verification:
+    """Re-simulate, resample and balance the energy of a jump; judge each number by its threshold."""
+    th = thresholds or Thresholds()
     res, _, _ = resimulate(traj)
-    h = float(traj.sample([traj.t_end])["q"][0, 1])
-    out = {"resim_status": res.status, "resim_jump_height_m": res.apex_height,
-           "resim_height_error_rel": abs(res.apex_height - h) / h,
-           "resim_takeoff_time_s": res.takeoff_time}
-    out.update(check_resampled(traj))
-    out.update(energy_balance(traj))
-    return out
+    h = float(traj.sample([traj.t_end])["q"][0, Q["z_G"]])
+    values = {"resim_status": res.status, "resim_jump_height_m": res.apex_height,
+              "resim_height_error_rel": abs(res.apex_height - h) / h if h > 0 else float("inf"),
+              "resim_takeoff_time_s": res.takeoff_time}
+    values.update(check_resampled(traj))
+    values.update(energy_balance(traj))
+    v = Verification(values)
+    v.checks = [
+        Check("replay_reaches_apex", res.status, "apex", res.status == "apex"),
+        _at_most("replay_height_error", values["resim_height_error_rel"], th.max_replay_height_error_percent / 100),
+        _at_most("friction_ratio", values["max_friction_ratio"], th.max_friction_ratio),
+        _at_most("torque_ratio", values["max_torque_ratio"], th.max_torque_ratio),
+        _at_most("energy_residual", values["energy_residual_rel"], th.max_energy_residual_percent / 100),
+        _at_most("joint_range_violation", values["joint_range_violation_rad"],
+                 th.max_joint_range_violation_deg * DEG),
+        _at_most("toe_drift", values["max_toe_drift_m"], th.max_toe_drift_mm * 1e-3),
+    ]
+    return v
+
+
+def refined_check(change_rel: float, success: bool, thresholds: Thresholds) -> list[Check]:
+    """The doubled-mesh checks (``--refine``): the refined solve succeeded, and moved the height little."""
+    return [Check("refined_solve_succeeded", success, True, bool(success)),
+            _at_most("refined_height_change", change_rel, thresholds.max_refined_height_change_percent / 100)]

@@ -1,8 +1,9 @@
 """A generic multi-phase direct-collocation layer over CasADi and IPOPT (it knows nothing about legs)."""
 
 from .phase import Ends, Phase
-from .problem import Guess, Layout, MultiPhaseProblem
+from .problem import Guess, Layout, MultiPhaseProblem, SolverAborted
 from .solution import PhaseSolution, Solution
 from .transcription import SCHEME_NAMES
 
-__all__ = ["Ends", "Guess", "Layout", "MultiPhaseProblem", "Phase", "PhaseSolution", "SCHEME_NAMES", "Solution"]
+__all__ = ["Ends", "Guess", "Layout", "MultiPhaseProblem", "Phase", "PhaseSolution", "SCHEME_NAMES", "Solution",
+           "SolverAborted"]

@@ -53,7 +53,13 @@ def compiled_nlpsol(nlp: dict, opts: dict, cache_dir: Path | str | None = None, 
     """
     cc = compiler or os.environ.get("CC") or "gcc"
     cache = Path(cache_dir) if cache_dir else default_cache_dir()
-    cache.mkdir(parents=True, exist_ok=True)
+    try:
+        cache.mkdir(parents=True, exist_ok=True)
+        probe = tempfile.NamedTemporaryFile(dir=cache, prefix=".probe-")  # noqa: SIM115
+        probe.close()
+    except OSError as exc:
+        raise CompilerError(f"the codegen cache {str(cache)!r} is not a writable folder ({exc.strerror}); "
+                            "set solver.codegen_cache_dir") from None
     key = nlp_key(nlp, cc)
     lib = cache / f"nlp_{key}.so"
     info = {"library": str(lib), "compiled": False, "compile_time_s": 0.0}
@@ -66,12 +72,13 @@ def compiled_nlpsol(nlp: dict, opts: dict, cache_dir: Path | str | None = None, 
         gen = ca.nlpsol("gen", "ipopt", nlp, {"print_time": False})
         with tempfile.TemporaryDirectory(dir=cache) as tmp:
             src = Path(tmp) / f"nlp_{key}.c"
-            cwd = os.getcwd()
-            os.chdir(tmp)                   # generate_dependencies takes a bare name, writes to the cwd
-            try:
-                gen.generate_dependencies(src.name)
-            finally:
-                os.chdir(cwd)
+            # the functions IPOPT calls (what generate_dependencies writes), into a file of its own
+            # folder: CodeGenerator.generate takes a prefix, so the process's cwd is left alone
+            cg = ca.CodeGenerator(src.name)
+            cg.add(gen.oracle())
+            for name in gen.get_function():
+                cg.add(gen.get_function(name))
+            cg.generate(f"{tmp}{os.sep}")
             out = Path(tmp) / lib.name
             r = subprocess.run([cc, *FLAGS, str(src), "-o", str(out), "-lm"], capture_output=True, text=True)
             if r.returncode != 0:

@@ -9,8 +9,9 @@ A :class:`Phase` describes a semi-explicit DAE
     0  = I(x, u, z)          (``invariant``: e.g. holonomic constraints; at every point, or every
                               point but the first when continuity with an earlier phase already
                               implies it there - enforcing it twice would make the NLP degenerate)
-    lb <= c(x, u, z) <= ub   (``path`` constraints, at every collocation point, optionally not at
-                              the last one)
+    lb <= c(x, u, z) <= ub   (``path`` constraints; ``where`` they hold: at the collocation
+                              points, all but the last point, the points and between them, or
+                              between them only)
 
 on a free or fixed duration, with simple bounds on x, u, z and boundary constraints on the phase's
 end points. How it is discretised is the transcription's business (:mod:`.transcription`).
@@ -43,6 +44,12 @@ class Ends:
         return self.t0 + self.T
 
 
+#: where a path constraint holds: every collocation point; every point but the phase's last (where
+#: end-point bounds may already decide it); the points and the interpolant between them; or only
+#: between them (for a quantity whose point values are plain bounds already)
+WHERE = ("points", "points-but-last", "everywhere", "between")
+
+
 @dataclass
 class Constraint:
     """An expression with its bounds (scalar bounds broadcast)."""
@@ -50,9 +57,19 @@ class Constraint:
     lb: object
     ub: object
     name: str = ""
-    at_end: bool = True        # path constraints: also at the phase's last point
-    between: bool = False      # path constraints: also on the interpolant between the points
-    at_points: bool = True     # path constraints: at the collocation points (False: between only)
+    where: str = "points"      # path constraints: one of WHERE
+
+    @property
+    def at_points(self) -> bool:
+        return self.where != "between"
+
+    @property
+    def at_end(self) -> bool:
+        return self.where != "points-but-last"
+
+    @property
+    def between(self) -> bool:
+        return self.where in ("everywhere", "between")
 
 
 def _bounds(n, lb, ub):
@@ -123,6 +140,10 @@ class Phase:
         self.state_names = self.state_names or [f"x{i}" for i in range(self.nx)]
         self.control_names = self.control_names or [f"u{i}" for i in range(self.nu)]
         self.algebraic_names = self.algebraic_names or [f"z{i}" for i in range(self.nz)]
+        self.version = 0          # counts changes, so a problem built from this phase knows it is stale
+
+    def _changed(self) -> None:
+        self.version += 1
 
     @property
     def free_duration(self) -> bool:
@@ -137,12 +158,15 @@ class Phase:
     # bounds --------------------------------------------------------------------------------------
     def bound_states(self, lb=None, ub=None, index=None):
         self._bound(self.x_lb, self.x_ub, lb, ub, index)
+        self._changed()
 
     def bound_controls(self, lb=None, ub=None, index=None):
         self._bound(self.u_lb, self.u_ub, lb, ub, index)
+        self._changed()
 
     def bound_algebraic(self, lb=None, ub=None, index=None):
         self._bound(self.z_lb, self.z_ub, lb, ub, index)
+        self._changed()
 
     def bound_at(self, where: str, kind: str, index, lb, ub):
         """Bounds on variable ``kind`` ("x", "u" or "z") at the phase's "start" or "end" point only.
@@ -153,6 +177,7 @@ class Phase:
         if where not in self.point_bounds or kind not in ("x", "u", "z"):
             raise ValueError("bound_at(where in {start, end}, kind in {x, u, z}, ...)")
         self.point_bounds[where].append((kind, index, lb, ub))
+        self._changed()
 
     @staticmethod
     def _bound(lo, hi, lb, ub, index):
@@ -163,26 +188,29 @@ class Phase:
             hi[idx] = ub
 
     # constraints ---------------------------------------------------------------------------------
-    def add_path(self, fn, lb, ub, name: str = "", at_end: bool = True, between: bool = False,
-                 at_points: bool = True):
-        """``fn(x, u, z)`` -> SX column, held within [lb, ub] at every collocation point (with
-        ``at_end=False`` not at the last one, where end-point bounds may already decide it).
+    def add_path(self, fn, lb, ub, name: str = "", where: str = "points"):
+        """``fn(x, u, z)`` -> SX column, held within [lb, ub] ``where`` (one of :data:`WHERE`):
 
-        ``between=True`` (for a constraint affine in x, u, z) also holds it everywhere on the
-        scheme's interpolant between the points: it is imposed on the interpolant's Bernstein
-        control points, whose convex hull contains the curve (sufficient, slightly conservative).
-        ``at_points=False`` leaves out the rows at the points (for a quantity whose point values are
-        already plain bounds, e.g. a state range: a row there would duplicate the bound).
+        * ``"points"``: at every collocation point;
+        * ``"points-but-last"``: not at the phase's last point, where end-point bounds may decide it;
+        * ``"everywhere"`` (a constraint affine in x, u, z): also on the scheme's interpolant between
+          the points, imposed on the interpolant's Bernstein control points, whose convex hull
+          contains the curve (sufficient, slightly conservative);
+        * ``"between"``: between the points only (for a quantity whose point values are plain
+          bounds already, e.g. a state range: a row at the points would duplicate the bound).
         """
-        if not at_points and not between:
-            raise ValueError(f"phase {self.name}: path constraint {name!r} with at_points=False needs between=True")
-        if between:
+        if where not in WHERE:
+            raise ValueError(f"phase {self.name}: path constraint {name!r}: where = {where!r}, expected one of "
+                             f"{', '.join(WHERE)}")
+        if where in ("everywhere", "between"):
             x, u, z = ca.SX.sym("x", self.nx), ca.SX.sym("u", self.nu), ca.SX.sym("z", self.nz)
             if not ca.is_linear(ca.vec(fn(x, u, z)), ca.vertcat(x, u, z)):
-                raise ValueError(f"phase {self.name}: path constraint {name!r} with between=True must be "
+                raise ValueError(f"phase {self.name}: path constraint {name!r} held between the points must be "
                                  "affine in (x, u, z)")
-        self.path.append(Constraint(fn, lb, ub, name, at_end, between, at_points))
+        self.path.append(Constraint(fn, lb, ub, name, where))
+        self._changed()
 
     def add_boundary(self, fn, lb, ub, name: str = ""):
         """``fn(ends: Ends)`` -> SX column on the phase's end points."""
         self.boundary.append(Constraint(fn, lb, ub, name))
+        self._changed()

@@ -20,13 +20,15 @@ Constraint vector ``g`` (in this order)::
 
     for p in phases:
         for j in 0..P_p-1:  algebraic(x_j, u_j, z_j) (na), invariant (ni; not at j = 0 when
-                            invariant_at_start is False), then each path constraint (rows;
-                            those with at_end=False are absent at j = P_p-1)
+                            invariant_at_start is False), then each path constraint held at
+                            the points (rows; those with where="points-but-last" are absent
+                            at j = P_p-1)
         for k in 0..N_p-1:  defects of interval k for the differential states (s * nd; HS:
                             interpolation then Simpson), then with linear_controls the
                             (s - 1) * nu rows holding the inner controls on the line
-        for k in 0..N_p-1:  path constraints with between=True on interval k's inner control
-                            points (per constraint, per control point in time order)
+        for k in 0..N_p-1:  path constraints with where="everywhere" or "between" on interval
+                            k's inner control points (per constraint, per control point in time
+                            order)
         boundary constraints of p, in the order added
     linkage constraints, in the order added
 
@@ -40,6 +42,7 @@ arrays ``T`` (1), ``x`` (P, nx), ``u`` (P, nu), ``z`` (P, nz), ``g_algebraic`` (
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -72,14 +75,23 @@ class Layout:
     g_linkage: list = field(default_factory=list)
 
 
+class SolverAborted(RuntimeError):
+    """IPOPT stopped on an exception outside its own algorithm (``NonIpopt_Exception_Thrown``):
+    in practice an interrupt (Ctrl-C), which CasADi catches inside the solve."""
+
+
 @dataclass
 class Guess:
-    """Initial guess of one phase on normalised times ``tau`` in [0, 1] (linearly interpolated)."""
+    """Initial guess of one phase on normalised times ``tau`` in [0, 1] (linearly interpolated).
+
+    ``u`` and ``z`` may be omitted (None) for phases without controls or algebraic variables, or to
+    start them at zero.
+    """
     T: float
     tau: np.ndarray
     x: np.ndarray
-    u: np.ndarray
-    z: np.ndarray
+    u: np.ndarray | None = None
+    z: np.ndarray | None = None
 
 
 class _Counter:
@@ -108,9 +120,14 @@ class MultiPhaseProblem:
         self._nlp = None
         self._solver = None
         self._solver_opts = None
+        self._built_versions = None
         self.codegen = False          # compile the NLP's functions (see :mod:`.codegen`); use with MX
         self.codegen_dir = None       # cache of compiled NLPs (None: ~/.cache/jumpopt/codegen)
         self.codegen_info = None
+
+    def _stale(self) -> bool:
+        """True when the NLP must be (re)built: never built, or a phase changed since."""
+        return self._nlp is None or self._built_versions != [ph.version for ph in self.phases]
 
     def add_phase(self, phase: Phase) -> int:
         self.phases.append(phase)
@@ -309,6 +326,7 @@ class MultiPhaseProblem:
         self.lbg = np.concatenate(lbg) if lbg else np.zeros(0)
         self.ubg = np.concatenate(ubg) if ubg else np.zeros(0)
         self._solver = None
+        self._built_versions = [ph.version for ph in self.phases]
         self.build_time = time.perf_counter() - t_start
         return self.build_time
 
@@ -334,7 +352,7 @@ class MultiPhaseProblem:
     # ------------------------------------------------------------------------------------------
     def guess_vector(self, guesses) -> np.ndarray:
         """Assemble ``w0`` from a list of :class:`Guess` (one per phase) or a :class:`Solution`."""
-        if self._nlp is None:
+        if self._stale():
             self.build()
         w0 = np.zeros(self.layout.n_w)
         if isinstance(guesses, Solution):
@@ -357,9 +375,9 @@ class MultiPhaseProblem:
                 return np.column_stack([np.interp(tau, gs.tau, a[:, i]) for i in range(a.shape[1])])
             w0[lay.T] = gs.T
             w0[lay.x] = interp(gs.x) / ph.x_scale
-            if lay.u.size:
+            if lay.u.size and gs.u is not None:
                 w0[lay.u] = interp(gs.u) / ph.u_scale
-            if lay.z.size:
+            if lay.z.size and gs.z is not None:
                 w0[lay.z] = interp(gs.z) / ph.z_scale
         return w0
 
@@ -367,17 +385,33 @@ class MultiPhaseProblem:
     # solving
     # ------------------------------------------------------------------------------------------
     def solve(self, guess, ipopt_options: dict | None = None) -> Solution:
-        """Solve from ``guess`` (list of :class:`Guess`, a :class:`Solution`, or a w0 vector)."""
-        if self._nlp is None:
+        """Solve from ``guess`` (list of :class:`Guess`, a :class:`Solution`, or a w0 vector).
+
+        A guess outside the bounds is moved onto them; a warning says how many entries moved, and
+        ``Solution.info["guess_clipped"]`` counts them. Raises :class:`SolverAborted` when IPOPT was
+        stopped by an exception outside its algorithm (an interrupt).
+        """
+        if self._stale():
             self.build()
         solver = self._get_solver(dict(ipopt_options or {}))
         w0 = guess if isinstance(guess, np.ndarray) else self.guess_vector(guess)
-        w0 = np.clip(w0, self.lbw, self.ubw)
+        clipped = np.clip(w0, self.lbw, self.ubw)
+        n_clipped = int(np.count_nonzero(clipped != w0))
+        # round-off (a warm start resampled onto its own bounds) is not worth a warning
+        n_far = int(np.count_nonzero(np.abs(clipped - w0) > 1e-6 * (1 + np.abs(clipped))))
+        if n_far:
+            warnings.warn(f"{n_far} of {len(w0)} guess entries lay outside their bounds and were moved onto them",
+                          stacklevel=2)
         t = time.perf_counter()
-        res = solver(x0=w0, lbx=self.lbw, ubx=self.ubw, lbg=self.lbg, ubg=self.ubg)
+        res = solver(x0=clipped, lbx=self.lbw, ubx=self.ubw, lbg=self.lbg, ubg=self.ubg)
         wall = time.perf_counter() - t
         stats = solver.stats()
-        return self.solution_from_vector(np.array(res["x"]).ravel(), float(res["f"]), stats, wall)
+        if stats.get("return_status") == "NonIpopt_Exception_Thrown":
+            raise SolverAborted("IPOPT was stopped by an exception outside its algorithm (an interrupt?)")
+        sol = self.solution_from_vector(np.array(res["x"]).ravel(), float(res["f"]), stats, wall)
+        sol.info["guess_clipped"] = n_clipped
+        sol.info["ipopt_stats"] = {k: v for k, v in stats.items() if k != "iterations"}   # timings, counts
+        return sol
 
     def solution_from_vector(self, w, objective, stats, wall) -> Solution:
         phases = []

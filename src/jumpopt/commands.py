@@ -1,0 +1,250 @@
+"""What each command does, as functions the CLI and the examples share (the application layer).
+
+``run_statics``, ``run_solve`` and ``run_baseline`` each write one result folder through a
+:class:`~jumpopt.results.ResultFolder` (all or nothing); ``solve_into`` and ``baseline_into`` do
+the work into a folder that already exists (``jumpopt compare`` puts one per model into its own).
+
+Exit statuses (:data:`EXIT`): 0 a verified optimum, 1 the solver found none, 2 bad input,
+3 an optimum that failed its verification, 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from .config import Config
+from .jump import JumpProblem, JumpSolution
+from .metrics import jump_metrics
+from .result_files import (
+    CSV_COLUMNS,
+    trajectory_rows,
+    warm_start_guess,
+    write_config,
+    write_jump_files,
+    write_statics_files,
+)
+from .results import ResultFolder, save_figure, write_csv, write_json
+from .shooting import cluster_optima, multistart, shooting_problem
+from .statics import StaticsResult, static_power_analysis
+from .verify import Verification, refined_check, verify
+
+EXIT = {"ok": 0, "solve_failed": 1, "bad_input": 2, "verification_failed": 3, "interrupted": 130}
+
+
+# --------------------------------------------------------------------------------------------------
+# jumpopt statics
+# --------------------------------------------------------------------------------------------------
+
+def run_statics(cfg: Config, out, force: bool = False) -> StaticsResult:
+    with ResultFolder(out, force) as folder:
+        res = static_power_analysis(cfg)
+        write_statics_files(folder.path, cfg, res, static_power_analysis(cfg, leg_weight=True))
+        folder.commit()
+    return res
+
+
+# --------------------------------------------------------------------------------------------------
+# jumpopt solve
+# --------------------------------------------------------------------------------------------------
+
+@dataclass
+class SolveRun:
+    """A solve with its verification and summary (what ``jumpopt solve`` writes)."""
+    summary: dict
+    solution: JumpSolution
+    problem: JumpProblem
+    verification: Verification | None
+
+    @property
+    def exit_status(self) -> int:
+        if not self.solution.success:
+            return EXIT["solve_failed"]
+        if self.verification is not None and not self.verification.passed:
+            return EXIT["verification_failed"]
+        return EXIT["ok"]
+
+    @property
+    def trajectory(self):
+        return self.solution.trajectory
+
+
+def _progress_printer(prefix: str = ""):
+    def show(a):
+        mark = "ok " if a["success"] else "FAIL"
+        print(f"{prefix}guess {a['guess']:<10} {mark} {a['status']:<28} h = {a['jump_height_m'] * 1e3:7.1f} mm  "
+              f"F = {a['objective']:.5f}  {a['iterations']:4d} it  {a['wall_time_s']:6.2f} s", flush=True)
+    return show
+
+
+def solve_jump(cfg: Config, warm_start=None, progress: bool = False, problem: JumpProblem | None = None):
+    """Build (or reuse) the jump NLP and solve it from the config's guesses or a result folder.
+    Returns (problem, solution)."""
+    jp = problem or JumpProblem(cfg)
+    guess = "auto" if warm_start is None else warm_start_guess(jp.robot, warm_start)
+    return jp, jp.solve(guess, progress=_progress_printer("  ") if progress else None)
+
+
+def refine(cfg: Config, jp: JumpProblem, js: JumpSolution) -> tuple[JumpSolution, dict]:
+    """Solve again on a mesh twice as fine, warm-started from ``js``; (refined solution, numbers)."""
+    fine = JumpProblem(cfg, robot=jp.robot, stance_intervals=2 * jp.n_stance, flight_intervals=2 * jp.n_flight)
+    js2 = fine.solve(js)
+    h1, h2 = js.apex_height_m, js2.apex_height_m
+    return js2, {"refined_success": js2.success, "refined_jump_height_m": h2,
+                 "refined_stance_intervals": fine.n_stance, "refined_flight_intervals": fine.n_flight,
+                 "refined_iterations": js2.iterations, "refined_height_change_rel": abs(h2 - h1) / h1}
+
+
+def jump_summary(cfg: Config, js: JumpSolution, verification: Verification | None, jp: JumpProblem,
+                 method: str = "collocation") -> dict:
+    sol = js.collocation
+    out = {"config": cfg.name, "status": sol.status, "success": bool(sol.success), "method": method,
+           "scheme": jp.scheme, "stance_intervals": jp.n_stance, "flight_intervals": jp.n_flight}
+    out.update(jump_metrics(js.trajectory, cfg))
+    winner = next((a for a in js.attempts if a["guess"] == js.guess), {})
+    out.update({"solve_time_s": sum(a["wall_time_s"] for a in js.attempts),
+                "solve_time_note": "IPOPT wall time summed over every guess tried (solver creation excluded)",
+                "winning_guess_solve_time_s": winner.get("wall_time_s"),
+                "build_time_s": sol.build_time, "iterations": sol.iterations,
+                "n_variables": sol.n_variables, "n_constraints": sol.n_constraints,
+                "winning_guess": js.guess, "attempts": js.attempts})
+    if verification is not None:
+        out["verification"] = verification.to_dict()
+        out["verified"] = verification.passed
+    else:
+        out["verified"] = None
+    return out
+
+
+def solve_into(folder: Path, cfg: Config, warm_start=None, refine_mesh: bool = False, check: bool = True,
+               progress: bool = True) -> SolveRun:
+    """Solve, verify (and refine), write summary.json, trajectory.csv, jump.png into ``folder``."""
+    if progress:
+        start = f"warm start from {warm_start}" if warm_start else f"guesses {', '.join(cfg.problem.guesses)}"
+        print(f"{cfg.name}: collocation ({cfg.problem.scheme}, {cfg.problem.stance_intervals}+"
+              f"{cfg.problem.flight_intervals} intervals), {start}", flush=True)
+    jp, js = solve_jump(cfg, warm_start=warm_start, progress=progress)
+    verification = None
+    if js.success and check:
+        verification = verify(js.trajectory, cfg.verification)
+        if refine_mesh:
+            js2, numbers = refine(cfg, jp, js)
+            verification.add(numbers, refined_check(numbers["refined_height_change_rel"], js2.success,
+                                                    cfg.verification))
+    summary = jump_summary(cfg, js, verification, jp)
+    write_jump_files(folder, cfg, js.trajectory, summary, title=f"{cfg.name}: collocation")
+    run = SolveRun(summary, js, jp, verification)
+    if progress:
+        print_summary(summary)
+    return run
+
+
+def run_solve(cfg: Config, out, force: bool = False, warm_start=None, refine_mesh: bool = False,
+              check: bool = True, progress: bool = True) -> SolveRun:
+    """``jumpopt solve``: :func:`solve_into` a fresh result folder ``out``."""
+    with ResultFolder(out, force) as folder:
+        run = solve_into(folder.path, cfg, warm_start, refine_mesh, check, progress)
+        folder.commit()
+    if progress:
+        print(f"  -> {out}")
+    return run
+
+
+def print_summary(s: dict) -> None:
+    print(f"  {s['config']}: {s['status']}  jump height {s['jump_height_m'] * 1e3:.1f} mm (CoG at apex), "
+          f"rise {s['com_rise_m'] * 1e3:.1f} mm, toe clearance {s['toe_clearance_m'] * 1e3:.1f} mm, "
+          f"beta {s['inclination_deg']:.2f} deg")
+    print(f"  takeoff {s['takeoff_time_s']:.3f} s, apex {s['apex_time_s']:.3f} s, peak knee torque "
+          f"{s['peak_knee_torque_Nm']:.2f} Nm (total {s['peak_knee_total_torque_Nm']:.2f} Nm), winning guess "
+          f"{s['winning_guess']}, IPOPT {s['solve_time_s']:.1f} s over {len(s['attempts'])} guess(es)")
+    v = s.get("verification")
+    if not s["success"]:
+        print(f"  SOLVE FAILED: IPOPT status {s['status']}: no optimum (the figures above are the last iterate)")
+        return
+    if not v:
+        print("  verification skipped (--no-verify): this optimum is not checked")
+        return
+    print(f"  verification: replay {v['resim_status']} {v['resim_jump_height_m'] * 1e3:.1f} mm "
+          f"(err {100 * v['resim_height_error_rel']:.2f} %), friction ratio {v['max_friction_ratio']:.6f}, "
+          f"torque ratio {v['max_torque_ratio']:.6f}, energy residual {v['energy_residual_J']:.2e} J "
+          f"({100 * v['energy_residual_rel']:.3f} %)")
+    if "refined_jump_height_m" in v:
+        print(f"  refined mesh {v['refined_stance_intervals']}+{v['refined_flight_intervals']}: "
+              f"{v['refined_jump_height_m'] * 1e3:.1f} mm ({100 * v['refined_height_change_rel']:+.2f} % change, "
+              f"{v['refined_iterations']} it, {'ok' if v['refined_success'] else 'FAILED'})")
+    if v["passed"]:
+        print("  verification PASSED")
+    else:
+        failed = ", ".join(f"{n} ({v['checks'][n]['value']!s:.8} > {v['checks'][n]['threshold']})"
+                           for n in v["failed_checks"])
+        print(f"  verification FAILED: {failed}")
+        mesh_checks = {"replay_height_error", "energy_residual", "joint_range_violation", "replay_reaches_apex"}
+        if mesh_checks & set(v["failed_checks"]) and "refined_jump_height_m" not in v:
+            print("  warning: the mesh may be too coarse for this scheme: check with --refine (doubled mesh) "
+                  "or raise problem.stance_intervals / flight_intervals; do not trust this optimum")
+
+
+# --------------------------------------------------------------------------------------------------
+# jumpopt baseline
+# --------------------------------------------------------------------------------------------------
+
+STARTS_COLUMNS = ["start", "status", "objective", "jump_height_m", "inclination_deg", "toe_clearance_m",
+                  "iterations", "simulations", "wall_time_s", "cluster", "optimizer_message"]
+
+
+def baseline_into(folder: Path, cfg: Config, starts=None, workers=None, seed=None, scheduler=None,
+                  progress: bool = True, should_stop=None) -> dict:
+    """The shooting multistart into ``folder``: summary.json, starts.csv, and the best jump's files."""
+    from .plot_jump import plot_summary
+    b = cfg.baseline
+    starts = starts or b.starts
+    workers = workers or b.workers
+    seed = b.seed if seed is None else seed
+    t0 = time.perf_counter()
+    results, interrupted = multistart(cfg, starts, workers, seed, scheduler=scheduler, progress=progress,
+                                      should_stop=should_stop)
+    wall = time.perf_counter() - t0
+    prob = shooting_problem(cfg)
+    clusters = cluster_optima(results, prob.tau_max)
+    ok = [r for r in results if r["status"] == "apex"]
+    summary = {"config": cfg.name, "method": "shooting", "starts": starts, "finished_starts": len(results),
+               "successful_starts": len(ok), "distinct_optima": len(clusters), "optima": clusters[:20],
+               "simulations": int(sum(r["simulations"] for r in results)), "wall_time_s": wall,
+               "workers": workers, "seed": seed, "scheduler": scheduler, "interrupted": interrupted,
+               "success_rule": f"reaches an apex with the toe >= {b.min_toe_clearance * 1e3:g} mm above the "
+                               f"ground, no slip while f_z >= {b.slip_force_min:g} N"}
+    if ok:
+        best = min(ok, key=lambda r: r["objective"])
+        traj = prob.trajectory(best["z"])
+        summary.update({"status": "interrupted" if interrupted else "ok", "success": True, "best_start": best["start"]})
+        summary.update(jump_metrics(traj, cfg))
+        summary["control_points_Nm"] = prob.control_points(best["z"]).tolist()
+        write_csv(folder / "trajectory.csv", CSV_COLUMNS, trajectory_rows(traj))
+        fig, _ = plot_summary(traj, title=f"{cfg.name}: B-spline shooting (best of {len(results)} starts)")
+        save_figure(fig, folder / "jump.png")
+        import matplotlib.pyplot as plt
+        plt.close(fig)
+    else:
+        summary.update({"status": "interrupted" if interrupted else "no successful start", "success": False})
+    write_csv(folder / "starts.csv", STARTS_COLUMNS, [[r.get(k) for k in STARTS_COLUMNS] for r in results])
+    write_json(folder / "summary.json", summary)
+    write_config(folder, cfg)
+    if progress:
+        h = summary.get("jump_height_m")
+        print(f"  {cfg.name}: {len(ok)}/{len(results)} successful starts, {len(clusters)} distinct optima, best "
+              f"{'-' if h is None else f'{h * 1e3:.1f} mm'}, {summary['simulations']} simulations, {wall:.1f} s"
+              f"{' (interrupted)' if interrupted else ''}")
+    return summary
+
+
+def run_baseline(cfg: Config, out, force: bool = False, starts=None, workers=None, seed=None, scheduler=None,
+                 progress: bool = True, should_stop=None) -> dict:
+    """``jumpopt baseline``: :func:`baseline_into` a fresh result folder (an interrupted run keeps its
+    finished starts, marked ``"interrupted": true``)."""
+    with ResultFolder(out, force) as folder:
+        summary = baseline_into(folder.path, cfg, starts, workers, seed, scheduler, progress, should_stop)
+        folder.commit()
+    if progress:
+        print(f"  -> {out}")
+    return summary

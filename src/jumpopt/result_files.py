@@ -1,0 +1,121 @@
+"""The files of a result folder: what each command writes, and reading a trajectory back.
+
+A solve's folder: ``summary.json`` (status, metrics, timings, guesses, verification with its verdict),
+``trajectory.csv`` (SI, radians; columns :data:`CSV_COLUMNS`), ``jump.png`` and
+``resolved_config.yaml``. Nothing here solves anything: see :mod:`jumpopt.commands`.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from .collocation import Guess
+from .config import Config, dump_config
+from .layout import CONTROL_NAMES, PHASES, STATE_NAMES, F, X
+from .metrics import spring_signals
+from .results import atomic_write_text, save_figure, write_csv, write_json
+from .statics import StaticsResult
+from .trajectory import JumpTrajectory
+
+CSV_COLUMNS = ["t", "phase", *STATE_NAMES, *CONTROL_NAMES, "f_x", "f_z", "spring_extension_m", "spring_force_N"]
+
+
+class TrajectoryFileError(ValueError):
+    """A file given as a trajectory is not one (one line: the file and what is wrong)."""
+
+
+def trajectory_rows(traj: JumpTrajectory, n_stance: int = 300, n_flight: int = 150):
+    t = traj.grid(n_stance, n_flight)
+    s = traj.sample(t)
+    ext, force = spring_signals(traj, s["q"])
+    rows = []
+    for i in range(len(t)):
+        rows.append([t[i], s["phase"][i], *s["q"][i], *s["dq"][i], *s["tau"][i], s["f"][i, F["f_x"]],
+                     s["f"][i, F["f_z"]], ext[i], force[i]])
+    return rows
+
+
+def write_config(folder: Path, cfg: Config) -> None:
+    atomic_write_text(folder / "resolved_config.yaml", dump_config(cfg))
+
+
+def write_jump_files(folder: Path, cfg: Config, traj: JumpTrajectory, summary: dict, title: str) -> None:
+    from .plot_jump import plot_summary
+    write_json(folder / "summary.json", summary)
+    write_csv(folder / "trajectory.csv", CSV_COLUMNS, trajectory_rows(traj))
+    write_config(folder, cfg)
+    fig, _ = plot_summary(traj, title=title)
+    save_figure(fig, folder / "jump.png")
+    plt.close(fig)
+
+
+def write_statics_files(folder: Path, cfg: Config, res: StaticsResult, leg: StaticsResult) -> None:
+    from .plot_statics import plot_statics
+    data = res.to_dict()
+    data["config"] = cfg.name
+    data["jacobian"] = "toe relative to the hip (paper eq. 20-21)"
+    data["with_leg_weight"] = {"max_reduction": leg.max_reduction, "min_reduction": leg.min_reduction,
+                               "max_reduction_knee_deg": leg.max_reduction_knee_deg,
+                               "reduction": leg.reduction}
+    write_json(folder / "statics.json", data)
+    fig, _ = plot_statics(res)
+    save_figure(fig, folder / "statics.png")
+    plt.close(fig)
+    write_config(folder, cfg)
+
+
+def read_trajectory_csv(path: str | Path) -> dict:
+    """A ``trajectory.csv`` (or the result folder holding one) as arrays per phase:
+    ``{phase: {"t", "x", "u"}}``. Raises :class:`TrajectoryFileError` for anything else."""
+    p = Path(path)
+    f = p / "trajectory.csv" if p.is_dir() else p
+    if not f.is_file():
+        raise TrajectoryFileError(f"--warm-start = {str(path)!r}: expected a result folder with trajectory.csv")
+    try:
+        with open(f, newline="", encoding="utf-8") as fh:
+            reader = csv.DictReader(fh)
+            missing = [c for c in CSV_COLUMNS if c not in (reader.fieldnames or [])]
+            if missing:
+                raise TrajectoryFileError(f"--warm-start = {str(path)!r}: expected a jumpopt trajectory.csv "
+                                          f"(columns {', '.join(missing[:4])}{' ...' if len(missing) > 4 else ''} "
+                                          "missing)")
+            rows = list(reader)
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise TrajectoryFileError(f"--warm-start = {str(path)!r}: expected a CSV text file ({exc})"[:250]) from None
+    out = {}
+    for ph in PHASES:
+        rr = [r for r in rows if r["phase"] == ph]
+        if len(rr) < 2:
+            raise TrajectoryFileError(f"--warm-start = {str(path)!r}: expected at least 2 rows of phase {ph} "
+                                      f"(found {len(rr)})")
+        try:
+            t = np.array([float(r["t"]) for r in rr])
+            x = np.array([[float(r[k]) for k in STATE_NAMES] for r in rr])
+            u = np.array([[float(r[k]) for k in CONTROL_NAMES] for r in rr])
+        except (TypeError, ValueError):
+            raise TrajectoryFileError(f"--warm-start = {str(path)!r}: expected numbers in every row") from None
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(u)) and np.all(np.diff(t) >= 0)):
+            raise TrajectoryFileError(f"--warm-start = {str(path)!r}: expected finite values and rising times")
+        out[ph] = {"t": t, "x": x, "u": u}
+    if out["flight"]["t"][-1] <= out["stance"]["t"][-1] or out["stance"]["t"][-1] <= 0:
+        raise TrajectoryFileError(f"--warm-start = {str(path)!r}: expected a stance phase followed by a flight phase")
+    return out
+
+
+def warm_start_guess(robot, path: str | Path) -> list[Guess]:
+    """A trajectory file as the initial guess of a jump NLP, one :class:`Guess` per phase, with the
+    algebraic variables (accelerations, constraint forces) consistent with the dynamics."""
+    data = read_trajectory_csv(path)
+    guesses = []
+    for ph in PHASES:
+        t, x, u = data[ph]["t"], data[ph]["x"], data[ph]["u"]
+        z = np.array([np.concatenate(robot.forward_dynamics(xi[X.q], xi[X.dq], ui, ph))
+                      for xi, ui in zip(x, u)])
+        t0 = t[0] if ph == "flight" else 0.0
+        T = float(t[-1] - t0)
+        guesses.append(Guess(T, (t - t0) / T, x, u, z))
+    return guesses
