@@ -1,8 +1,9 @@
 """The paper's B-spline single shooting against multi-phase collocation, on Model A, same metrics.
 
-Shows what collocation buys: the shooting multistart (eqs 35-38, RK45 at rtol 1e-3, L-BFGS-B) and
-one collocation solve, their jump heights, objectives and wall times; then the collocation torques
-replayed open loop. ``python examples/shooting_vs_collocation.py [--quick]``
+Shows: one collocation solve reaches a better objective of eq. (46) than the shooting multistart
+(eqs 35-38, RK45 at rtol 1e-3, L-BFGS-B; at this budget), and its torques, replayed open loop,
+reach the same apex. Prints heights, objectives and wall times.
+``python examples/shooting_vs_collocation.py [--quick]``
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ def main(quick: bool = False) -> dict:
     ok = [r for r in results if r["status"] == "apex"]
     best = min(ok, key=lambda r: r["objective"]) if ok else None
     t = time.perf_counter()
-    mesh = {"stance_intervals": 30, "flight_intervals": 15} if quick else {}
+    mesh = {"stance_intervals": 40, "flight_intervals": 20} if quick else {}
     js = JumpProblem(cfg, **mesh).solve("deep")
     t_coll = time.perf_counter() - t
     m = jump_metrics(js.trajectory, cfg)
@@ -44,7 +45,8 @@ def main(quick: bool = False) -> dict:
               f"{best['jump_height_m'] * 1e3:.1f} mm, {t_shoot:.1f} s")
     print(f"collocation: objective {m['objective']:.4f}, height {m['jump_height_m'] * 1e3:.1f} mm, {t_coll:.1f} s; "
           f"its torques replayed open loop: {res.apex_height * 1e3:.1f} mm ({res.status})")
-    return {"shooting": best, "collocation": m}
+    return {"shooting": best, "collocation": m, "collocation_replay_height_m": res.apex_height,
+            "collocation_replay_status": res.status}
 
 
 if __name__ == "__main__":

@@ -1,7 +1,8 @@
 """Optimal jump height of Model A against the spring constant k (and the pretension).
 
-Each point is warm-started from its neighbour's optimum; the paper's k = 2.1 N/mm is marked. A
-question no existing tool answers out of the box: what does a stiffer or softer spring buy?
+Shows: how the optimal height moves with k, each point warm-started from its neighbour's optimum
+and reaching the same optimum a cold solve finds; the paper's k = 2.1 N/mm is marked. A question
+no existing tool answers out of the box: what does a stiffer or softer spring buy?
 ``python examples/spring_stiffness_sweep.py [--quick]``
 """
 

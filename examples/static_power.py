@@ -1,7 +1,8 @@
 """The paper's §III: static motor power with and without the thigh spring (Figs 5 and 6).
 
-Shows the power the two motors dissipate holding each posture (knee 39-129 deg, toe under the hip),
-the reduction the spring brings, and the bound of eq. (25). ``python examples/static_power.py``
+Shows: the spring lowers the power the two motors dissipate at every posture (knee 39-129 deg, toe
+under the hip), by at most the 50 % that eq. (25) allows with r1 = r2 (the paper: 48 %); loading the
+joints with the leg links' own weight breaks that bound. ``python examples/static_power.py``
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from jumpopt.statics import static_power_analysis
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def main(quick: bool = False, out: Path = ROOT / "results" / "examples") -> float:
+def main(quick: bool = False, out: Path = ROOT / "results" / "examples") -> dict:
     out.mkdir(parents=True, exist_ok=True)
     cfg = load_config(ROOT / "configs" / "model_a.yaml")
     res = static_power_analysis(cfg)
@@ -28,7 +29,8 @@ def main(quick: bool = False, out: Path = ROOT / "results" / "examples") -> floa
     fig, _ = plot_statics(res)
     fig.savefig(out / "static_power.png", dpi=100)
     plt.close(fig)
-    return res.max_reduction
+    return {"min_reduction": res.min_reduction, "max_reduction": res.max_reduction,
+            "max_reduction_knee_deg": res.max_reduction_knee_deg, "leg_weight_max_reduction": leg.max_reduction}
 
 
 if __name__ == "__main__":

@@ -3,6 +3,7 @@ from pathlib import Path
 import pytest
 
 from jumpopt import Robot, load_config
+from jumpopt.jump import JumpProblem
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"
@@ -31,3 +32,14 @@ def robot_b(cfg_b):
 @pytest.fixture(scope="session")
 def robot_a_exact(cfg_a):
     return Robot(cfg_a.robot, spring_width=0.0)
+
+
+#: a mesh coarse enough for quick solves, fine enough to pass the verification
+COARSE = {"stance_intervals": 40, "flight_intervals": 20}
+
+
+@pytest.fixture(scope="session")
+def coarse_a(cfg_a):
+    """Model A solved from the deep guess on the coarse mesh: (JumpProblem, JumpSolution)."""
+    jp = JumpProblem(cfg_a, **COARSE)
+    return jp, jp.solve("deep")

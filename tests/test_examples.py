@@ -1,4 +1,4 @@
-"""Every example runs in its quick mode, so none can rot."""
+"""Every example runs in its quick mode and shows what its docstring says it shows."""
 
 import importlib.util
 from pathlib import Path
@@ -17,31 +17,44 @@ def _load(name):
 
 
 @pytest.mark.parametrize("name", sorted(p.stem for p in EXAMPLES.glob("*.py")))
-def test_example_has_docstring_and_main(name):
+def test_example_says_what_it_shows(name):
     mod = _load(name)
-    assert mod.__doc__ and len(mod.__doc__.strip()) > 40
-    assert callable(mod.main)
+    assert "Shows:" in mod.__doc__ and callable(mod.main)
 
 
 def test_static_power_example(tmp_path):
     r = _load("static_power").main(quick=True, out=tmp_path)
-    assert 0.45 <= r <= 0.5 and (tmp_path / "static_power.png").exists()
+    assert r["min_reduction"] > 0                         # lower power at every posture
+    assert 0.45 <= r["max_reduction"] < 0.5               # within eq. (25)'s bound; paper 48 %
+    assert r["leg_weight_max_reduction"] > 0.5            # the bound needs the paper's statics
+    assert (tmp_path / "static_power.png").exists()
 
 
 @pytest.mark.slow
 def test_compare_models_example(tmp_path):
-    h = _load("compare_models").main(quick=True, out=tmp_path)
-    assert h["Model A"] > h["Model B"] > 0.2
+    r = _load("compare_models").main(quick=True, out=tmp_path)
+    a, b = r["Model A"], r["Model B"]
+    assert a["apex_height_m"] > b["apex_height_m"] > 0.3
+    assert a["verified"] and b["verified"]
     assert (tmp_path / "compare_strips.png").exists()
 
 
 @pytest.mark.slow
 def test_shooting_vs_collocation_example():
     r = _load("shooting_vs_collocation").main(quick=True)
-    assert r["collocation"]["jump_height_m"] > 0.3
+    coll = r["collocation"]
+    assert r["shooting"] is None or coll["objective"] < r["shooting"]["objective"]
+    assert r["collocation_replay_status"] == "apex"
+    assert r["collocation_replay_height_m"] == pytest.approx(coll["jump_height_m"], rel=0.02)
 
 
 @pytest.mark.slow
 def test_spring_sweep_example(tmp_path):
-    h = _load("spring_stiffness_sweep").main(quick=True, out=tmp_path)
-    assert len(h) == 2 and np.all(np.isfinite(h))
+    """The chained warm starts reach the optimum a cold solve finds at the paper's k."""
+    mod = _load("spring_stiffness_sweep")
+    h = mod.main(quick=True, out=tmp_path)
+    assert len(h) == 2 and np.all(np.isfinite(h)) and (tmp_path / "spring_sweep.png").exists()
+    from jumpopt import load_config
+    cfg = load_config(mod.ROOT / "configs" / "model_a.yaml")
+    cold = mod.sweep(cfg, [2.1], mesh={"stance_intervals": 30, "flight_intervals": 15}, progress=False)
+    assert h[1] == pytest.approx(cold[0], rel=5e-3)

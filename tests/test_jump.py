@@ -13,13 +13,12 @@ import pytest
 from jumpopt import constraints as C
 from jumpopt import load_config
 from jumpopt.jump import JumpProblem
+from jumpopt.layout import X, Z
 from jumpopt.motor import joint_torque_limits, motor_speeds
 from jumpopt.verify import check_resampled, energy_balance
 
-from .conftest import CONFIGS
+from .conftest import COARSE, CONFIGS
 from .helpers import quick_config
-
-COARSE = {"stance_intervals": 40, "flight_intervals": 20}
 
 
 @pytest.mark.parametrize("name", sorted(p.name for p in CONFIGS.glob("*.yaml")))
@@ -92,15 +91,9 @@ def test_guess_is_kinematically_consistent(cfg_a):
     jp = JumpProblem(cfg_a, stance_intervals=8, flight_intervals=4)
     for kind in ("shallow", "medium", "deep"):
         g = jp.structured_guess(kind)
-        for q in g[0].x[:, :5]:
+        for q in g[0].x[:, X.q]:
             p = jp.robot.positions(q)
             assert np.allclose([p["toe"][0], p["toe"][1], p["hip"][0]], jp.g0, atol=1e-10)
-
-
-@pytest.fixture(scope="module")
-def coarse_a(cfg_a):
-    jp = JumpProblem(cfg_a, **COARSE)
-    return jp, jp.solve("deep")
 
 
 def test_coarse_solve_satisfies_constraints_at_points(coarse_a, cfg_a):
@@ -108,21 +101,21 @@ def test_coarse_solve_satisfies_constraints_at_points(coarse_a, cfg_a):
     assert js.success, js.collocation.status
     st, fl = js.collocation.phases
     r = jp.robot
-    for q in st.x[:, :5]:                                  # toe held at position level: no drift
+    for q in st.x[:, X.q]:                                  # toe held at position level: no drift
         p = r.positions(q)
         assert np.allclose([p["toe"][0], p["toe"][1], p["hip"][0]], jp.g0, atol=1e-8)
-    fx, fz = st.z[:, 5], st.z[:, 6]
+    fx, fz = st.z[:, Z["stance"]["f_x"]], st.z[:, Z["stance"]["f_z"]]
     assert fz.min() >= -1e-8 and np.all(np.abs(fx) <= r.mu * fz + 1e-8)
     assert abs(fz[-1]) < 1e-9                              # f_z = 0 at takeoff
-    assert abs(fl.x[-1, 6]) < 1e-8                         # apex: dz_G = 0
+    assert abs(fl.x[-1, X["dz_G"]]) < 1e-8                         # apex: dz_G = 0
     # IPOPT relaxes bounds by bound_relax_factor (1e-8) x max(1, |bound|): allow that much
     tol = 1e-8 * 2 * max(1.0, cfg_a.robot.motor.max_joint_torque)
     for ph in (st, fl):
         assert np.all(np.abs(ph.u) <= cfg_a.robot.motor.max_joint_torque + tol)
-        assert np.all(ph.x[:, 3:5] >= r.joint_min - tol) and np.all(ph.x[:, 3:5] <= r.joint_max + tol)
+        assert np.all(ph.x[:, X.joints] >= r.joint_min - tol) and np.all(ph.x[:, X.joints] <= r.joint_max + tol)
     # continuity at takeoff and a real jump
     assert np.allclose(st.x[-1], fl.x[0])
-    assert fl.x[-1, 1] > st.x[0, 1] + 0.2
+    assert fl.x[-1, X["z_G"]] > st.x[0, X["z_G"]] + 0.2
 
 
 def test_coarse_solve_between_points_and_energy(coarse_a):

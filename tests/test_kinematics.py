@@ -44,12 +44,17 @@ def test_cog_of_positions_is_q(robot_a):
         assert np.allclose(p["cog"], q[:2])
 
 
-def test_cog_on_distal_side(robot_a):
-    """arctan (not atan2) in eq. (9): the RL's CoG lies 39.9 mm down its length from its start."""
+def test_cog_on_distal_side(robot_a, cfg_a):
+    """arctan (not atan2) in eq. (9): with x_g < 0 the CoG still lies down the link from its proximal
+    joint: the shin's 17.3 mm below the knee, the RL's 39.9 mm from its start on the thigh."""
     q = robot_a.posture_q(0.0, 0.3, 1.2)
     p = robot_a.positions(q)
     shin_dir = (p["ankle"] - p["knee"]) / np.linalg.norm(p["ankle"] - p["knee"])
-    assert np.dot(p["cog_shin"] - p["knee"], shin_dir) > 0.017
+    assert np.dot(p["cog_shin"] - p["knee"], shin_dir) == pytest.approx(0.0173, abs=2e-4)
+    thigh_dir = (p["knee"] - p["hip"]) / np.linalg.norm(p["knee"] - p["hip"])
+    L = cfg_a.robot.links
+    rl_start = p["hip"] + (L.thigh.length - cfg_a.robot.parallel_link_offset) * thigh_dir   # eq. (16)
+    assert np.dot(p["cog_rl"] - rl_start, shin_dir) == pytest.approx(0.0399, abs=1e-9)
 
 
 def test_toe_under_hip_and_leg_length(robot_a, cfg_a):
@@ -116,7 +121,5 @@ def test_model_b_has_no_spring(robot_b, cfg_a):
     assert robot_b.spring_energy(q) == 0 and robot_b.spring_force(q) == 0
 
 
-def test_total_mass(robot_a, cfg_a):
-    L = cfg_a.robot.links
-    assert robot_a.total_mass == pytest.approx(sum(getattr(L, n).mass for n in LINKS))
+def test_total_mass(robot_a):
     assert robot_a.total_mass == pytest.approx(1.0992)   # Table 1: 616 + 404 + 36.4 + 11.9 + 30.9 g

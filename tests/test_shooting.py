@@ -105,7 +105,7 @@ def test_interrupt_keeps_finished_starts(tmp_path):
     out = tmp_path / "bl"
     proc = subprocess.Popen([sys.executable, "-m", "jumpopt", "baseline", str(cfg), "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    seen = []
+    seen, log = [], []
 
     def read():                       # the progress bar (stderr) tells when starts have finished
         buf = ""
@@ -114,6 +114,7 @@ def test_interrupt_keeps_finished_starts(tmp_path):
             if not ch:
                 return
             buf += ch
+            log[:] = [buf[-1000:]]
             if re.search(r"\b([3-9]|\d\d+)/200", buf[-200:]):
                 seen.append(True)
     th = threading.Thread(target=read, daemon=True)
@@ -124,8 +125,7 @@ def test_interrupt_keeps_finished_starts(tmp_path):
     assert seen, "no start finished within 120 s"
     os.kill(proc.pid, signal.SIGINT)
     proc.wait(timeout=120)
-    err = ""
-    assert proc.returncode == 130, err
+    assert proc.returncode == 130, (log[0] if log else "") + proc.stdout.read()[-1000:]
     s = json.loads((out / "summary.json").read_text())
     assert s["interrupted"] is True and 0 < s["finished_starts"] < 200
     rows = (out / "starts.csv").read_text().strip().splitlines()

@@ -23,9 +23,18 @@ def test_spring_lowers_power_everywhere(res):
 
 
 def test_max_reduction_in_paper_range(res):
-    # paper §III-C reports 48 %; the issue asks for 45-50 % with the paper's parameters
-    assert 0.45 <= res.max_reduction <= 0.50
+    """Paper §III-C: up to 48 %. With r1 = r2 and the toe under the hip the reduction is
+    1 - ((x)^2 + (1 - x)^2) with x the spring's share of the knee's static torque (tau_b1 = 0), so
+    it peaks where the spring carries half the knee torque: the sweep's maximum must sit at the
+    knee angle where the knee motor's torque with the spring is closest to half of it without."""
+    assert 0.45 <= res.max_reduction < 0.50
     assert len(res.knee_deg) == 91 and res.knee_deg[0] == 39 and res.knee_deg[-1] == 129
+    tA = np.asarray(res.motor_torque_with_spring_Nm)[:, 1]
+    tB = np.asarray(res.motor_torque_without_spring_Nm)[:, 1]
+    i_half = int(np.argmin(np.abs(tA / tB - 0.5)))
+    assert res.max_reduction_knee_deg == pytest.approx(res.knee_deg[i_half], abs=1e-9)
+    assert 1 - res.max_reduction == pytest.approx((1 - tA[i_half] / tB[i_half]) ** 2 + (tA[i_half] / tB[i_half]) ** 2,
+                                                  rel=1e-6)
 
 
 def test_power_formula_eq19(res, cfg_a):

@@ -54,7 +54,7 @@ MAX_STARTS = 1_000_000
 MAX_CONFIG_BYTES = 1 << 20
 MAX_VALUE_CHARS = 60
 
-_CHECKS = {
+CHECKS = {
     "positive": (lambda v: v > 0, "a number > 0"),
     "nonnegative": (lambda v: v >= 0, "a number >= 0"),
     "fraction": (lambda v: 0 < v <= 1, "a number in (0, 1]"),
@@ -78,15 +78,16 @@ def short(value: Any) -> str:
 @dataclass(frozen=True, kw_only=True)
 class Link:
     """One rigid link of Table 1. CoG offset (x_g, z_g) is relative to the proximal joint, eq. (8)-(9)."""
-    mass: float = _f("mass_g", 1e-3, "positive")
-    inertia: float = _f("inertia_kg_m2", 1.0, "positive")
-    cog_x: float = _f("cog_x_mm", 1e-3)
-    cog_z: float = _f("cog_z_mm", 1e-3)
-    length: float | None = _f("length_mm", 1e-3, "positive", default=None)
+    mass: float = _f("mass_g", 1e-3, "positive", doc="Table 1 m")
+    inertia: float = _f("inertia_kg_m2", 1.0, "positive", doc="Table 1 I about the CoG")
+    cog_x: float = _f("cog_x_mm", 1e-3, doc="Table 1 x_g, from the proximal joint")
+    cog_z: float = _f("cog_z_mm", 1e-3, doc="Table 1 z_g, from the proximal joint")
+    length: float | None = _f("length_mm", 1e-3, "positive", default=None, doc="Table 1 L (not for the body)")
 
 
 @dataclass(frozen=True, kw_only=True)
 class Links:
+    """The five links of Table 1."""
     body: Link = _f("body")
     thigh: Link = _f("thigh")
     shin: Link = _f("shin")
@@ -97,14 +98,15 @@ class Links:
 @dataclass(frozen=True, kw_only=True)
 class Joint:
     """Range of motion (paper §II-C) and joint-stop coefficients of eq. (31), Table 2."""
-    min: float = _f("min_deg", DEG)
-    max: float = _f("max_deg", DEG)
-    stop_kp: float = _f("stop_kp_Nm_per_rad_pow_1_2", 1.0, "nonnegative")
-    stop_kd: float = _f("stop_kd_Nm_s_per_rad", 1.0, "nonnegative")
+    min: float = _f("min_deg", DEG, doc="range of motion, §II-C")
+    max: float = _f("max_deg", DEG, doc="range of motion, §II-C")
+    stop_kp: float = _f("stop_kp_Nm_per_rad_pow_1_2", 1.0, "nonnegative", doc="joint-stop stiffness, eq. (31)")
+    stop_kd: float = _f("stop_kd_Nm_s_per_rad", 1.0, "nonnegative", doc="joint-stop damping, eq. (31)")
 
 
 @dataclass(frozen=True, kw_only=True)
 class Joints:
+    """The hip and knee joints."""
     hip: Joint = _f("hip")
     knee: Joint = _f("knee")
 
@@ -112,12 +114,12 @@ class Joints:
 @dataclass(frozen=True, kw_only=True)
 class Spring:
     """The bi-articular tension spring, eqs (1)-(3)."""
-    stiffness: float = _f("stiffness_N_per_mm", 1e3, "nonnegative")
-    pretension: float = _f("pretension_N", 1.0, "nonnegative")
-    hip_pulley_radius: float = _f("hip_pulley_radius_mm", 1e-3, "nonnegative")
-    knee_pulley_radius: float = _f("knee_pulley_radius_mm", 1e-3, "nonnegative")
-    hip_natural_angle: float = _f("hip_natural_angle_deg", DEG)
-    knee_natural_angle: float = _f("knee_natural_angle_deg", DEG)
+    stiffness: float = _f("stiffness_N_per_mm", 1e3, "nonnegative", doc="k, eq. (2)")
+    pretension: float = _f("pretension_N", 1.0, "nonnegative", doc="f_pre, eq. (2)")
+    hip_pulley_radius: float = _f("hip_pulley_radius_mm", 1e-3, "nonnegative", doc="r1, eq. (1)")
+    knee_pulley_radius: float = _f("knee_pulley_radius_mm", 1e-3, "nonnegative", doc="r2, eq. (1)")
+    hip_natural_angle: float = _f("hip_natural_angle_deg", DEG, doc="theta10, eq. (1)")
+    knee_natural_angle: float = _f("knee_natural_angle_deg", DEG, doc="theta20, eq. (1)")
     # Inferred (a numerical choice, not physics): width of the smooth max that makes the cable's
     # slack/taut switch continuously differentiable for IPOPT (docs/modelling.md)
     smoothing_width: float = _f("smoothing_width_mm", 1e-3, "nonnegative", default=0.2e-3,
@@ -127,13 +129,13 @@ class Spring:
 @dataclass(frozen=True, kw_only=True)
 class Motor:
     """Motor + gear, eqs (19), (39)-(41). Torques at the motor shaft; the gear multiplies by ratio."""
-    resistance: float = _f("resistance_ohm", 1.0, "positive")
-    torque_constant: float = _f("torque_constant_Nm_per_A", 1.0, "positive")
-    back_emf_constant: float = _f("back_emf_constant_V_s_per_rad", 1.0, "positive")
-    peak_torque: float = _f("peak_torque_Nm", 1.0, "positive")
-    supply_voltage: float = _f("supply_voltage_V", 1.0, "positive")
-    gear_ratio: float = _f("gear_ratio", 1.0, "positive")
-    torque_margin: float = _f("torque_margin", 1.0, "fraction")
+    resistance: float = _f("resistance_ohm", 1.0, "positive", doc="R, eq. (19)")
+    torque_constant: float = _f("torque_constant_Nm_per_A", 1.0, "positive", doc="K_T, eq. (19)")
+    back_emf_constant: float = _f("back_emf_constant_V_s_per_rad", 1.0, "positive", doc="K_e, eq. (40)")
+    peak_torque: float = _f("peak_torque_Nm", 1.0, "positive", doc="the motor's peak torque")
+    supply_voltage: float = _f("supply_voltage_V", 1.0, "positive", doc="e, eq. (40)")
+    gear_ratio: float = _f("gear_ratio", 1.0, "positive", doc="gamma: joint torque = gamma x motor torque")
+    torque_margin: float = _f("torque_margin", 1.0, "fraction", doc="share of the peak torque allowed (§IV-C: 0.8)")
 
     @property
     def max_motor_torque(self) -> float:
@@ -147,21 +149,22 @@ class Motor:
 
 @dataclass(frozen=True, kw_only=True)
 class RobotParams:
+    """The leg: links, joints, spring, motors, contact."""
     links: Links = _f("links")
-    parallel_link_offset: float = _f("parallel_link_offset_mm", 1e-3, "nonnegative")
+    parallel_link_offset: float = _f("parallel_link_offset_mm", 1e-3, "nonnegative", doc="L5, eqs (13), (16)")
     joints: Joints = _f("joints")
     spring: Spring | None = _f("spring", default=None)
     motor: Motor = _f("motor")
-    friction_coefficient: float = _f("friction_coefficient", 1.0, "positive")
-    gravity: float = _f("gravity_m_per_s2", 1.0, "positive")
+    friction_coefficient: float = _f("friction_coefficient", 1.0, "positive", doc="mu, eq. (42)")
+    gravity: float = _f("gravity_m_per_s2", 1.0, "positive", doc="g")
 
 
 @dataclass(frozen=True, kw_only=True)
 class Posture:
     """A posture in stance with the toe on the ground (z = 0) and the hip on the guide (x = 0)."""
-    body_angle: float = _f("body_angle_deg", DEG)
-    hip: float = _f("hip_deg", DEG)
-    knee: float = _f("knee_deg", DEG)
+    body_angle: float = _f("body_angle_deg", DEG, doc="phi (§IV-C: 0)")
+    hip: float = _f("hip_deg", DEG, doc="theta1 (§IV-C: 28)")
+    knee: float = _f("knee_deg", DEG, doc="theta2 (§IV-C: 85)")
 
 
 # --------------------------------------------------------------------------------------------------
@@ -171,9 +174,9 @@ class Posture:
 @dataclass(frozen=True, kw_only=True)
 class Objective:
     """Eq. (46): F = w_height * (1 - h_max)/1 m + w_inclination * beta^2 / 90deg^2."""
-    kind: str = _f("kind", default="paper")           # "paper" (eq. 46) or "height"
-    height_weight: float = _f("height_weight", 1.0, "nonnegative", default=0.8)            # eq. (46) w1
-    inclination_weight: float = _f("inclination_weight", 1.0, "nonnegative", default=0.2)  # eq. (46) w2
+    kind: str = _f("kind", default="paper", doc="paper (eq. 46) or height (maximise h_max alone)")
+    height_weight: float = _f("height_weight", 1.0, "nonnegative", default=0.8, doc="w1 of eq. (46)")
+    inclination_weight: float = _f("inclination_weight", 1.0, "nonnegative", default=0.2, doc="w2 of eq. (46)")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -229,6 +232,7 @@ class Problem:
 
 @dataclass(frozen=True, kw_only=True)
 class Solver:
+    """IPOPT and the transcription's evaluation."""
     # tol 1e-8: tight enough that the verification, not IPOPT, limits the accuracy; the monotone
     # barrier and MUMPS's AMF ordering (mumps_pivot_order 2) take fewer iterations and less time per
     # iteration on this NLP, to the same optima (docs/performance.md)
@@ -310,13 +314,14 @@ class Baseline:
 
 @dataclass(frozen=True, kw_only=True)
 class Statics:
+    """The static posture analysis of §III."""
     knee_step: float = _f("knee_step_deg", DEG, "positive", default=1.0 * DEG,
                           doc="knee step of the posture sweep")                  # §III-B: 1 deg steps
 
 
 @dataclass(frozen=True, kw_only=True)
 class Config:
-    name: str = _f("name")
+    name: str = _f("name", doc="the model's name (compare matches the paper's figures by Model A / Model B)")
     robot: RobotParams = _f("robot")
     initial_posture: Posture = _f("initial_posture")
     problem: Problem = _f("problem", factory=Problem)
@@ -342,7 +347,7 @@ def _type_name(tp) -> str:
             dict: "a mapping", list: "a list"}.get(tp, str(tp))
 
 
-def _unwrap_optional(tp):
+def unwrap_optional(tp):
     origin = typing.get_origin(tp)
     if origin in (typing.Union, types.UnionType):
         args = [a for a in typing.get_args(tp) if a is not type(None)]
@@ -367,7 +372,7 @@ def _build(cls, data: Any, path: str, src: str):
     for f in fields:
         key = f.metadata["key"]
         kp = f"{path}.{key}".lstrip(".")
-        tp, optional = _unwrap_optional(hints[f.name])
+        tp, optional = unwrap_optional(hints[f.name])
         if key not in data:
             if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
                 fail(kp, "<missing>", f"{_type_name(tp)} (required key)")
@@ -392,7 +397,7 @@ def _build(cls, data: Any, path: str, src: str):
             fail(kp, value, _type_name(tp))
         check = f.metadata.get("check")
         if check is not None:
-            ok, expected = _CHECKS[check]
+            ok, expected = CHECKS[check]
             if not ok(value):
                 fail(kp, value, expected)
         scale = f.metadata.get("scale", 1.0)

@@ -337,7 +337,8 @@ class Robot:
         E = self._E["stance"]
         A = ca.horzcat(ca.DM(self.B), E.T)
         sol = ca.solve(A, self._G)     # G = B tau + E^T f at rest
-        return ca.Function("holding", [q], [sol[:2], sol[2:]], ["q"], ["tau", "f"])
+        nt = len(JOINTS)              # sol = [tau (joints); f (stance forces)]
+        return ca.Function("holding", [q], [sol[:nt], sol[nt:]], ["q"], ["tau", "f"])
 
     def holding_torques(self, q) -> tuple[np.ndarray, np.ndarray]:
         """Actuator torques [tau1, tau2] and stance forces f that hold ``q`` at rest (q_dot = 0)."""

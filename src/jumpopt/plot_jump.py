@@ -166,7 +166,7 @@ def plot_comparison(trajs: list, labels: list):
 def plot_strips(trajs: list, labels: list, n: int = 9):
     """Fig. 10 side by side: one strip of snapshots per model."""
     fig, axes = plt.subplots(len(trajs), 1, figsize=(11, 3.6 * len(trajs)), squeeze=False)
-    for ax, tr, lab in zip(axes[:, 0], trajs, labels):
+    for ax, tr, lab in zip(axes.ravel(), trajs, labels):
         plot_snapshots(tr, ax=ax, n=n, title=f"{lab}: apex {tr.sample([tr.t_end])['q'][0, Q['z_G']] * 1e3:.0f} mm")
     fig.tight_layout()
     return fig, axes

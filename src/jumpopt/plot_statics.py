@@ -5,6 +5,7 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
+from .layout import U
 from .statics import StaticsResult
 
 
@@ -24,8 +25,8 @@ def plot_statics(res: StaticsResult, axes=None):
     for ax, key, title in ((ax1, "motor_torque_with_spring_Nm", "Fig. 6(a): with thigh mechanism"),
                            (ax2, "motor_torque_without_spring_Nm", "Fig. 6(b): without")):
         t = np.asarray(getattr(res, key))
-        ax.plot(k, t[:, 0], "C2-", label="hip motor")
-        ax.plot(k, t[:, 1], "C1-", label="knee motor")
+        ax.plot(k, t[:, U["tau1"]], "C2-", label="hip motor")
+        ax.plot(k, t[:, U["tau2"]], "C1-", label="knee motor")
         ax.axhline(0, color="0.6", lw=0.6)
         ax.set(xlabel="knee angle θ2 [deg]", ylabel="motor torque [Nm]", title=title)
         ax.legend(fontsize=8)

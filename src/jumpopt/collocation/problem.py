@@ -411,6 +411,7 @@ class MultiPhaseProblem:
         sol = self.solution_from_vector(np.array(res["x"]).ravel(), float(res["f"]), stats, wall)
         sol.info["guess_clipped"] = n_clipped
         sol.info["ipopt_stats"] = {k: v for k, v in stats.items() if k != "iterations"}   # timings, counts
+        sol.info["ipopt_options"] = dict(ipopt_options or {})
         return sol
 
     def solution_from_vector(self, w, objective, stats, wall) -> Solution:

@@ -1,0 +1,336 @@
+"""The code-health fixes: one layout, one objective, one source of defaults, and each correctness fix
+found by reading (each test fails on the code before the fix)."""
+
+import json
+import re
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from jumpopt import Robot, load_config
+from jumpopt.config import Config, ConfigError, load_config_dict
+from jumpopt.layout import DIFFERENTIAL, STATE_NAMES, X, Z
+from jumpopt.model import cog_polar
+from jumpopt.objective import failed_trial_objective, objective_function, objective_value, worst_jump_objective
+
+ROOT = Path(__file__).resolve().parents[1]
+SRC = ROOT / "src" / "jumpopt"
+CONFIGS = ROOT / "configs"
+
+
+# ------------------------------------------------------------------------------------------------
+# 1. the layout, once
+# ------------------------------------------------------------------------------------------------
+
+#: integer indices or slices into a variable vector (x[8], x0[3], z[5:8], q[1]) or a column block of
+#: samples ([:, 1], [:, 3:5]); a row index (a time sample, s["q"][0], x_st[-1]) is not a layout index
+INDEX = re.compile(r"\b(x|xf|x0|q|dq|z|u|f|tau|e\.x0|e\.xf)\[\d+(:\d*)?\]|\[:, \d+(:\d*)?\]")
+
+
+def test_no_integer_index_into_the_jump_variables_outside_the_layout():
+    hits = []
+    for p in SRC.glob("*.py"):
+        if p.name == "layout.py":
+            continue
+        for n, line in enumerate(p.read_text().splitlines(), 1):
+            if INDEX.search(line.split("#")[0]):
+                hits.append(f"{p.name}:{n}: {line.strip()}")
+    assert not hits, "\n".join(hits)
+
+
+def test_state_names_are_written_once():
+    listed = [p.name for p in SRC.rglob("*.py") if p.name != "layout.py"
+              and re.search(r'"x_G",\s*"z_G",\s*"phi"|"dtheta1",\s*"dtheta2"', p.read_text())]
+    assert listed == [], listed
+    assert STATE_NAMES[X["dz_G"]] == "dz_G" and len(X) == 10
+    assert Z["stance"]["f_z"] == 6 and Z["flight"]["f_guide"] == 5
+    assert [STATE_NAMES[i] for i in DIFFERENTIAL["stance"]] == ["theta1", "theta2", "dtheta1", "dtheta2"]
+
+
+def test_jump_solution_named_accessors(coarse_a):
+    jp, js = coarse_a
+    assert js.apex_height_m == pytest.approx(js.flight.x[-1, X["z_G"]])
+    assert js.takeoff_time_s == pytest.approx(js.stance.tf) and js.apex_time_s > js.takeoff_time_s
+    th = js.state("theta1")
+    assert th.shape == js.times().shape and th[0] == pytest.approx(jp.cfg.initial_posture.hip, abs=1e-9)
+    assert js.algebraic("stance", "f_z")[-1] == pytest.approx(0.0, abs=1e-9)     # takeoff
+    assert abs(js.inclination_deg) < 90
+    assert js.collocation is js.trajectory.solution and jp.ocp.phases[0].name == "stance"
+
+
+def test_objective_is_one_casadi_function_used_numerically_and_symbolically(cfg_a):
+    import casadi as ca
+    F = objective_function(cfg_a.problem.objective)
+    h, b = ca.SX.sym("h"), ca.SX.sym("b")
+    expr = F(h, b)
+    num = ca.Function("e", [h, b], [expr])(0.6, 3.0)
+    assert float(num) == pytest.approx(objective_value(cfg_a.problem.objective, 0.6, 3.0))
+    assert objective_value(cfg_a.problem.objective, 0.6, 3.0) == pytest.approx(0.8 * 0.4 + 0.2 * 9 / 8100)
+    for mod in ("shooting.py", "metrics.py"):
+        assert "from .jump import" not in (SRC / mod).read_text(), mod
+
+
+def test_inclination_numeric_equals_the_function(robot_a):
+    q = robot_a.posture_q(0.2, 0.4, 1.3)
+    p = robot_a.positions(q)
+    d = p["hip"] - p["toe"]
+    assert robot_a.inclination(q) == pytest.approx(np.arctan2(-d[0], d[1]), abs=1e-14)
+
+
+def test_one_posture_solver(robot_a):
+    text = "".join(p.read_text() for p in SRC.glob("*.py"))
+    assert text.count("brentq(") == 1
+    q = robot_a.posture_with_toe_at(0.01, 1.4, hip=0.5, bracket=(-1.2, 1.2))
+    p = robot_a.positions(q)
+    assert p["toe"][0] - p["hip"][0] == pytest.approx(0.01, abs=1e-12) and p["toe"][1] == pytest.approx(0, abs=1e-12)
+    with pytest.raises(ValueError, match="exactly one"):
+        robot_a.posture_with_toe_at(0.0, 1.4)
+
+
+def test_no_private_names_across_modules():
+    private_use = re.compile(r"\b\w+\._(?!_)\w+")
+    hits = []
+    files = list(SRC.rglob("*.py")) + list((ROOT / "benchmarks").glob("*.py")) + list((ROOT / "examples").glob("*.py"))
+    for p in files:
+        for n, line in enumerate(p.read_text().splitlines(), 1):
+            code = line.split("#")[0]
+            for m in private_use.finditer(code):
+                owner = m.group(0).split(".")[0]
+                if owner not in ("self", "cls", "ca", "np", "os", "sys", "yaml", "exc", "loader", "ph", "sim"):
+                    hits.append(f"{p.name}:{n}: {m.group(0)}")
+    assert not hits, hits
+
+
+# ------------------------------------------------------------------------------------------------
+# 3. one source of defaults
+# ------------------------------------------------------------------------------------------------
+
+def _defaults_of(cls, prefix=""):
+    import dataclasses
+    out = {}
+    for f in dataclasses.fields(cls):
+        if f.metadata.get("internal"):
+            continue
+        key = f"{prefix}{f.metadata['key']}"
+        if f.default is not dataclasses.MISSING or f.default_factory is not dataclasses.MISSING:
+            out[key] = f
+    return out
+
+
+def test_base_yaml_sets_no_key_that_has_a_default():
+    """Defaults live in the dataclasses; base.yaml holds only what the paper or an inference gives
+    the robot. A key in base.yaml that also has a default could drift from it."""
+    import dataclasses
+
+    from jumpopt import config as C
+    raw = yaml.safe_load((CONFIGS / "base.yaml").read_text())
+
+    def walk(cls, data, path):
+        hits = []
+        fields = {f.metadata["key"]: f for f in dataclasses.fields(cls) if not f.metadata.get("internal")}
+        for k, v in data.items():
+            f = fields[k]
+            has_default = f.default is not dataclasses.MISSING or f.default_factory is not dataclasses.MISSING
+            tp = C.typing.get_type_hints(cls)[f.name]
+            tp, _ = C.unwrap_optional(tp)
+            if dataclasses.is_dataclass(tp) and isinstance(v, dict) and (not has_default or f.default is None):
+                hits += walk(tp, v, f"{path}{k}.")
+            elif has_default and f.default is not None and k != "name":
+                hits.append(f"{path}{k}")
+        return hits
+    assert walk(Config, raw, "") == []
+
+
+def test_a_partial_mapping_gives_the_yaml_problem():
+    raw = yaml.safe_load((CONFIGS / "base.yaml").read_text())
+    partial = {k: raw[k] for k in ("name", "robot", "initial_posture")}
+    a, b = load_config(CONFIGS / "base.yaml"), load_config_dict(partial)
+    for section in ("problem", "solver", "verification", "baseline", "statics"):
+        assert getattr(a, section) == getattr(b, section), section
+    assert a.problem.stance_intervals == 80 and a.problem.midpoint_control_weight == 0.1
+    assert a.problem.friction_safety_factor == 0.9 and a.solver.ipopt["mu_strategy"] == "monotone"
+
+
+def test_config_reference_is_generated_and_current():
+    from jumpopt.config_reference import reference_markdown
+    doc = (ROOT / "docs" / "config-reference.md").read_text()
+    assert doc == reference_markdown()
+    assert "flight_torque_regularization_per_Nm2_s" in doc and "max_replay_height_error_percent" in doc
+
+
+# ------------------------------------------------------------------------------------------------
+# 4. correctness fixes
+# ------------------------------------------------------------------------------------------------
+
+def test_failed_trial_never_beats_a_jump_for_either_objective(cfg_a):
+    import dataclasses
+    for kind in ("paper", "height"):
+        ob = dataclasses.replace(cfg_a.problem.objective, kind=kind)
+        best_failure = failed_trial_objective(ob, 5.0)             # a failure that flew high
+        worst_jump = objective_value(ob, 0.05, 89.0)                # a poor but real jump
+        assert best_failure > worst_jump >= -np.inf, kind
+        assert best_failure > worst_jump_objective(ob)
+        assert failed_trial_objective(ob, 0.2) > failed_trial_objective(ob, 0.3)   # a slope towards jumping
+
+
+def test_energy_balance_trapezoidal_branch(robot_a):
+    """The branch for a trajectory without a collocation solution (shooting) integrates the actuator
+    power by the trapezoidal rule (scipy's, on NumPy 1 and 2): on a known power history it gives the
+    known work, split at takeoff. tau = (1, 2) Nm, joint rates (t, 3t): W = int (t + 6 t) dt = 3.5 T^2."""
+    from jumpopt.layout import Q, U
+    from jumpopt.trajectory import JumpTrajectory
+    from jumpopt.verify import _power_quadrature
+
+    def sampler(ts):
+        n = len(ts)
+        q, dq, tau = np.zeros((n, len(Q))), np.zeros((n, len(Q))), np.zeros((n, len(U)))
+        dq[:, Q["theta1"]], dq[:, Q["theta2"]] = ts, 3 * ts
+        tau[:, U["tau1"]], tau[:, U["tau2"]] = 1.0, 2.0
+        return {"t": ts, "q": q, "dq": dq, "tau": tau, "f": np.zeros((n, 3)),
+                "phase": np.where(ts <= 0.2, "stance", "flight")}
+    traj = JumpTrajectory(robot_a, 0.2, 0.5, sampler, "test")
+    W, Wp = _power_quadrature(traj, 2000, 2000)
+    assert W == pytest.approx(3.5 * 0.5 ** 2, rel=1e-3) and Wp == pytest.approx(W)
+    assert "np.trapezoid" not in (SRC / "verify.py").read_text()
+
+
+def test_last_index_equal_to_degree_is_refused(tmp_path):
+    p = tmp_path / "c.yaml"
+    p.write_text(f"extends: {CONFIGS / 'model_a.yaml'}\nbaseline: {{degree: 3, last_index: 3, fixed_start_points: 1,"
+                 " fixed_end_points: 1}\n")
+    with pytest.raises(ConfigError, match="baseline.last_index = 3: expected N > n"):
+        load_config(p)
+
+
+def test_cog_angle_at_zero_x_follows_the_sign_of_z():
+    for z in (-5e-3, 5e-3):
+        lg, psi = cog_polar(0.0, z)
+        lg_e, psi_e = cog_polar(1e-15, z)
+        assert lg == pytest.approx(lg_e) and psi == pytest.approx(psi_e)
+    assert cog_polar(0.0, 0.0) == (0.0, 0.0)
+
+
+def test_library_leaves_the_matplotlib_backend_alone():
+    code = ("import matplotlib; matplotlib.use('svg'); import jumpopt.plot_jump, jumpopt.plot_statics, "
+            "jumpopt.commands, jumpopt.compare; print(matplotlib.get_backend())")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.stdout.strip() == "svg", r.stderr[-500:]
+
+
+def test_multistart_leaves_sigint_alone_and_stops_on_request(cfg_a):
+    import dataclasses
+
+    from jumpopt.shooting import multistart
+    cfg = dataclasses.replace(cfg_a, baseline=dataclasses.replace(cfg_a.baseline, max_simulations_per_start=3))
+    seen = []
+    before = signal.getsignal(signal.SIGINT)
+    res, interrupted = multistart(cfg, 5, 1, 0, progress=False,
+                                  on_result=lambda r: seen.append(signal.getsignal(signal.SIGINT)),
+                                  should_stop=lambda: len(seen) >= 2)
+    assert interrupted and len(res) == 2 and all(h is before for h in seen)
+    assert signal.getsignal(signal.SIGINT) is before
+    import jumpopt.shooting as S
+    assert not hasattr(S, "_STOP")
+
+
+def test_codegen_leaves_the_cwd_alone(tmp_path, monkeypatch):
+    import os
+
+    import casadi as ca
+
+    from jumpopt.collocation.codegen import compiled_nlpsol
+    x = ca.MX.sym("x", 2)
+    monkeypatch.setattr(os, "chdir", lambda *_: (_ for _ in ()).throw(AssertionError("chdir called")))
+    solver, info = compiled_nlpsol({"x": x, "f": ca.sumsqr(x - 1), "g": x[0] + x[1]},
+                                   {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes"}, tmp_path, log=None)
+    assert info["compiled"] and np.allclose(np.array(solver(x0=[0, 0], lbg=-10, ubg=10)["x"]).ravel(), 1, atol=1e-6)
+
+
+@pytest.mark.parametrize("opts,expect", [({"tolx": 1e-6}, "unknown (did you mean tol"),
+                                         ({"max_iter": 2.5}, "an integer"),
+                                         ({"tol": -1}, "a number > 0"),
+                                         ({"mu_strategy": "fast"}, "one of monotone, adaptive")])
+def test_ipopt_options_checked_against_ipopt(tmp_path, opts, expect):
+    p = tmp_path / "c.yaml"
+    p.write_text(f"extends: {CONFIGS / 'model_a.yaml'}\nsolver: {{ipopt: {json.dumps(opts)}}}\n")
+    with pytest.raises(ConfigError) as ei:
+        load_config(p)
+    msg = str(ei.value)
+    assert f"solver.ipopt.{next(iter(opts))}" in msg and expect in msg and "\n" not in msg
+
+
+def _min_time_phase(N=20):
+    import casadi as ca
+
+    from jumpopt.collocation import Ends, MultiPhaseProblem, Phase  # noqa: F401
+    x, u, z = ca.SX.sym("x", 2), ca.SX.sym("u", 1), ca.SX.sym("z", 0)
+    dyn = ca.Function("di", [x, u, z], [ca.vertcat(x[1], u)])
+    ph = Phase("p", dyn, N, (0.1, 10.0))
+    ph.bound_controls(-1, 1)
+    ph.add_boundary(lambda e: ca.vertcat(e.x0, e.xf - ca.DM([1, 0])), 0, 0)
+    prob = MultiPhaseProblem()
+    prob.add_phase(ph)
+    prob.set_objective(lambda ends: ends[0].T)
+    return prob, ph
+
+
+def test_changing_a_phase_after_the_build_rebuilds_the_nlp():
+    from jumpopt.collocation import Guess
+    prob, ph = _min_time_phase()
+    g = [Guess(2.0, np.linspace(0, 1, 3), np.zeros((3, 2)), np.zeros((3, 1)), np.zeros((3, 0)))]
+    s1 = prob.solve(g)
+    assert s1.phases[0].T == pytest.approx(2.0, rel=1e-6)              # bang-bang, |u| <= 1
+    ph.bound_controls(-0.25, 0.25)                                      # changed after the build
+    s2 = prob.solve(g)
+    assert s2.phases[0].T == pytest.approx(4.0, rel=1e-6)
+    ph.add_path(lambda x, u, z: x[1], -np.inf, 0.4, where="everywhere")
+    assert prob.solve(g).phases[0].T > 4.0
+
+
+def test_a_guess_outside_the_bounds_is_reported():
+    from jumpopt.collocation import Guess
+    prob, ph = _min_time_phase()
+    g = [Guess(2.0, np.linspace(0, 1, 3), np.zeros((3, 2)), np.full((3, 1), 5.0))]   # u = 5, bound 1
+    with pytest.warns(UserWarning, match="outside their bounds"):
+        sol = prob.solve(g)
+    assert sol.info["guess_clipped"] > 0
+
+
+def test_warm_start_options_only_for_a_solution(coarse_a):
+    jp, js = coarse_a
+    again = jp.solve(js)
+    assert again.collocation.info["ipopt_options"].get("mu_init") == jp.cfg.solver.warm_start_ipopt["mu_init"]
+    given = jp.solve(jp.structured_guess("deep"))
+    assert "mu_init" not in given.collocation.info["ipopt_options"]
+
+
+def test_path_constraint_where_is_one_choice():
+    prob, ph = _min_time_phase()
+    with pytest.raises(ValueError, match="where = 'somewhere'"):
+        ph.add_path(lambda x, u, z: x[1], -1, 1, where="somewhere")
+    import inspect
+    assert list(inspect.signature(ph.add_path).parameters) == ["fn", "lb", "ub", "name", "where"]
+
+
+def test_non_finite_values_are_written_explicitly(tmp_path):
+    from jumpopt.results import write_json
+    write_json(tmp_path / "a.json", {"ratio": float("inf"), "n": float("nan"), "ok": 1.0, "m": -np.inf})
+    d = json.loads((tmp_path / "a.json").read_text())
+    assert d == {"ratio": "inf", "n": "nan", "ok": 1.0, "m": "-inf"}
+
+
+def test_an_infinite_torque_ratio_fails_its_check():
+    from jumpopt.verify import _at_most
+    assert not _at_most("torque_ratio", float("inf"), 1.001).passed
+    assert _at_most("torque_ratio", 1.0, 1.001).passed
+
+
+def test_robot_model_knows_nothing_about_nlps():
+    text = (SRC / "model.py").read_text()
+    assert "from .collocation" not in text and "nlpsol" not in text and "from .jump" not in text
+    assert "Robot" in dir(__import__("jumpopt")) and Robot
