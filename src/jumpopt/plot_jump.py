@@ -172,10 +172,8 @@ def plot_strips(trajs: list, labels: list, n: int = 9):
     return fig, axes
 
 
-def animate(trajs: list, labels: list, path, fps: int = 25, slow: float = 4.0):
-    """Both jumps side by side as an animated GIF (Pillow), slowed down ``slow`` times (the title
-    says so), with the axes in metres."""
-    from matplotlib.animation import FuncAnimation, PillowWriter
+def animation_frames(trajs: list, labels: list, fps: int = 25, slow: float = 4.0):
+    """(fig, ax, draw, frames) of the side-by-side animation: ``draw(k)`` draws frame k."""
     T = max(tr.t_end for tr in trajs)
     frames = max(2, int(T * slow * fps))
     fig, ax = plt.subplots(figsize=(3 * len(trajs), 4))
@@ -195,6 +193,14 @@ def animate(trajs: list, labels: list, path, fps: int = 25, slow: float = 4.0):
         ax.set_title(f"t = {t:.3f} s (played {slow:g}x slower than real time)", fontsize=9)
         ax.set_xlabel("x [m] (models side by side)")
         ax.set_ylabel("height z [m]")
+    return fig, ax, draw, frames
+
+
+def animate(trajs: list, labels: list, path, fps: int = 25, slow: float = 4.0):
+    """Both jumps side by side as an animated GIF (Pillow), slowed down ``slow`` times (the title
+    says so), with the axes in metres."""
+    from matplotlib.animation import FuncAnimation, PillowWriter
+    fig, _, draw, frames = animation_frames(trajs, labels, fps, slow)
     anim = FuncAnimation(fig, draw, frames=frames)
     anim.save(str(path), writer=PillowWriter(fps=fps))
     plt.close(fig)

@@ -229,6 +229,9 @@ def multistart(cfg: Config, starts: int, workers: int, seed: int, scheduler: str
     results: list = []
     interrupted = False
     bar = None
+    client, own_client = scheduler, False
+    if isinstance(scheduler, str):          # connect first: an unreachable scheduler is bad input
+        client, own_client = _connect(scheduler), True
     if progress:
         from tqdm import tqdm
         bar = tqdm(total=starts, desc=f"{cfg.name}: shooting starts", unit="start")
@@ -242,8 +245,8 @@ def multistart(cfg: Config, starts: int, workers: int, seed: int, scheduler: str
             bar.set_postfix(best=f"{best:.4f}")
             bar.update(1)
     try:
-        if scheduler:
-            _multistart_dask(cfg, scheduler, Z0, done)
+        if client is not None:
+            _multistart_dask(cfg, client, Z0, done)
         elif workers <= 1:
             prob.should_stop = should_stop
             try:
@@ -270,20 +273,23 @@ def multistart(cfg: Config, starts: int, workers: int, seed: int, scheduler: str
     finally:
         if bar is not None:
             bar.close()
+        if own_client:
+            client.close()
     results.sort(key=lambda r: r["start"])
     return results, interrupted
 
 
-def _multistart_dask(cfg, scheduler, Z0, done) -> None:
-    from dask.distributed import Client, as_completed
-    if isinstance(scheduler, str):
-        try:
-            client = Client(scheduler, timeout="5s")
-        except (OSError, TimeoutError, ValueError) as exc:
-            raise SchedulerError(f"--scheduler = {scheduler!r}: expected a reachable Dask scheduler "
-                                 f"({type(exc).__name__}: {str(exc)[:100]})") from None
-    else:
-        client = scheduler
+def _connect(address: str):
+    from dask.distributed import Client
+    try:
+        return Client(address, timeout="5s")
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise SchedulerError(f"--scheduler = {address!r}: expected a reachable Dask scheduler "
+                             f"({type(exc).__name__}: {str(exc)[:100]})") from None
+
+
+def _multistart_dask(cfg, client, Z0, done) -> None:
+    from dask.distributed import as_completed
     futs = [client.submit(run_start, cfg, i, Z0[i], pure=False) for i in range(len(Z0))]
     try:
         for fut in as_completed(futs):
@@ -292,6 +298,3 @@ def _multistart_dask(cfg, scheduler, Z0, done) -> None:
         for f in futs:
             f.cancel()
         raise
-    finally:
-        if isinstance(scheduler, str):
-            client.close()
