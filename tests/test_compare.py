@@ -8,7 +8,8 @@ import pytest
 
 from .helpers import quick_config
 
-QUICK = {"problem": {"stance_intervals": 30, "flight_intervals": 15, "guesses": ["deep"]},
+QUICK = {"problem": {"stance_intervals": 40, "flight_intervals": 20, "guesses": ["deep"],
+                     "joint_ranges_between_points": True},
          "baseline": {"max_simulations_per_start": 4, "workers": 1}}
 
 
@@ -35,3 +36,5 @@ def test_compare_writes_tables_figures_and_gif(tmp_path):
     r2 = subprocess.run([sys.executable, "-m", "jumpopt", "compare", str(a), str(b), "--out", str(out)],
                         capture_output=True, text=True)
     assert r2.returncode == 2 and "--force" in r2.stderr
+    assert res["ok"] is True and ma["verified"] and mb["verified"]
+    assert "mesh hermite-simpson 40+20" in md and "commit " in md

@@ -58,3 +58,18 @@ def test_spring_sweep_example(tmp_path):
     cfg = load_config(mod.ROOT / "configs" / "model_a.yaml")
     cold = mod.sweep(cfg, [2.1], mesh={"stance_intervals": 30, "flight_intervals": 15}, progress=False)
     assert h[1] == pytest.approx(cold[0], rel=5e-3)
+
+
+@pytest.mark.slow
+def test_readme_api_tour_runs(capsys):
+    """The README's Python blocks run as written, and say what they claim."""
+    import re
+    readme = (EXAMPLES.parent / "README.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", readme, re.S)
+    assert len(blocks) == 2
+    ns = {}
+    exec(compile(blocks[0], "README block 1", "exec"), ns)
+    assert ns["sol"].success and ns["check"].passed and ns["theta1"].shape == ns["sol"].times().shape
+    ns = {}
+    exec(compile(blocks[1], "README block 2", "exec"), ns)
+    assert ns["sol"].phases[0].T == pytest.approx(2.05, rel=2e-3)

@@ -155,7 +155,8 @@ def test_cli_failed_solve_writes_summary(tmp_path):
 
 @pytest.mark.slow
 def test_cli_solve_outputs(tmp_path):
-    cfg = quick_config(tmp_path, problem={**COARSE, "guesses": ["deep"]})
+    # at 40 + 20 the state interpolant leaves the joint ranges between the points unless held there
+    cfg = quick_config(tmp_path, problem={**COARSE, "guesses": ["deep"], "joint_ranges_between_points": True})
     out = tmp_path / "out"
     r = subprocess.run([sys.executable, "-m", "jumpopt", "solve", str(cfg), "--out", str(out)],
                        capture_output=True, text=True)
@@ -196,14 +197,15 @@ def test_model_a_jumps_higher_than_b(coarse_a, cfg_b):
 @pytest.mark.slow
 @pytest.mark.parametrize("model", ["model_a", "model_b", "model_a_fast", "model_b_fast"])
 def test_default_config_meets_the_issue_checks(model, tmp_path):
-    """The issue's "done when" at the default mesh (and the fast configs' 40 + 20 with compiled
-    functions), from one structured guess: replay within 2 %, friction and torque ratios <= 1 + 1e-6
+    """The issue's "done when" at the default mesh (and the fast configs' 60 + 30 with compiled
+    functions), from one structured guess: the verification passes; replay within 2 %, friction and
+    torque ratios <= 1 + 1e-6 (the doubled mesh for the default configs only; the fast configs'
+    is in docs/performance.md)
     on a fine resample, energy residual under 1 %, and the doubled mesh (warm-started, as
     ``--refine``) moving the height by under 1 %."""
     import dataclasses
 
-    from jumpopt.outputs import refine_check
-
+    from jumpopt.commands import refine
     from jumpopt.verify import verify
     cfg = load_config(CONFIGS / f"{model}.yaml")
     if cfg.solver.codegen:
@@ -213,12 +215,15 @@ def test_default_config_meets_the_issue_checks(model, tmp_path):
     jp = JumpProblem(cfg)
     js = jp.solve("deep")
     assert js.success, js.collocation.status
-    v = verify(js.trajectory)
+    v = verify(js.trajectory, cfg.verification)
+    assert v.passed, v.failed_checks
     assert v["resim_status"] == "apex" and v["resim_height_error_rel"] < 0.02, v
     assert v["max_friction_ratio"] <= 1 + 1e-6 and v["max_torque_ratio"] <= 1 + 1e-6, v
     assert v["energy_residual_rel"] < 0.01, v
     assert v["joint_range_violation_rad"] == 0.0, v
-    r = refine_check(cfg, jp, js)
+    if cfg.solver.codegen:        # the doubled mesh would compile a second library (~25 s): measured in docs/
+        return
+    _, r = refine(cfg, jp, js)
     assert r["refined_success"] and r["refined_height_change_rel"] < 0.01, r
 
 

@@ -25,7 +25,7 @@ from .result_files import (
     write_jump_files,
     write_statics_files,
 )
-from .results import ResultFolder, save_figure, write_csv, write_json
+from .results import save_figure, write_csv, write_json, write_result
 from .shooting import cluster_optima, multistart, shooting_problem
 from .statics import StaticsResult, static_power_analysis
 from .verify import Verification, refined_check, verify
@@ -38,10 +38,9 @@ EXIT = {"ok": 0, "solve_failed": 1, "bad_input": 2, "verification_failed": 3, "i
 # --------------------------------------------------------------------------------------------------
 
 def run_statics(cfg: Config, out, force: bool = False) -> StaticsResult:
-    with ResultFolder(out, force) as folder:
-        res = static_power_analysis(cfg)
-        write_statics_files(folder.path, cfg, res, static_power_analysis(cfg, leg_weight=True))
-        folder.commit()
+    res = static_power_analysis(cfg)
+    write_result(out, force, lambda folder: write_statics_files(folder, cfg, res,
+                                                                static_power_analysis(cfg, leg_weight=True)))
     return res
 
 
@@ -83,7 +82,8 @@ def solve_jump(cfg: Config, warm_start=None, progress: bool = False, problem: Ju
     Returns (problem, solution)."""
     jp = problem or JumpProblem(cfg)
     guess = "auto" if warm_start is None else warm_start_guess(jp.robot, warm_start)
-    return jp, jp.solve(guess, progress=_progress_printer("  ") if progress else None)
+    return jp, jp.solve(guess, progress=_progress_printer("  ") if progress else None,
+                        from_optimum=warm_start is not None)
 
 
 def refine(cfg: Config, jp: JumpProblem, js: JumpSolution) -> tuple[JumpSolution, dict]:
@@ -143,9 +143,7 @@ def solve_into(folder: Path, cfg: Config, warm_start=None, refine_mesh: bool = F
 def run_solve(cfg: Config, out, force: bool = False, warm_start=None, refine_mesh: bool = False,
               check: bool = True, progress: bool = True) -> SolveRun:
     """``jumpopt solve``: :func:`solve_into` a fresh result folder ``out``."""
-    with ResultFolder(out, force) as folder:
-        run = solve_into(folder.path, cfg, warm_start, refine_mesh, check, progress)
-        folder.commit()
+    run = write_result(out, force, lambda folder: solve_into(folder, cfg, warm_start, refine_mesh, check, progress))
     if progress:
         print(f"  -> {out}")
     return run
@@ -242,9 +240,8 @@ def run_baseline(cfg: Config, out, force: bool = False, starts=None, workers=Non
                  progress: bool = True, should_stop=None) -> dict:
     """``jumpopt baseline``: :func:`baseline_into` a fresh result folder (an interrupted run keeps its
     finished starts, marked ``"interrupted": true``)."""
-    with ResultFolder(out, force) as folder:
-        summary = baseline_into(folder.path, cfg, starts, workers, seed, scheduler, progress, should_stop)
-        folder.commit()
+    summary = write_result(out, force, lambda folder: baseline_into(folder, cfg, starts, workers, seed, scheduler,
+                                                                    progress, should_stop))
     if progress:
         print(f"  -> {out}")
     return summary

@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt
 
 from .commands import baseline_into, solve_into
 from .config import Config, ConfigError
-from .results import ResultFolder, atomic_write_text, save_figure, write_json
+from .results import atomic_write_text, save_figure, write_json, write_result
 from .statics import static_power_analysis
 
 #: the paper's figures, by model name: Table 3 (simulation), Table 4 (experiment), §III-C (statics)
@@ -107,9 +107,7 @@ def compare(cfgs: list[Config], paths: list, out, force: bool = False, baseline_
         names = [c.name for c in cfgs if slug(c.name) == dup]
         raise ConfigError(f"{paths[slugs.index(dup)]}: name = {names[-1]!r}: expected a name distinct from the "
                           f"other configs' (two would share the folder {dup}/)")
-    with ResultFolder(out, force) as folder:
-        result = _compare_into(folder.path, cfgs, paths, baseline_starts, progress, gif)
-        folder.commit()
+    result = write_result(out, force, lambda folder: _compare_into(folder, cfgs, paths, baseline_starts, progress, gif))
     if progress:
         print(f"-> {out}/comparison.json, comparison.md, motion_strips.png, fig11_comparison.png, jumps.gif")
     return result

@@ -270,6 +270,9 @@ class Verification:
                                               doc="excursion past the mechanical ranges on a fine resample")
     max_toe_drift_mm: float = _f("max_toe_drift_mm", 1.0, "nonnegative", default=0.1,
                                  doc="toe motion in stance on a fine resample")
+    # a negative f_z between the points would lift the toe off; -1 mN allows IPOPT's tolerance
+    min_normal_force_N: float = _f("min_normal_force_N", 1.0, default=-1e-3,
+                                   doc="smallest f_z in stance on a fine resample")
     # the doubled mesh (--refine); measured 0.3-0.7 % at the defaults
     max_refined_height_change_percent: float = _f("max_refined_height_change_percent", 1.0, "positive",
                                                   default=1.0, doc="height change on the doubled mesh (--refine)")

@@ -274,12 +274,15 @@ class JumpProblem:
         x_st, u = np.vstack([x_st, x_st[-1]]), np.vstack([u, u[-1]])
         return [Guess(T_st, tau_st, x_st, u, z_st), Guess(T_fl, tf / T_fl, x_fl, u_fl, z_fl)]
 
-    def solve(self, guess="auto", ipopt_options: dict | None = None, progress=None) -> JumpSolution:
+    def solve(self, guess="auto", ipopt_options: dict | None = None, progress=None,
+              from_optimum: bool | None = None) -> JumpSolution:
         """Solve from the config's structured guesses (keeping the best), or from a given guess.
 
         ``guess``: "auto" (every guess in ``problem.guesses``), a guess name, a list of
         :class:`Guess` (one per phase), or a :class:`Solution` / :class:`JumpSolution` (a warm start
         from an optimum: only then is ``solver.warm_start_ipopt`` added to the IPOPT options).
+        ``from_optimum=True`` says a list of :class:`Guess` is an earlier optimum too (a result
+        file read back), so it gets the warm-start options as well.
         Raises :class:`~jumpopt.collocation.SolverAborted` when IPOPT was stopped (e.g. Ctrl-C).
         """
         opts = dict(self.cfg.solver.ipopt)
@@ -289,7 +292,7 @@ class JumpProblem:
             items = [(g, self.structured_guess(g)) for g in self.cfg.problem.guesses]
         elif isinstance(guess, str):
             items = [(guess, self.structured_guess(guess))]
-        elif isinstance(guess, Solution):
+        elif isinstance(guess, Solution) or from_optimum:
             items = [("warm start", guess)]
             opts.update(self.cfg.solver.warm_start_ipopt)
         else:

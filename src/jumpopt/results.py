@@ -97,6 +97,15 @@ class ResultFolder:
         self._release()
 
 
+def write_result(out: str | Path, force: bool, work):
+    """``work(folder)`` into a staged :class:`ResultFolder` for ``out``, committed if it returns;
+    returns what ``work`` returned."""
+    with ResultFolder(out, force) as folder:
+        result = work(folder.path)
+        folder.commit()
+    return result
+
+
 def _umask() -> int:
     umask = os.umask(0)
     os.umask(umask)

@@ -164,6 +164,8 @@ def verify(traj: JumpTrajectory, thresholds: Thresholds | None = None) -> Verifi
         _at_most("joint_range_violation", values["joint_range_violation_rad"],
                  th.max_joint_range_violation_deg * DEG),
         _at_most("toe_drift", values["max_toe_drift_m"], th.max_toe_drift_mm * 1e-3),
+        Check("normal_force", values["min_normal_force_N"], th.min_normal_force_N,
+              bool(values["min_normal_force_N"] >= th.min_normal_force_N)),
     ]
     return v
 

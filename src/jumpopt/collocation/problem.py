@@ -387,9 +387,11 @@ class MultiPhaseProblem:
     def solve(self, guess, ipopt_options: dict | None = None) -> Solution:
         """Solve from ``guess`` (list of :class:`Guess`, a :class:`Solution`, or a w0 vector).
 
-        A guess outside the bounds is moved onto them; a warning says how many entries moved, and
-        ``Solution.info["guess_clipped"]`` counts them. Raises :class:`SolverAborted` when IPOPT was
-        stopped by an exception outside its algorithm (an interrupt).
+        A guess outside the bounds is moved onto them; ``Solution.info["guess_clipped"]`` counts the
+        entries, and a warning says how many moved further than round-off (not for a warm start
+        from a :class:`Solution`, whose interpolant may graze the bounds between its points).
+        Raises :class:`SolverAborted` when IPOPT was stopped by an exception outside its algorithm
+        (an interrupt).
         """
         if self._stale():
             self.build()
@@ -399,7 +401,7 @@ class MultiPhaseProblem:
         n_clipped = int(np.count_nonzero(clipped != w0))
         # round-off (a warm start resampled onto its own bounds) is not worth a warning
         n_far = int(np.count_nonzero(np.abs(clipped - w0) > 1e-6 * (1 + np.abs(clipped))))
-        if n_far:
+        if n_far and not isinstance(guess, Solution):   # a resampled optimum may graze its bounds
             warnings.warn(f"{n_far} of {len(w0)} guess entries lay outside their bounds and were moved onto them",
                           stacklevel=2)
         t = time.perf_counter()
