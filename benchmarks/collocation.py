@@ -1,6 +1,8 @@
 """Build time, solve time and iterations of the jump NLP per model, scheme and mesh (one run, one machine).
 
-Run: python benchmarks/collocation.py [--quick]   (prints a table; also where IPOPT's time goes)
+Run: python benchmarks/collocation.py [--quick] [--markdown docs/performance.md]
+(prints a table, with where IPOPT's time goes; --markdown also writes it into that file between
+the markers <!-- benchmark:begin --> and <!-- benchmark:end -->, dated, with the command)
 """
 
 from __future__ import annotations
@@ -72,5 +74,30 @@ def main(quick: bool = False) -> list:
     return rows
 
 
+COLUMNS = ("model", "scheme", "transcription", "stance", "flight", "variables", "NLP build [s]", "solver build [s]",
+           "solve [s]", "iterations", "Hessian [s]", "Jacobian [s]", "IPOPT + MUMPS [s]", "status", "apex [mm]")
+
+
+def markdown(rows, command: str) -> str:
+    lines = [f"_Generated on {time.strftime('%Y-%m-%d')} by `{command}` (one run, this machine)._", "",
+             "| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
+    for r in rows:
+        cells = [f"{v:.2f}" if isinstance(v, float) else str(v) for v in r[:-1]] + [f"{1e3 * r[-1]:.1f}"]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def write_markdown(path: Path, text: str) -> None:
+    begin, end = "<!-- benchmark:begin -->", "<!-- benchmark:end -->"
+    doc = path.read_text()
+    head, rest = doc.split(begin, 1)
+    _, tail = rest.split(end, 1)
+    path.write_text(head + begin + "\n" + text + end + tail)
+
+
 if __name__ == "__main__":
-    main(quick="--quick" in sys.argv)
+    quick = "--quick" in sys.argv
+    rows = main(quick=quick)
+    if "--markdown" in sys.argv:
+        target = Path(sys.argv[sys.argv.index("--markdown") + 1])
+        write_markdown(target, markdown(rows, "python " + " ".join(sys.argv)))

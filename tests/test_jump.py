@@ -182,7 +182,7 @@ def test_cli_solve_outputs(tmp_path):
                         str(out), "--no-verify"], capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
     s2 = json.loads((out2 / "summary.json").read_text())
-    assert s2["winning_guess"] == "warm start"
+    assert s2["winning_guess"] == "warm start" and s2["outcome"] == "not verified" and s["outcome"] == "verified"
     assert s2["jump_height_m"] == pytest.approx(s["jump_height_m"], rel=1e-3)
 
 
@@ -198,11 +198,10 @@ def test_model_a_jumps_higher_than_b(coarse_a, cfg_b):
 @pytest.mark.parametrize("model", ["model_a", "model_b", "model_a_fast", "model_b_fast"])
 def test_default_config_meets_the_issue_checks(model, tmp_path):
     """The issue's "done when" at the default mesh (and the fast configs' 60 + 30 with compiled
-    functions), from one structured guess: the verification passes; replay within 2 %, friction and
-    torque ratios <= 1 + 1e-6 (the doubled mesh for the default configs only; the fast configs'
-    is in docs/performance.md)
-    on a fine resample, energy residual under 1 %, and the doubled mesh (warm-started, as
-    ``--refine``) moving the height by under 1 %."""
+    functions), from one structured guess: the verification passes (replay within 2 %, friction and
+    torque ratios <= 1 + 1e-6 on a fine resample, energy residual under 1 %, no joint-range
+    excursion), and for the default configs the doubled mesh (warm-started, as ``--refine``) moves
+    the height by under 1 % (the fast configs' doubled mesh is in docs/performance.md)."""
     import dataclasses
 
     from jumpopt.commands import refine

@@ -45,6 +45,7 @@ def test_a_solve_that_fails_verification_exits_3_and_says_which_check(tmp_path):
     s = json.loads((out / "summary.json").read_text())
     v = s["verification"]
     assert s["success"] is True and s["verified"] is False and v["passed"] is False
+    assert s["outcome"] == "verification failed"
     assert v["failed_checks"] and set(v["failed_checks"]) <= set(v["checks"])
     assert all(not v["checks"][c]["passed"] for c in v["failed_checks"])
     assert "verification FAILED" in r.stdout and "--refine" in r.stdout       # the mesh warning

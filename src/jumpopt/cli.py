@@ -14,10 +14,13 @@ import signal
 import sys
 from pathlib import Path
 
+import matplotlib
+
 from . import __version__
 from .collocation import SolverAborted
 from .collocation.codegen import CompilerError
-from .commands import EXIT
+from .commands import EXIT, run_baseline, run_solve, run_statics
+from .compare import compare
 from .config import ConfigError, load_config
 from .result_files import TrajectoryFileError
 from .results import OutputError, ResultExistsError
@@ -40,7 +43,6 @@ def _count(name: str, value, lo: int = 1, hi: int = 10 ** 6):
 
 
 def cmd_statics(args, stop) -> int:
-    from .commands import run_statics
     cfg = load_config(args.config)
     out = Path(args.out) if args.out else _default_out(args.config, "statics")
     res = run_statics(cfg, out, force=args.force)
@@ -56,7 +58,6 @@ def cmd_statics(args, stop) -> int:
 
 
 def cmd_solve(args, stop) -> int:
-    from .commands import run_solve
     cfg = load_config(args.config)
     out = Path(args.out) if args.out else _default_out(args.config, "solve")
     run = run_solve(cfg, out, force=args.force, warm_start=args.warm_start, refine_mesh=args.refine,
@@ -72,7 +73,6 @@ def cmd_solve(args, stop) -> int:
 
 
 def cmd_baseline(args, stop) -> int:
-    from .commands import run_baseline
     _count("starts", args.starts)
     _count("workers", args.workers, hi=256)
     _count("seed", args.seed, lo=0, hi=2 ** 32 - 1)
@@ -86,7 +86,6 @@ def cmd_baseline(args, stop) -> int:
 
 
 def cmd_compare(args, stop) -> int:
-    from .compare import compare
     _count("baseline-starts", args.baseline_starts)
     cfgs = [load_config(p) for p in args.configs]
     out = Path(args.out) if args.out else Path("results") / "compare"
@@ -168,7 +167,6 @@ def main(argv: list[str] | None = None) -> int:
     def stop() -> bool:
         return hit["n"] > 0
 
-    import matplotlib
     matplotlib.use("Agg")            # the CLI draws into files only
     previous = signal.signal(signal.SIGINT, on_sigint)
     try:

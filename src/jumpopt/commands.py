@@ -14,9 +14,12 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import matplotlib.pyplot as plt
+
 from .config import Config
 from .jump import JumpProblem, JumpSolution
 from .metrics import jump_metrics
+from .plot_jump import plot_summary
 from .result_files import (
     CSV_COLUMNS,
     trajectory_rows,
@@ -114,6 +117,9 @@ def jump_summary(cfg: Config, js: JumpSolution, verification: Verification | Non
         out["verified"] = verification.passed
     else:
         out["verified"] = None
+    # the one word a consumer should read first: only "verified" is a result to trust
+    out["outcome"] = ("solve failed" if not sol.success else "not verified" if verification is None
+                      else "verified" if verification.passed else "verification failed")
     return out
 
 
@@ -194,7 +200,6 @@ STARTS_COLUMNS = ["start", "status", "objective", "jump_height_m", "inclination_
 def baseline_into(folder: Path, cfg: Config, starts=None, workers=None, seed=None, scheduler=None,
                   progress: bool = True, should_stop=None) -> dict:
     """The shooting multistart into ``folder``: summary.json, starts.csv, and the best jump's files."""
-    from .plot_jump import plot_summary
     b = cfg.baseline
     starts = starts or b.starts
     workers = workers or b.workers
@@ -221,7 +226,6 @@ def baseline_into(folder: Path, cfg: Config, starts=None, workers=None, seed=Non
         write_csv(folder / "trajectory.csv", CSV_COLUMNS, trajectory_rows(traj))
         fig, _ = plot_summary(traj, title=f"{cfg.name}: B-spline shooting (best of {len(results)} starts)")
         save_figure(fig, folder / "jump.png")
-        import matplotlib.pyplot as plt
         plt.close(fig)
     else:
         summary.update({"status": "interrupted" if interrupted else "no successful start", "success": False})

@@ -11,6 +11,7 @@ import matplotlib.pyplot as plt
 
 from .commands import baseline_into, solve_into
 from .config import Config, ConfigError
+from .plot_jump import animate, plot_comparison, plot_strips
 from .results import atomic_write_text, save_figure, write_json, write_result
 from .statics import static_power_analysis
 
@@ -114,7 +115,6 @@ def compare(cfgs: list[Config], paths: list, out, force: bool = False, baseline_
 
 
 def _compare_into(root: Path, cfgs, paths, baseline_starts, progress, gif) -> dict:
-    from .plot_jump import animate, plot_comparison, plot_strips
     models, trajs = [], []
     for cfg, path in zip(cfgs, paths):
         sub = root / slug(cfg.name)

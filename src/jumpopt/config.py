@@ -24,6 +24,7 @@ from typing import Any
 import yaml
 
 from .collocation.transcription import SCHEME_NAMES
+from .ipopt_options import IpoptOptionError, check_ipopt_options
 
 DEG = math.pi / 180.0
 
@@ -472,7 +473,6 @@ def _validate(cfg: Config, src: str) -> None:
              f"fixed_start_points + fixed_end_points < N + 1 = {b.last_index + 1}")
     if b.end_value not in ("zero", "holding"):
         fail("baseline.fixed_end_value", b.end_value, "zero or holding")
-    from .ipopt_options import IpoptOptionError, check_ipopt_options
     for key in ("ipopt", "warm_start_ipopt"):
         try:
             check_ipopt_options(getattr(cfg.solver, key))

@@ -32,7 +32,7 @@ import numpy as np
 from . import constraints as C
 from .collocation import Guess, MultiPhaseProblem, Phase, Solution
 from .collocation.transcription import graded_mesh
-from .config import Config
+from .config import Config, ConfigError
 from .layout import CONTROL_NAMES, DIFFERENTIAL, STATE_NAMES, U, X, Z
 from .model import Robot
 from .motor import motor_speeds
@@ -243,7 +243,13 @@ class JumpProblem:
                         squat + (k_to - squat) * (1 - np.cos(0.5 * np.pi * (tau - s1) / (1 - s1))))
         # hip keeps the toe roughly under the hip: theta1 follows theta2 as in the initial posture
         hip = post.hip + 0.5 * (knee - post.knee)
-        qs = np.array([r.posture_with_toe_at(d0, k, hip=h, bracket=(-1.2, 1.2)) for h, k in zip(hip, knee)])
+        try:
+            qs = np.array([r.posture_with_toe_at(d0, k, hip=h, bracket=(-1.2, 1.2)) for h, k in zip(hip, knee)])
+        except ValueError:        # no body angle puts the toe back under the start: not a posture to squat from
+            angles = np.rad2deg([post.body_angle, post.hip, post.knee]).round(3).tolist()
+            raise ConfigError(f"{self.cfg.source}: initial_posture = {angles} deg: expected a posture from which "
+                              f"the structured guess can squat to {GUESS_SQUAT_KNEE_DEG[kind]} deg with the toe "
+                              "in place") from None
         vs = np.gradient(qs, tau * T_st, axis=0)
         vs[0] = 0
         acc = np.gradient(vs, tau * T_st, axis=0)

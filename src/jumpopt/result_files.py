@@ -17,6 +17,8 @@ from .collocation import Guess
 from .config import Config, dump_config
 from .layout import CONTROL_NAMES, PHASES, STATE_NAMES, F, X
 from .metrics import spring_signals
+from .plot_jump import plot_summary
+from .plot_statics import plot_statics
 from .results import atomic_write_text, save_figure, write_csv, write_json
 from .statics import StaticsResult
 from .trajectory import JumpTrajectory
@@ -44,7 +46,6 @@ def write_config(folder: Path, cfg: Config) -> None:
 
 
 def write_jump_files(folder: Path, cfg: Config, traj: JumpTrajectory, summary: dict, title: str) -> None:
-    from .plot_jump import plot_summary
     write_json(folder / "summary.json", summary)
     write_csv(folder / "trajectory.csv", CSV_COLUMNS, trajectory_rows(traj))
     write_config(folder, cfg)
@@ -54,7 +55,6 @@ def write_jump_files(folder: Path, cfg: Config, traj: JumpTrajectory, summary: d
 
 
 def write_statics_files(folder: Path, cfg: Config, res: StaticsResult, leg: StaticsResult) -> None:
-    from .plot_statics import plot_statics
     data = res.to_dict()
     data["config"] = cfg.name
     data["jacobian"] = "toe relative to the hip (paper eq. 20-21)"

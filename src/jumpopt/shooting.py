@@ -26,12 +26,16 @@ the counterpart of fmincon's interior point for simple bounds). Multistart: scra
 
 from __future__ import annotations
 
+import multiprocessing as mp
+import signal
 import time
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import minimize
 from scipy.stats import qmc
+from tqdm import tqdm
 
 from .bspline import TorqueSpline
 from .config import Config, dump_config
@@ -153,7 +157,6 @@ class ShootingProblem:
 
 
 def sobol_starts(dim: int, n: int, seed: int, bound: float) -> np.ndarray:
-    import warnings
     with warnings.catch_warnings():      # n need not be a power of 2 for a multistart
         warnings.simplefilter("ignore", UserWarning)
         s = qmc.Sobol(d=dim, scramble=True, seed=seed).random(n)
@@ -207,7 +210,6 @@ def cluster_optima(results: list, tau_max: float, tol_objective: float = 2e-3, t
 
 def _ignore_sigint() -> None:
     """Pool worker initializer: the parent alone handles Ctrl-C (and ends the workers)."""
-    import signal
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
@@ -233,7 +235,6 @@ def multistart(cfg: Config, starts: int, workers: int, seed: int, scheduler: str
     if isinstance(scheduler, str):          # connect first: an unreachable scheduler is bad input
         client, own_client = _connect(scheduler), True
     if progress:
-        from tqdm import tqdm
         bar = tqdm(total=starts, desc=f"{cfg.name}: shooting starts", unit="start")
 
     def done(r):
@@ -257,7 +258,6 @@ def multistart(cfg: Config, starts: int, workers: int, seed: int, scheduler: str
             finally:
                 prob.should_stop = None
         else:
-            import multiprocessing as mp
             pool = mp.get_context("spawn").Pool(min(workers, starts), initializer=_ignore_sigint)
             try:
                 for r in pool.imap_unordered(_run_start_args, [(cfg, i, Z0[i]) for i in range(starts)]):
