@@ -186,13 +186,13 @@ def test_energy_balance_trapezoidal_branch(robot_a):
     from jumpopt.trajectory import JumpTrajectory
     from jumpopt.verify import _power_quadrature
 
-    def sampler(ts):
+    def sampler(ts, phases):
         n = len(ts)
         q, dq, tau = np.zeros((n, len(Q))), np.zeros((n, len(Q))), np.zeros((n, len(U)))
         dq[:, Q["theta1"]], dq[:, Q["theta2"]] = ts, 3 * ts
         tau[:, U["tau1"]], tau[:, U["tau2"]] = 1.0, 2.0
         return {"t": ts, "q": q, "dq": dq, "tau": tau, "f": np.zeros((n, 3)),
-                "phase": np.where(ts <= 0.2, "stance", "flight")}
+                "phase": phases}
     traj = JumpTrajectory(robot_a, 0.2, 0.5, sampler, "test")
     W, Wp = _power_quadrature(traj, 2000, 2000)
     assert W == pytest.approx(3.5 * 0.5 ** 2, rel=1e-3) and Wp == pytest.approx(W)

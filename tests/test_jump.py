@@ -171,7 +171,7 @@ def test_cli_solve_outputs(tmp_path):
               "energy_residual_J"):
         assert k in s["verification"], k
     header = (out / "trajectory.csv").read_text().splitlines()[0].split(",")
-    assert header == ["t", "phase", "x_G", "z_G", "phi", "theta1", "theta2", "dx_G", "dz_G", "dphi", "dtheta1",
+    assert header == ["t", "phase", "point", "x_G", "z_G", "phi", "theta1", "theta2", "dx_G", "dz_G", "dphi", "dtheta1",
                       "dtheta2", "tau1", "tau2", "f_x", "f_z", "spring_extension_m", "spring_force_N"]
     assert (out / "resolved_config.yaml").exists() and (out / "jump.png").stat().st_size > 20_000
     # the resolved config reloads to the same problem
@@ -179,11 +179,20 @@ def test_cli_solve_outputs(tmp_path):
     # an earlier result warm-starts the solve and lands on the same optimum
     out2 = tmp_path / "warm"
     r = subprocess.run([sys.executable, "-m", "jumpopt", "solve", str(cfg), "--out", str(out2), "--warm-start",
-                        str(out), "--no-verify"], capture_output=True, text=True)
+                        str(out), "--no-verify", "--csv-grid", "points"], capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
     s2 = json.loads((out2 / "summary.json").read_text())
     assert s2["winning_guess"] == "warm start" and s2["outcome"] == "not verified" and s["outcome"] == "verified"
     assert s2["jump_height_m"] == pytest.approx(s["jump_height_m"], rel=1e-3)
+    # and the collocation points written by --csv-grid points warm-start it too
+    kinds = {row.split(",")[2] for row in (out2 / "trajectory.csv").read_text().splitlines()[1:]}
+    assert kinds == {"node", "inner"}
+    out3 = tmp_path / "warm2"
+    r = subprocess.run([sys.executable, "-m", "jumpopt", "solve", str(cfg), "--out", str(out3), "--warm-start",
+                        str(out2), "--no-verify"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
+    s3 = json.loads((out3 / "summary.json").read_text())
+    assert s3["jump_height_m"] == pytest.approx(s["jump_height_m"], rel=1e-3)
 
 
 @pytest.mark.slow
@@ -220,6 +229,14 @@ def test_default_config_meets_the_issue_checks(model, tmp_path):
     assert v["max_friction_ratio"] <= 1 + 1e-6 and v["max_torque_ratio"] <= 1 + 1e-6, v
     assert v["energy_residual_rel"] < 0.01, v
     assert v["joint_range_violation_rad"] == 0.0, v
+    # an independent trapezoidal work-energy audit on trajectory.csv's rows closes within 1.5 %
+    from jumpopt.result_files import CSV_COLUMNS, trajectory_rows
+    from jumpopt.results import write_csv
+
+    from .test_trajectory_file import _read, work_energy_audit
+    write_csv(tmp_path / "trajectory.csv", CSV_COLUMNS, trajectory_rows(js.trajectory))
+    W, Wp, dE = work_energy_audit(_read(tmp_path / "trajectory.csv"), jp.robot)
+    assert abs(W - dE) / Wp < 0.015, (W, dE, Wp)
     if cfg.solver.codegen:        # the doubled mesh would compile a second library (~25 s): measured in docs/
         return
     _, r = refine(cfg, jp, js)

@@ -22,7 +22,7 @@ from .collocation.codegen import CompilerError
 from .commands import EXIT, run_baseline, run_solve, run_statics
 from .compare import compare
 from .config import ConfigError, load_config
-from .result_files import TrajectoryFileError
+from .result_files import GRIDS, TrajectoryFileError
 from .results import OutputError, ResultExistsError
 from .shooting import SchedulerError
 
@@ -61,7 +61,7 @@ def cmd_solve(args, stop) -> int:
     cfg = load_config(args.config)
     out = Path(args.out) if args.out else _default_out(args.config, "solve")
     run = run_solve(cfg, out, force=args.force, warm_start=args.warm_start, refine_mesh=args.refine,
-                    check=not args.no_verify, progress=True)
+                    check=not args.no_verify, progress=True, csv_grid=args.csv_grid)
     status = run.exit_status
     if status == EXIT["solve_failed"]:
         print(f"jumpopt: solve failed: IPOPT status {run.summary['status']} (summary in {out / 'summary.json'})",
@@ -130,6 +130,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--refine", action="store_true",
                    help="also solve on a mesh twice as fine and check how much the height moves")
     s.add_argument("--no-verify", action="store_true", help="skip the verification (re-simulation and checks)")
+    s.add_argument("--csv-grid", choices=GRIDS, default="fine",
+                   help="trajectory.csv rows: a fine resample, or the collocation points themselves")
 
     s = command("baseline", "the paper's B-spline single shooting with multistart", cmd_baseline)
     s.add_argument("config", help="YAML config")

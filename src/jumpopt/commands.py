@@ -124,8 +124,9 @@ def jump_summary(cfg: Config, js: JumpSolution, verification: Verification | Non
 
 
 def solve_into(folder: Path, cfg: Config, warm_start=None, refine_mesh: bool = False, check: bool = True,
-               progress: bool = True) -> SolveRun:
-    """Solve, verify (and refine), write summary.json, trajectory.csv, jump.png into ``folder``."""
+               progress: bool = True, csv_grid: str = "fine") -> SolveRun:
+    """Solve, verify (and refine), write summary.json, trajectory.csv (on ``csv_grid``), jump.png
+    into ``folder``."""
     if progress:
         start = f"warm start from {warm_start}" if warm_start else f"guesses {', '.join(cfg.problem.guesses)}"
         print(f"{cfg.name}: collocation ({cfg.problem.scheme}, {cfg.problem.stance_intervals}+"
@@ -139,7 +140,7 @@ def solve_into(folder: Path, cfg: Config, warm_start=None, refine_mesh: bool = F
             verification.add(numbers, refined_check(numbers["refined_height_change_rel"], js2.success,
                                                     cfg.verification))
     summary = jump_summary(cfg, js, verification, jp)
-    write_jump_files(folder, cfg, js.trajectory, summary, title=f"{cfg.name}: collocation")
+    write_jump_files(folder, cfg, js.trajectory, summary, title=f"{cfg.name}: collocation", grid=csv_grid)
     run = SolveRun(summary, js, jp, verification)
     if progress:
         print_summary(summary)
@@ -147,9 +148,10 @@ def solve_into(folder: Path, cfg: Config, warm_start=None, refine_mesh: bool = F
 
 
 def run_solve(cfg: Config, out, force: bool = False, warm_start=None, refine_mesh: bool = False,
-              check: bool = True, progress: bool = True) -> SolveRun:
+              check: bool = True, progress: bool = True, csv_grid: str = "fine") -> SolveRun:
     """``jumpopt solve``: :func:`solve_into` a fresh result folder ``out``."""
-    run = write_result(out, force, lambda folder: solve_into(folder, cfg, warm_start, refine_mesh, check, progress))
+    run = write_result(out, force, lambda folder: solve_into(folder, cfg, warm_start, refine_mesh, check, progress,
+                                                             csv_grid))
     if progress:
         print(f"  -> {out}")
     return run

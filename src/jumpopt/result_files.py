@@ -3,6 +3,15 @@
 A solve's folder: ``summary.json`` (status, metrics, timings, guesses, verification with its verdict),
 ``trajectory.csv`` (SI, radians; columns :data:`CSV_COLUMNS`), ``jump.png`` and
 ``resolved_config.yaml``. Nothing here solves anything: see :mod:`jumpopt.commands`.
+
+``trajectory.csv`` holds one row per sample with its phase; the takeoff instant appears twice, as the
+last stance row and the first flight row, because the controls may jump there. ``point`` says what a
+row is: ``sample`` (the fine resample, :data:`GRIDS` ``"fine"``) or, with the ``"points"`` grid, the
+collocation solution itself: ``node`` (an interval's end) or ``inner`` (a Hermite-Simpson midpoint,
+a Radau point). To interpolate the points as the scheme does: states by the scheme's polynomial
+(Hermite-Simpson: cubic Hermite on each interval from the node values and rates), controls linearly
+between consecutive points of one phase (Hermite-Simpson: on each half interval), never across the
+two takeoff rows.
 """
 
 from __future__ import annotations
@@ -23,20 +32,32 @@ from .results import atomic_write_text, save_figure, write_csv, write_json
 from .statics import StaticsResult
 from .trajectory import JumpTrajectory
 
-CSV_COLUMNS = ["t", "phase", *STATE_NAMES, *CONTROL_NAMES, "f_x", "f_z", "spring_extension_m", "spring_force_N"]
+CSV_COLUMNS = ["t", "phase", "point", *STATE_NAMES, *CONTROL_NAMES, "f_x", "f_z", "spring_extension_m",
+               "spring_force_N"]
+#: what trajectory.csv's rows are: a fine resample, or the collocation points themselves
+GRIDS = ("fine", "points")
 
 
 class TrajectoryFileError(ValueError):
     """A file given as a trajectory is not one (one line: the file and what is wrong)."""
 
 
-def trajectory_rows(traj: JumpTrajectory, n_stance: int = 300, n_flight: int = 150):
-    t = traj.grid(n_stance, n_flight)
-    s = traj.sample(t)
+def trajectory_rows(traj: JumpTrajectory, grid: str = "fine", n_stance: int = 600, n_flight: int = 300):
+    """The rows of trajectory.csv: ``grid="fine"`` a resample (``n_stance`` + ``n_flight`` rows, takeoff
+    in both phases), ``"points"`` the collocation points of each phase (a collocation result only)."""
+    if grid not in GRIDS:
+        raise ValueError(f"grid = {grid!r}: expected one of {', '.join(GRIDS)}")
+    if grid == "points":
+        s = traj.at_points()
+        t, kind = s["t"], s["point"]
+    else:
+        t, phases = traj.grid_both_sides(n_stance, n_flight)
+        kind = ["sample"] * len(t)
+        s = traj.sample(t, phases)
     ext, force = spring_signals(traj, s["q"])
     rows = []
     for i in range(len(t)):
-        rows.append([t[i], s["phase"][i], *s["q"][i], *s["dq"][i], *s["tau"][i], s["f"][i, F["f_x"]],
+        rows.append([t[i], s["phase"][i], kind[i], *s["q"][i], *s["dq"][i], *s["tau"][i], s["f"][i, F["f_x"]],
                      s["f"][i, F["f_z"]], ext[i], force[i]])
     return rows
 
@@ -45,9 +66,10 @@ def write_config(folder: Path, cfg: Config) -> None:
     atomic_write_text(folder / "resolved_config.yaml", dump_config(cfg))
 
 
-def write_jump_files(folder: Path, cfg: Config, traj: JumpTrajectory, summary: dict, title: str) -> None:
+def write_jump_files(folder: Path, cfg: Config, traj: JumpTrajectory, summary: dict, title: str,
+                     grid: str = "fine") -> None:
     write_json(folder / "summary.json", summary)
-    write_csv(folder / "trajectory.csv", CSV_COLUMNS, trajectory_rows(traj))
+    write_csv(folder / "trajectory.csv", CSV_COLUMNS, trajectory_rows(traj, grid))
     write_config(folder, cfg)
     fig, _ = plot_summary(traj, title=title)
     save_figure(fig, folder / "jump.png")
@@ -78,7 +100,7 @@ def read_trajectory_csv(path: str | Path) -> dict:
     try:
         with open(f, newline="", encoding="utf-8") as fh:
             reader = csv.DictReader(fh)
-            missing = [c for c in CSV_COLUMNS if c not in (reader.fieldnames or [])]
+            missing = [c for c in CSV_COLUMNS if c not in (reader.fieldnames or []) and c != "point"]
             if missing:
                 raise TrajectoryFileError(f"--warm-start = {str(path)!r}: expected a jumpopt trajectory.csv "
                                           f"(columns {', '.join(missing[:4])}{' ...' if len(missing) > 4 else ''} "

@@ -161,7 +161,7 @@ def write_csv(path: str | Path, header: list[str], rows) -> None:
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(header)
     for r in rows:
-        w.writerow([f"{v:.10g}" if isinstance(v, (float, np.floating)) else v for v in r])
+        w.writerow([repr(float(v)) if isinstance(v, (float, np.floating)) else v for v in r])  # round-trip exact
     atomic_write_text(path, buf.getvalue())
 
 

@@ -79,10 +79,11 @@ class SimResult:
         """The CoG's height above the ground at the apex (or at the end of the run)."""
         return float(self.q[-1, Q["z_G"]])
 
-    def state_at(self, t: float) -> np.ndarray:
-        """Interpolated state [q, dq] from the integrator's dense output."""
-        for t0, t1, sol in self._dense:
-            if t0 - 1e-12 <= t <= t1 + 1e-12:
+    def state_at(self, t: float, phase: str | None = None) -> np.ndarray:
+        """Interpolated state [q, dq] from the integrator's dense output (of ``phase``'s segment, if
+        given: at a phase switch both segments hold the instant)."""
+        for ph, t0, t1, sol in self._dense:
+            if t0 - 1e-12 <= t <= t1 + 1e-12 and phase in (None, ph):
                 return sol(t)
         raise ValueError(f"t = {t} outside the simulated interval")
 
@@ -243,7 +244,7 @@ class Simulator:
             ts.append(t)
             xs.append(x)
             phases += [phase] * len(t)
-            dense.append((float(t[0]), float(t[-1]), sol.sol))
+            dense.append((phase, float(t[0]), float(t[-1]), sol.sol))
         t = np.concatenate(ts)
         x = np.vstack(xs)
         return SimResult(t=t, q=x[:, X.q], dq=x[:, X.dq], tau=np.array(taus), f=np.array(fs),

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .collocation import Solution
+from .collocation.transcription import scheme
 from .layout import FORCE_NAMES, Q, U, X, Z
 from .layout import F as FORCES
 from .model import Robot
@@ -32,16 +33,51 @@ class JumpTrajectory:
     method: str = ""
     solution: Solution | None = None      # the collocation solution behind it, if any
 
-    def sample(self, t) -> dict:
+    def sample(self, t, phase=None) -> dict:
         """Arrays over t: q (n, 5), dq (n, 5), tau (n, 2), f (n, 3) = [f_x, f_z, f_guide], phase (n,);
-        columns as in :mod:`jumpopt.layout` (``Q``, ``U``, ``F``)."""
-        return self._sampler(np.atleast_1d(np.asarray(t, float)))
+        columns as in :mod:`jumpopt.layout` (``Q``, ``U``, ``F``).
+
+        ``phase`` (one label or one per time) picks the phase whose values are wanted; by default a
+        time belongs to stance up to and including takeoff. At takeoff the two sides differ where the
+        controls jump (the flight's first torques are free of the stance's last).
+        """
+        ts = np.atleast_1d(np.asarray(t, float))
+        if phase is None:
+            phases = np.where(ts <= self.t_takeoff, "stance", "flight")
+        else:
+            phases = np.broadcast_to(np.asarray(phase, dtype=str), ts.shape)
+        return self._sampler(ts, phases)
 
     def grid(self, n_stance: int = 200, n_flight: int = 100) -> np.ndarray:
         """Fine time grid: stance samples end exactly at takeoff, flight starts just after it."""
         ts = np.linspace(0.0, self.t_takeoff, n_stance)
         tf = np.linspace(self.t_takeoff, self.t_end, n_flight + 1)[1:]
         return np.concatenate([ts, tf])
+
+    def grid_both_sides(self, n_stance: int = 200, n_flight: int = 100) -> tuple[np.ndarray, np.ndarray]:
+        """(times, phases) of a fine grid on which takeoff appears twice: the last stance sample and
+        the first flight sample, so a torque step at takeoff survives in a table of rows."""
+        ts = np.linspace(0.0, self.t_takeoff, n_stance)
+        tf = np.linspace(self.t_takeoff, self.t_end, n_flight)
+        return np.concatenate([ts, tf]), np.array(["stance"] * n_stance + ["flight"] * n_flight)
+
+    def at_points(self) -> dict:
+        """The collocation solution's own values at its points, phase by phase (takeoff in both):
+        the arrays of :meth:`sample` plus ``point`` ("node" or "inner"). Not an interpolation: the
+        dependent coordinates, fixed by the constraints at each point, are not collocated and their
+        interpolant differs from the point values between the nodes."""
+        if self.solution is None:
+            raise ValueError("at_points needs a collocation result")
+        parts = []
+        for ps in self.solution.phases:
+            s_per = scheme(ps.scheme).points_per_interval
+            n = len(ps.t)
+            q, dq, tau, f, _ = _empty(n)
+            q[:], dq[:], tau[:] = ps.x[:, X.q], ps.x[:, X.dq], ps.u
+            f[:, [FORCES[k] for k in FORCE_NAMES[ps.name]]] = ps.z[:, Z[ps.name].forces]
+            parts.append({"t": ps.t, "q": q, "dq": dq, "tau": tau, "f": f, "phase": np.array([ps.name] * n),
+                          "point": np.array(["node" if j % s_per == 0 else "inner" for j in range(n)])})
+        return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
 
     # --------------------------------------------------------------------------------------------
     @classmethod
@@ -50,10 +86,10 @@ class JumpTrajectory:
 
         cols = {ph: [FORCES[n] for n in FORCE_NAMES[ph]] for ph in FORCE_NAMES}
 
-        def sampler(ts):
+        def sampler(ts, phases):
             q, dq, tau, f, phase = _empty(len(ts))
-            for i, t in enumerate(ts):
-                ph, ps = ("stance", st) if t <= st.tf else ("flight", fl)
+            for i, (t, ph) in enumerate(zip(ts, phases)):
+                ps = st if ph == "stance" else fl
                 x, u, z = ps.sample(t)
                 f[i, cols[ph]] = z[Z[ph].forces]
                 phase[i] = ph
@@ -65,12 +101,13 @@ class JumpTrajectory:
     def from_simulation(cls, res: SimResult, tau_fn, sim) -> JumpTrajectory:
         t_to = res.takeoff_time if res.takeoff_time is not None else float(res.t[-1])
 
-        def sampler(ts):
+        def sampler(ts, phases):
             q, dq, tau, f, phase = _empty(len(ts))
-            for i, t in enumerate(ts):
+            for i, (t, ph) in enumerate(zip(ts, phases)):
                 t = min(max(t, 0.0), float(res.t[-1]))
-                x = res.state_at(t)
-                ph = "stance" if t <= t_to else "flight"
+                if res.takeoff_time is None:
+                    ph = "stance"
+                x = res.state_at(t, ph)
                 u = sim.actuator(tau_fn, t, x)
                 _, fi, _ = sim.rhs[ph](x, u)
                 q[i], dq[i], tau[i], f[i] = x[X.q], x[X.dq], u, np.asarray(fi).ravel()

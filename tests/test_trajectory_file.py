@@ -1,0 +1,87 @@
+"""trajectory.csv keeps what the solution holds: both sides of the takeoff, the collocation points on
+request, and rows an independent audit can trust."""
+
+import csv
+import io
+
+import numpy as np
+import pytest
+
+from jumpopt.layout import CONTROL_NAMES, STATE_NAMES, X
+from jumpopt.result_files import CSV_COLUMNS, read_trajectory_csv, trajectory_rows
+from jumpopt.results import write_csv
+
+
+def _rows_as_csv(tmp_path, rows):
+    p = tmp_path / "trajectory.csv"
+    write_csv(p, CSV_COLUMNS, rows)
+    return p
+
+
+def _read(p):
+    with open(p, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def work_energy_audit(rows, robot) -> tuple[float, float, float]:
+    """An independent trapezoidal audit on the rows of a trajectory.csv: (actuator work, positive
+    work, energy change), each phase integrated on its own rows (never across the takeoff pair)."""
+    W = Wp = 0.0
+    for ph in ("stance", "flight"):
+        rr = [r for r in rows if r["phase"] == ph]
+        t = np.array([float(r["t"]) for r in rr])
+        P = np.array([float(r["tau1"]) * float(r["dtheta1"]) + float(r["tau2"]) * float(r["dtheta2"]) for r in rr])
+        W += float(np.sum(0.5 * (P[1:] + P[:-1]) * np.diff(t)))
+        Pp = np.maximum(P, 0)
+        Wp += float(np.sum(0.5 * (Pp[1:] + Pp[:-1]) * np.diff(t)))
+
+    def energy(r):
+        x = np.array([float(r[k]) for k in STATE_NAMES])
+        return sum(robot.energy(x[X.q], x[X.dq]))
+    return W, Wp, energy(rows[-1]) - energy(rows[0])
+
+
+def test_takeoff_appears_on_both_sides_with_its_own_torques(coarse_a, tmp_path):
+    _, js = coarse_a
+    rows = _read(_rows_as_csv(tmp_path, trajectory_rows(js.trajectory)))
+    t_to = js.takeoff_time_s
+    at = [r for r in rows if abs(float(r["t"]) - t_to) < 1e-12]
+    assert [r["phase"] for r in at] == ["stance", "flight"]
+    for r, ps in zip(at, (js.stance, js.flight)):
+        side = -1 if r["phase"] == "stance" else 0
+        assert [float(r[c]) for c in CONTROL_NAMES] == pytest.approx(ps.u[side], abs=1e-9)
+    assert float(at[0]["f_z"]) == pytest.approx(0.0, abs=1e-6)
+
+
+def test_an_independent_audit_of_the_rows_closes(coarse_a, tmp_path):
+    jp, js = coarse_a
+    rows = _read(_rows_as_csv(tmp_path, trajectory_rows(js.trajectory)))
+    W, Wp, dE = work_energy_audit(rows, jp.robot)
+    assert abs(W - dE) / Wp < 0.015, (W, dE, Wp)
+
+
+def test_points_grid_is_the_solution_itself(coarse_a, tmp_path):
+    _, js = coarse_a
+    p = _rows_as_csv(tmp_path, trajectory_rows(js.trajectory, grid="points"))
+    rows = _read(p)
+    for ps in (js.stance, js.flight):
+        rr = [r for r in rows if r["phase"] == ps.name]
+        assert len(rr) == len(ps.t) and [r["point"] for r in rr[:3]] == ["node", "inner", "node"]
+        x = np.array([[float(r[k]) for k in STATE_NAMES] for r in rr])
+        assert np.allclose(x, ps.x, rtol=1e-9, atol=1e-12)         # the values, not an interpolation
+    back = read_trajectory_csv(p)
+    assert back["flight"]["t"][0] == pytest.approx(js.takeoff_time_s)
+
+
+def test_old_files_without_the_point_column_still_read(coarse_a, tmp_path):
+    _, js = coarse_a
+    rows = trajectory_rows(js.trajectory)
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    cols = [c for c in CSV_COLUMNS if c != "point"]
+    w.writerow(cols)
+    for r in rows:
+        w.writerow([v for c, v in zip(CSV_COLUMNS, r) if c != "point"])
+    p = tmp_path / "old.csv"
+    p.write_text(buf.getvalue())
+    assert set(read_trajectory_csv(p)) == {"stance", "flight"}
