@@ -85,3 +85,30 @@ def test_old_files_without_the_point_column_still_read(coarse_a, tmp_path):
     p = tmp_path / "old.csv"
     p.write_text(buf.getvalue())
     assert set(read_trajectory_csv(p)) == {"stance", "flight"}
+
+
+def test_replay_report_plan_against_replay(coarse_a, cfg_a):
+    """The open-loop replay reported in full; the stance checks gate the verdict, the open-loop flight
+    is judged and shown, and gates it only when the config says so."""
+    import dataclasses
+
+    from jumpopt.verify import verify
+    _, js = coarse_a
+    v = verify(js.trajectory, cfg_a.verification)
+    r = v["replay"]
+    for k in ("plan_apex_height_m", "replay_apex_height_m", "plan_apex_inclination_deg", "replay_apex_inclination_deg",
+              "plan_apex_toe_clearance_m", "replay_apex_toe_clearance_m", "plan_takeoff_time_s",
+              "replay_takeoff_time_s", "stance_joint_error_rms_deg", "stance_joint_error_max_deg",
+              "flight_joint_error_rms_deg", "flight_joint_error_max_deg", "replay_range_excursion_deg",
+              "replay_stop_energy_J"):
+        assert k in r, k
+    assert r["plan_apex_height_m"] == pytest.approx(js.apex_height_m)
+    assert r["replay_takeoff_time_s"] == pytest.approx(js.takeoff_time_s, abs=1e-3)
+    assert r["stance_joint_error_max_deg"] < 0.5 and "stance_joint_error" in [c.name for c in v.checks]
+    d = v.to_dict()
+    assert set(d["open_loop_flight"]["checks"]) == {"apex_inclination_error", "apex_toe_clearance_error",
+                                                    "stop_energy"}
+    strict = dataclasses.replace(cfg_a.verification, open_loop_flight_gates=True, max_stop_energy_mJ=0.0,
+                                 max_apex_inclination_error_deg=1e-9)
+    v2 = verify(js.trajectory, strict)
+    assert not v2.passed and "apex_inclination_error" in v2.failed_checks

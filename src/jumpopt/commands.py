@@ -175,6 +175,20 @@ def print_summary(s: dict) -> None:
           f"(err {100 * v['resim_height_error_rel']:.2f} %), friction ratio {v['max_friction_ratio']:.6f}, "
           f"torque ratio {v['max_torque_ratio']:.6f}, energy residual {v['energy_residual_J']:.2e} J "
           f"({100 * v['energy_residual_rel']:.3f} %)")
+    r = v.get("replay")
+    if r:
+        fe = r["flight_joint_error_max_deg"]
+        print(f"  plan / open-loop replay at the apex: height {r['plan_apex_height_m'] * 1e3:.1f} / "
+              f"{r['replay_apex_height_m'] * 1e3:.1f} mm, beta {r['plan_apex_inclination_deg']:.2f} / "
+              f"{r['replay_apex_inclination_deg']:.2f} deg, toe clearance {r['plan_apex_toe_clearance_m'] * 1e3:.1f} / "
+              f"{r['replay_apex_toe_clearance_m'] * 1e3:.1f} mm; joint error max stance "
+              f"{r['stance_joint_error_max_deg']:.3f} deg, flight {'-' if fe is None else f'{fe:.2f}'} deg; "
+              f"stops absorb {r['replay_stop_energy_J'] * 1e3:.3f} mJ")
+        fl = v.get("open_loop_flight")
+        if fl:
+            print("  open-loop flight: " + ("within the robot targets" if fl["passed"] else
+                  "outside the robot targets (" + ", ".join(fl["failed_checks"]) + "): the flight is open-loop "
+                  "unstable; a tracking controller must hold it (not part of the verdict)"))
     if "refined_jump_height_m" in v:
         print(f"  refined mesh {v['refined_stance_intervals']}+{v['refined_flight_intervals']}: "
               f"{v['refined_jump_height_m'] * 1e3:.1f} mm ({100 * v['refined_height_change_rel']:+.2f} % change, "

@@ -61,6 +61,11 @@ def comparison_markdown(result: dict) -> str:
         v = m.get("verification")
         return "–" if not v else f"{v['resim_jump_height_m'] * 1e3:.1f} ({100 * v['resim_height_error_rel']:.1f} %)"
     row("re-simulated height [mm] (error)", resim)
+
+    def flight(m):
+        r = (m.get("verification") or {}).get("replay")
+        return "–" if not r else (f"{r['replay_apex_inclination_deg']:.1f} / {r['replay_stop_energy_J']:.3f}")
+    row("open-loop replay: β at apex [deg] / energy into the stops [J]", flight)
     row("verification", lambda m: "passed" if m.get("verified") else
         ("FAILED: " + ", ".join(m.get("verification", {}).get("failed_checks", [])) if m.get("verification")
          else ("solve failed" if not m.get("success") else "not run")))

@@ -271,6 +271,22 @@ class Verification:
                                               doc="excursion past the mechanical ranges on a fine resample")
     max_toe_drift_mm: float = _f("max_toe_drift_mm", 1.0, "nonnegative", default=0.1,
                                  doc="toe motion in stance on a fine resample")
+    # the replay's stance against the plan's (measured 0.04-0.07 deg, 0 ms at the defaults)
+    max_stance_joint_error_deg: float = _f("max_stance_joint_error_deg", 1.0, "positive", default=0.5,
+                                           doc="largest joint-angle error of the open-loop replay in stance")
+    max_takeoff_time_error_ms: float = _f("max_takeoff_time_error_ms", 1e-3, "positive", default=1.0,
+                                          doc="the replay's takeoff time against the plan's")
+    # the open-loop flight (the targets for a robot: beta within 2 deg, toe clearance within
+    # 3 %, under 1 mJ into the stops); the flight is open-loop unstable, so by default these are
+    # reported with their verdict but do not gate the jump's (open_loop_flight_gates)
+    max_apex_inclination_error_deg: float = _f("max_apex_inclination_error_deg", 1.0, "positive", default=2.0,
+                                               doc="open-loop flight: beta at the apex against the plan's")
+    max_apex_toe_clearance_error_percent: float = _f("max_apex_toe_clearance_error_percent", 1.0, "positive",
+                                                     default=3.0, doc="open-loop flight: toe clearance at the apex")
+    max_stop_energy_mJ: float = _f("max_stop_energy_mJ", 1e-3, "nonnegative", default=1.0,
+                                   doc="open-loop replay: energy the joint stops absorb")
+    open_loop_flight_gates: bool = _f("open_loop_flight_gates", default=False,
+                                      doc="let the open-loop flight checks decide the verdict too")
     # a negative f_z between the points would lift the toe off; -1 mN allows IPOPT's tolerance
     min_normal_force_N: float = _f("min_normal_force_N", 1.0, default=-1e-3,
                                    doc="smallest f_z in stance on a fine resample")

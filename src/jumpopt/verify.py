@@ -45,9 +45,11 @@ class Check:
 
 @dataclass
 class Verification:
-    """The numbers of the checks (``values``), the checks themselves and the verdict."""
+    """The numbers of the checks (``values``), the checks themselves and the verdict; ``reported``
+    holds checks judged and shown but not deciding the verdict (the open-loop flight, by default)."""
     values: dict
     checks: list = field(default_factory=list)
+    reported: list = field(default_factory=list)
 
     @property
     def passed(self) -> bool:
@@ -68,8 +70,17 @@ class Verification:
         self.checks += checks
 
     def to_dict(self) -> dict:
-        return {**self.values, "passed": self.passed, "failed_checks": self.failed_checks,
-                "checks": {c.name: c.to_dict() for c in self.checks}}
+        out = {**self.values, "passed": self.passed, "failed_checks": self.failed_checks,
+               "checks": {c.name: c.to_dict() for c in self.checks}}
+        if self.reported:
+            out["open_loop_flight"] = {
+                "passed": all(c.passed for c in self.reported),
+                "failed_checks": [c.name for c in self.reported if not c.passed],
+                "checks": {c.name: c.to_dict() for c in self.reported},
+                "note": "the flight replayed open loop: unstable by nature (the leg's motion is free of the "
+                        "CoG's ballistic arc), so small errors at takeoff grow; judged and shown, not part of "
+                        "the verdict unless verification.open_loop_flight_gates is true"}
+        return out
 
 
 def _at_most(name: str, value, threshold: float) -> Check:
@@ -147,14 +158,27 @@ def energy_balance(traj: JumpTrajectory, n_stance: int = 4000, n_flight: int = 2
 def verify(traj: JumpTrajectory, thresholds: Thresholds | None = None) -> Verification:
     """Re-simulate, resample and balance the energy of a jump; judge each number by its threshold."""
     th = thresholds or Thresholds()
-    res, _, _ = resimulate(traj)
+    res, _, sim = resimulate(traj)
     h = float(traj.sample([traj.t_end])["q"][0, Q["z_G"]])
     values = {"resim_status": res.status, "resim_jump_height_m": res.apex_height,
               "resim_height_error_rel": abs(res.apex_height - h) / h if h > 0 else float("inf"),
               "resim_takeoff_time_s": res.takeoff_time}
     values.update(check_resampled(traj))
     values.update(energy_balance(traj))
+    rep = replay_report(traj, res, sim.robot)
+    values["replay"] = rep
     v = Verification(values)
+    takeoff_err = (abs(rep["replay_takeoff_time_s"] - rep["plan_takeoff_time_s"])
+                   if rep["replay_takeoff_time_s"] is not None else float("inf"))
+    beta_err = abs(rep["replay_apex_inclination_deg"] - rep["plan_apex_inclination_deg"])
+    toe_err = abs(rep["replay_apex_toe_clearance_m"] - rep["plan_apex_toe_clearance_m"]) / \
+        max(abs(rep["plan_apex_toe_clearance_m"]), 1e-9)
+    stance_err = rep["stance_joint_error_max_deg"]
+    flight = [
+        _at_most("apex_inclination_error", beta_err, th.max_apex_inclination_error_deg),
+        _at_most("apex_toe_clearance_error", toe_err, th.max_apex_toe_clearance_error_percent / 100),
+        _at_most("stop_energy", rep["replay_stop_energy_J"], th.max_stop_energy_mJ * 1e-3),
+    ]
     v.checks = [
         Check("replay_reaches_apex", res.status, "apex", res.status == "apex"),
         _at_most("replay_height_error", values["resim_height_error_rel"], th.max_replay_height_error_percent / 100),
@@ -166,7 +190,14 @@ def verify(traj: JumpTrajectory, thresholds: Thresholds | None = None) -> Verifi
         _at_most("toe_drift", values["max_toe_drift_m"], th.max_toe_drift_mm * 1e-3),
         Check("normal_force", values["min_normal_force_N"], th.min_normal_force_N,
               bool(values["min_normal_force_N"] >= th.min_normal_force_N)),
+        _at_most("stance_joint_error", float("inf") if stance_err is None else stance_err,
+                 th.max_stance_joint_error_deg),
+        _at_most("takeoff_time_error", takeoff_err, th.max_takeoff_time_error_ms * 1e-3),
     ]
+    if th.open_loop_flight_gates:
+        v.checks += flight
+    else:
+        v.reported = flight
     return v
 
 
@@ -174,3 +205,48 @@ def refined_check(change_rel: float, success: bool, thresholds: Thresholds) -> l
     """The doubled-mesh checks (``--refine``): the refined solve succeeded, and moved the height little."""
     return [Check("refined_solve_succeeded", success, True, bool(success)),
             _at_most("refined_height_change", change_rel, thresholds.max_refined_height_change_percent / 100)]
+
+
+def replay_report(traj: JumpTrajectory, res, robot: Robot, n: int = 2000) -> dict:
+    """Plan against its open-loop replay (``res``, from :func:`resimulate`), side by side: apex height,
+    beta and toe clearance at the apex, takeoff time, the joint-angle error (RMS and max) in stance
+    and in flight, the largest excursion past the mechanical joint ranges, and the energy the joint
+    stops of eq. (31) absorb. Times are compared as they are (the replay takes off when its physics
+    says so); flight errors are over the overlap of the two flights."""
+    out = {}
+    q_plan_apex = traj.sample([traj.t_end], "flight")["q"][0]
+    q_rep_apex = res.q[-1]
+    for who, q in (("plan", q_plan_apex), ("replay", q_rep_apex)):
+        out[f"{who}_apex_height_m"] = float(q[Q["z_G"]])
+        out[f"{who}_apex_inclination_deg"] = float(np.rad2deg(robot.inclination(q)))
+        out[f"{who}_apex_toe_clearance_m"] = float(robot.positions(q)["toe"][1])
+    out["plan_takeoff_time_s"] = float(traj.t_takeoff)
+    out["replay_takeoff_time_s"] = res.takeoff_time
+    t_to_rep = res.takeoff_time if res.takeoff_time is not None else float(res.t[-1])
+    spans = {"stance": (0.0, min(traj.t_takeoff, t_to_rep)),
+             "flight": (max(traj.t_takeoff, t_to_rep), min(traj.t_end, float(res.t[-1])))}
+    stop_work = 0.0
+    for ph, (a, b) in spans.items():
+        if b <= a or (ph == "flight" and res.takeoff_time is None):
+            out[f"{ph}_joint_error_rms_deg"] = out[f"{ph}_joint_error_max_deg"] = None
+            continue
+        t = np.linspace(a, b, n)
+        plan = traj.sample(t, ph)["q"][:, Q.joints]
+        rep = np.array([res.state_at(ti, ph) for ti in t])
+        err = np.rad2deg(rep[:, X.joints] - plan)
+        out[f"{ph}_joint_error_rms_deg"] = float(np.sqrt(np.mean(err ** 2)))
+        out[f"{ph}_joint_error_max_deg"] = float(np.max(np.abs(err)))
+    # the stops act on the replay alone: their power over the whole replay, stance then flight
+    excursion = 0.0
+    for ph in ("stance", "flight"):
+        seg = [(t0, t1) for p_, t0, t1, _ in res.segments() if p_ == ph]
+        for t0, t1 in seg:
+            t = np.linspace(t0, t1, n)
+            xs = np.array([res.state_at(ti, ph) for ti in t])
+            P = np.array([robot.stop_torque(x[X.q], x[X.dq]) @ x[X.joint_rates] for x in xs])
+            stop_work += float(trapezoid(P, t))
+            th = xs[:, X.joints]
+            excursion = max(excursion, float(np.max(robot.joint_min - th)), float(np.max(th - robot.joint_max)))
+    out["replay_range_excursion_deg"] = float(np.rad2deg(max(excursion, 0.0)))
+    out["replay_stop_energy_J"] = float(-stop_work)        # energy the stops took out (>= 0 when they absorb)
+    return out
