@@ -207,7 +207,7 @@ def refined_check(change_rel: float, success: bool, thresholds: Thresholds) -> l
             _at_most("refined_height_change", change_rel, thresholds.max_refined_height_change_percent / 100)]
 
 
-def replay_report(traj: JumpTrajectory, res, robot: Robot, n: int = 2000) -> dict:
+def replay_report(traj: JumpTrajectory, res, robot: Robot, n: int = 800) -> dict:
     """Plan against its open-loop replay (``res``, from :func:`resimulate`), side by side: apex height,
     beta and toe clearance at the apex, takeoff time, the joint-angle error (RMS and max) in stance
     and in flight, the largest excursion past the mechanical joint ranges, and the energy the joint
@@ -243,7 +243,8 @@ def replay_report(traj: JumpTrajectory, res, robot: Robot, n: int = 2000) -> dic
         for t0, t1 in seg:
             t = np.linspace(t0, t1, n)
             xs = np.array([res.state_at(ti, ph) for ti in t])
-            P = np.array([robot.stop_torque(x[X.q], x[X.dq]) @ x[X.joint_rates] for x in xs])
+            tau_stop = np.array(robot.f_stop.map(len(xs))(xs[:, X.q].T, xs[:, X.dq].T)).T
+            P = np.sum(tau_stop * xs[:, X.joint_rates], axis=1)
             stop_work += float(trapezoid(P, t))
             th = xs[:, X.joints]
             excursion = max(excursion, float(np.max(robot.joint_min - th)), float(np.max(th - robot.joint_max)))
