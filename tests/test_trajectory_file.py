@@ -112,3 +112,24 @@ def test_replay_report_plan_against_replay(coarse_a, cfg_a):
                                  max_apex_inclination_error_deg=1e-9)
     v2 = verify(js.trajectory, strict)
     assert not v2.passed and "apex_inclination_error" in v2.failed_checks
+
+
+@pytest.mark.slow
+def test_stop_energy_matches_the_replays_own_energy_balance(cfg_b):
+    """Model B's open-loop flight runs into its stops: the energy the report says they absorb is what
+    the replay's work-energy balance misses (actuator work minus the change of K + U)."""
+    from scipy.integrate import trapezoid
+
+    from jumpopt.jump import JumpProblem
+    from jumpopt.layout import Q
+    from jumpopt.verify import replay_report, resimulate
+
+    from .conftest import COARSE
+    js = JumpProblem(cfg_b, **COARSE).solve("deep")
+    res, _, sim = resimulate(js.trajectory)
+    r = replay_report(js.trajectory, res, sim.robot)
+    P = np.sum(res.tau * res.dq[:, Q.joints], axis=1)
+    W = sum(trapezoid(P[res.phase == ph], res.t[res.phase == ph]) for ph in ("stance", "flight"))
+    dE = sum(sim.robot.energy(res.q[-1], res.dq[-1])) - sum(sim.robot.energy(res.q[0], res.dq[0]))
+    assert r["replay_stop_energy_J"] > 0.1
+    assert r["replay_stop_energy_J"] == pytest.approx(W - dE, rel=0.02, abs=1e-3)

@@ -236,18 +236,18 @@ def replay_report(traj: JumpTrajectory, res, robot: Robot, n: int = 800) -> dict
         err = np.rad2deg(rep[:, X.joints] - plan)
         out[f"{ph}_joint_error_rms_deg"] = float(np.sqrt(np.mean(err ** 2)))
         out[f"{ph}_joint_error_max_deg"] = float(np.max(np.abs(err)))
-    # the stops act on the replay alone: their power over the whole replay, stance then flight
+    # the stops act on the replay alone: their power on the integrator's own steps (adaptive at
+    # rtol 1e-10, so they cluster where a stop is hit), each phase on its own samples
     excursion = 0.0
     for ph in ("stance", "flight"):
-        seg = [(t0, t1) for p_, t0, t1, _ in res.segments() if p_ == ph]
-        for t0, t1 in seg:
-            t = np.linspace(t0, t1, n)
-            xs = np.array([res.state_at(ti, ph) for ti in t])
-            tau_stop = np.array(robot.f_stop.map(len(xs))(xs[:, X.q].T, xs[:, X.dq].T)).T
-            P = np.sum(tau_stop * xs[:, X.joint_rates], axis=1)
-            stop_work += float(trapezoid(P, t))
-            th = xs[:, X.joints]
-            excursion = max(excursion, float(np.max(robot.joint_min - th)), float(np.max(th - robot.joint_max)))
+        m = res.phase == ph
+        if m.sum() < 2:
+            continue
+        t, q, dq = res.t[m], res.q[m], res.dq[m]
+        tau_stop = np.array(robot.f_stop.map(len(t))(q.T, dq.T)).T
+        stop_work += float(trapezoid(np.sum(tau_stop * dq[:, Q.joints], axis=1), t))
+        th = q[:, Q.joints]
+        excursion = max(excursion, float(np.max(robot.joint_min - th)), float(np.max(th - robot.joint_max)))
     out["replay_range_excursion_deg"] = float(np.rad2deg(max(excursion, 0.0)))
     out["replay_stop_energy_J"] = float(-stop_work)        # energy the stops took out (>= 0 when they absorb)
     return out
