@@ -64,7 +64,7 @@ def comparison_markdown(result: dict) -> str:
 
     def flight(m):
         r = (m.get("verification") or {}).get("replay")
-        return "–" if not r else (f"{r['replay_apex_inclination_deg']:.1f} / {r['replay_stop_energy_J']:.3f}")
+        return "–" if not r else (f"{r['replay_apex_inclination_deg']:.1f} / {round(r['replay_stop_energy_J'], 3) + 0.0:.3f}")
     row("open-loop replay: β at apex [deg] / energy into the stops [J]", flight)
     row("verification", lambda m: "passed" if m.get("verified") else
         ("FAILED: " + ", ".join(m.get("verification", {}).get("failed_checks", [])) if m.get("verification")
