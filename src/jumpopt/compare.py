@@ -64,7 +64,10 @@ def comparison_markdown(result: dict) -> str:
 
     def flight(m):
         r = (m.get("verification") or {}).get("replay")
-        return "–" if not r else (f"{r['replay_apex_inclination_deg']:.1f} / {round(r['replay_stop_energy_J'], 3) + 0.0:.3f}")
+        if not r:
+            return "–"
+        stops = round(r["replay_stop_energy_J"], 3) + 0.0         # + 0.0: no "-0.000" for round-off
+        return f"{r['replay_apex_inclination_deg']:.1f} / {stops:.3f}"
     row("open-loop replay: β at apex [deg] / energy into the stops [J]", flight)
     row("verification", lambda m: "passed" if m.get("verified") else
         ("FAILED: " + ", ".join(m.get("verification", {}).get("failed_checks", [])) if m.get("verification")
