@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from jumpopt import Robot
+from jumpopt.layout import F, Q
 from jumpopt.model import LINKS
 from jumpopt.motor import joint_torque_limits, motor_speeds, saturate
 from jumpopt.simulate import Simulator
@@ -93,11 +94,11 @@ def test_passive_flight_conserves_energy_and_is_ballistic(cfg_a):
     ts = np.linspace(0, 0.5, 201)
     sol = sim.run_phase("flight", lambda t: np.zeros(2), np.concatenate([q0, dq0]), 0.5, t_eval=ts)
     X = sol.y.T
-    assert np.ptp(X[:, 4]) > 0.3 and np.ptp(X[:, 3]) > 0.3       # the leg really moves
+    assert np.ptp(X[:, Q["theta2"]]) > 0.3 and np.ptp(X[:, Q["theta1"]]) > 0.3       # the leg really moves
     energies = np.array([sum(robot.energy(x[:5], x[5:])) for x in X])
     assert np.abs(energies - energies[0]).max() / abs(energies[0]) < 1e-6
     z_ballistic = q0[1] + dq0[1] * ts - 0.5 * robot.g * ts ** 2
-    assert np.allclose(X[:, 1], z_ballistic, atol=1e-8)
+    assert np.allclose(X[:, Q["z_G"]], z_ballistic, atol=1e-8)
     # the hip stays on the guide
     assert max(abs(robot.positions(x[:5])["hip"][0] - robot.positions(q0)["hip"][0]) for x in X) < 1e-8
 
@@ -177,11 +178,11 @@ def test_slip_rule_fires(cfg_a):
 
     res = Simulator(robot, saturating=False, rtol=1e-9, atol=1e-9).run(tau, q, t_max=0.5)
     assert res.status == "slip"
-    f = res.f[-1]
-    assert f[1] >= 5.0 and abs(f[0]) == pytest.approx(robot.mu * f[1], rel=1e-6)
+    fx, fz = res.f[-1, F["f_x"]], res.f[-1, F["f_z"]]
+    assert fz >= 5.0 and abs(fx) == pytest.approx(robot.mu * fz, rel=1e-6)
     # before the event the cone held
     s = res.f[:-1]
-    assert np.all(np.abs(s[:, 0]) <= robot.mu * s[:, 1] + 1e-9)
+    assert np.all(np.abs(s[:, F["f_x"]]) <= robot.mu * s[:, F["f_z"]] + 1e-9)
 
 
 def test_slip_at_start_with_low_friction(cfg_a):
@@ -204,7 +205,7 @@ def test_jump_events(cfg_a):
     assert res.status == "apex"
     i_to = np.nonzero(res.phase == "stance")[0][-1]
     assert abs(res.f[i_to, 1]) < 1e-6 and res.t[i_to] == pytest.approx(res.takeoff_time)
-    assert abs(res.dq[-1, 1]) < 1e-7 and res.apex_height == pytest.approx(res.q[:, 1].max(), abs=1e-9)
+    assert abs(res.dq[-1, Q["z_G"]]) < 1e-7 and res.apex_height == pytest.approx(res.q[:, Q["z_G"]].max(), abs=1e-9)
     # ballistic flight of the CoG: apex height from the takeoff state
-    zt, vt = res.q[i_to, 1], res.dq[i_to, 1]
+    zt, vt = res.q[i_to, Q["z_G"]], res.dq[i_to, Q["z_G"]]
     assert res.apex_height == pytest.approx(zt + vt ** 2 / (2 * robot_a.g), abs=1e-7)

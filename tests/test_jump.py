@@ -53,8 +53,8 @@ def test_margins_and_graded_mesh_reach_the_nlp(cfg_a):
     P = jp.ocp
     for ph, lay in zip(P.phases, P.layout.phases):
         th = lay.x[1:-1, 3:5]
-        assert np.allclose(P.lbw[th] * ph.x_scale[3:5], jp.robot.joint_min + pr.joint_limit_margin)
-        assert np.allclose(P.ubw[th] * ph.x_scale[3:5], jp.robot.joint_max - pr.joint_limit_margin)
+        assert np.allclose(P.lbw[th] * ph.x_scale[X.joints], jp.robot.joint_min + pr.joint_limit_margin)
+        assert np.allclose(P.ubw[th] * ph.x_scale[X.joints], jp.robot.joint_max - pr.joint_limit_margin)
     h = P.phases[1].fractions
     assert h[-1] / h[0] == pytest.approx(pr.flight_mesh_ratio)
     # the cone rows: f_x - k mu f_z <= 0 with k the safety factor
