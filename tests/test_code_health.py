@@ -334,3 +334,25 @@ def test_robot_model_knows_nothing_about_nlps():
     text = (SRC / "model.py").read_text()
     assert "from .collocation" not in text and "nlpsol" not in text and "from .jump" not in text
     assert "Robot" in dir(__import__("jumpopt")) and Robot
+
+
+def test_a_guess_that_fails_verification_yields_to_one_that_passes(coarse_a, tmp_path, monkeypatch):
+    """The best objective whose verification fails is no result: solve_into takes the best guess
+    that passes, and the summary names the one it rejected (the verdict forced here)."""
+    import jumpopt.commands as cmd
+    from jumpopt.verify import Check, Verification
+    jp, js = coarse_a
+    other = jp.solve("medium")
+    js.runners_up = [other]
+
+    def fake_verify(traj, thresholds):
+        ok = traj is other.trajectory
+        return Verification({"resim_status": "apex"}, [Check("replay_height_error", 0.0 if ok else 0.5, 0.02, ok)])
+    monkeypatch.setattr(cmd, "verify", fake_verify)
+    monkeypatch.setattr(cmd, "solve_jump", lambda *a, **k: (jp, js))
+    monkeypatch.setattr(cmd, "print_summary", lambda s: None)
+    run = cmd.solve_into(tmp_path, jp.cfg, progress=False)
+    assert run.solution is other and run.verification.passed and run.exit_status == 0
+    assert run.summary["winning_guess"] == "medium"
+    assert [g["guess"] for g in run.summary["guesses_failing_verification"]] == ["deep"]
+    js.runners_up = []

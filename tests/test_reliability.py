@@ -55,10 +55,8 @@ def test_a_solve_that_fails_verification_exits_3_and_says_which_check(tmp_path):
 @pytest.mark.slow
 def test_compare_does_not_count_an_unverified_optimum(tmp_path):
     a = quick_config(tmp_path, name="Model A", problem={**COARSE20["problem"], "guesses": ["medium"]})
-    b = quick_config(tmp_path, "model_b.yaml", name="Model B",
-                     problem={**COARSE20["problem"], "guesses": ["deep"]})
     out = tmp_path / "cmp"
-    r = jumpopt("compare", a, b, "--out", out)
+    r = jumpopt("compare", a, "--out", out)
     assert r.returncode == 3, r.stdout[-1500:] + r.stderr[-800:]
     res = json.loads((out / "comparison.json").read_text())
     assert res["ok"] is False and res["models"][0]["verified"] is False

@@ -133,13 +133,26 @@ def solve_into(folder: Path, cfg: Config, warm_start=None, refine_mesh: bool = F
               f"{cfg.problem.flight_intervals} intervals), {start}", flush=True)
     jp, js = solve_jump(cfg, warm_start=warm_start, progress=progress)
     verification = None
+    rejected = []
     if js.success and check:
-        verification = verify(js.trajectory, cfg.verification)
+        # the best objective whose verification fails is no result: take the best guess that passes
+        tried = []
+        for cand in [js, *js.runners_up]:
+            v = verify(cand.trajectory, cfg.verification)
+            tried.append((cand, v))
+            if v.passed:
+                break
+            if progress:
+                print(f"  guess {cand.guess}: verification FAILED ({', '.join(v.failed_checks)})", flush=True)
+        js, verification = next(((c, v) for c, v in tried if v.passed), tried[0])
+        rejected = [{"guess": c.guess, "jump_height_m": c.apex_height_m, "failed_checks": v.failed_checks}
+                    for c, v in tried if not v.passed]
         if refine_mesh:
             js2, numbers = refine(cfg, jp, js)
             verification.add(numbers, refined_check(numbers["refined_height_change_rel"], js2.success,
                                                     cfg.verification))
     summary = jump_summary(cfg, js, verification, jp)
+    summary["guesses_failing_verification"] = rejected
     write_jump_files(folder, cfg, js.trajectory, summary, title=f"{cfg.name}: collocation", grid=csv_grid)
     run = SolveRun(summary, js, jp, verification)
     if progress:

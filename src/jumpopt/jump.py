@@ -78,6 +78,8 @@ class JumpSolution:
     trajectory: JumpTrajectory
     guess: str
     attempts: list = field(default_factory=list)
+    #: the other guesses' successful optima, best objective first (for a caller that rejects this one)
+    runners_up: list = field(default_factory=list, repr=False)
 
     @property
     def success(self) -> bool:
@@ -305,7 +307,7 @@ class JumpProblem:
             items = [("given", guess)]
         opts.update(ipopt_options or {})
         attempts = []
-        best = None
+        found = []
         for name, g in items:
             t = time.perf_counter()
             sol = self.ocp.solve(g, opts)
@@ -315,9 +317,13 @@ class JumpProblem:
                              "jump_height_m": float(sol.phases[-1].x[-1, X["z_G"]])})
             if progress is not None:
                 progress(attempts[-1])
-            better = best is None or (sol.success and (not best[1].success or sol.objective < best[1].objective))
-            if better:
-                best = (name, sol)
-        name, sol = best
-        sol.info["attempts"] = attempts
-        return JumpSolution(sol, JumpTrajectory.from_collocation(sol, self.robot), name, attempts)
+            found.append((name, sol))
+        # successes by objective, then failures (the last iterate of the first failed guess)
+        found.sort(key=lambda ns: (not ns[1].success, ns[1].objective if ns[1].success else 0.0))
+        ranked = [JumpSolution(sol, JumpTrajectory.from_collocation(sol, self.robot), name, attempts)
+                  for name, sol in found]
+        for js in ranked:
+            js.collocation.info["attempts"] = attempts
+        best = ranked[0]
+        best.runners_up = [js for js in ranked[1:] if js.success]
+        return best
