@@ -270,6 +270,11 @@ def multistart(cfg: Config, starts: int, workers: int, seed: int, scheduler: str
                 pool.join()
     except KeyboardInterrupt:
         interrupted = True
+    except Exception:
+        # an interrupt raised while CasADi computes comes out of the call as another exception
+        if should_stop is None or not should_stop():
+            raise
+        interrupted = True
     finally:
         if bar is not None:
             bar.close()
