@@ -79,10 +79,6 @@ class SimResult:
         """The CoG's height above the ground at the apex (or at the end of the run)."""
         return float(self.q[-1, Q["z_G"]])
 
-    def segments(self) -> list[tuple[str, float, float, object]]:
-        """(phase, t0, t1, dense output) of each integrated segment, in time order."""
-        return list(self._dense)
-
     def state_at(self, t: float, phase: str | None = None) -> np.ndarray:
         """Interpolated state [q, dq] from the integrator's dense output (of ``phase``'s segment, if
         given: at a phase switch both segments hold the instant)."""
