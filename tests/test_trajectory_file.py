@@ -133,3 +133,24 @@ def test_stop_energy_matches_the_replays_own_energy_balance(cfg_b):
     dE = sum(sim.robot.energy(res.q[-1], res.dq[-1])) - sum(sim.robot.energy(res.q[0], res.dq[0]))
     assert r["replay_stop_energy_J"] > 0.1
     assert r["replay_stop_energy_J"] == pytest.approx(W - dE, rel=0.02, abs=1e-3)
+
+
+def test_smoothness_metrics_on_a_known_history(robot_a):
+    """Per phase: tau1 = 1 + 2t (rate 2 Nm/s), tau2 steps from 0 to 1 at takeoff (not counted: the
+    phases are measured apart), joint rates (t, 3t): peak speed 3 x 0.5 s, total variation 2 x span."""
+    from jumpopt.layout import Q, U
+    from jumpopt.metrics import smoothness
+    from jumpopt.trajectory import JumpTrajectory
+
+    def sampler(ts, phases):
+        n = len(ts)
+        q, dq, tau = np.zeros((n, len(Q))), np.zeros((n, len(Q))), np.zeros((n, len(U)))
+        dq[:, Q["theta1"]], dq[:, Q["theta2"]] = ts, 3 * ts
+        tau[:, U["tau1"]] = 1 + 2 * ts
+        tau[:, U["tau2"]] = np.where(phases == "flight", 1.0, 0.0)
+        return {"t": ts, "q": q, "dq": dq, "tau": tau, "f": np.zeros((n, 3)), "phase": phases}
+    m = smoothness(JumpTrajectory(robot_a, 0.2, 0.5, sampler, "test"), n=500)
+    assert m["peak_joint_speed_rad_per_s"]["flight"] == pytest.approx(1.5)
+    assert m["peak_torque_rate_Nm_per_s"]["stance"] == pytest.approx(2.0)
+    assert m["torque_total_variation_Nm"]["stance"] == pytest.approx([0.4, 0.0])
+    assert m["torque_total_variation_Nm"]["flight"] == pytest.approx([0.6, 0.0])

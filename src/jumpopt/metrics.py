@@ -57,4 +57,24 @@ def jump_metrics(traj: JumpTrajectory, cfg: Config, n_stance: int = 400, n_fligh
         "peak_spring_energy_J": float(max(r.spring_energy(qi) for qi in s["q"])),
         "max_spring_extension_m": float(ext.max()),
         "takeoff_speed_m_per_s": float(traj.sample([traj.t_takeoff])["dq"][0, Q["z_G"]]),
+        **smoothness(traj),
     }
+
+
+def smoothness(traj: JumpTrajectory, n: int = 2000) -> dict:
+    """What a controller would have to follow, per phase (never across the takeoff, where the torques
+    may jump): the peak joint speed [rad/s], the peak torque rate [Nm/s] and the total variation of each
+    joint torque [Nm] (sum of |change| on a fine resample of the phase: a chattering plan has a large
+    one)."""
+    out = {"peak_joint_speed_rad_per_s": {}, "peak_torque_rate_Nm_per_s": {}, "torque_total_variation_Nm": {}}
+    spans = {"stance": (0.0, traj.t_takeoff), "flight": (traj.t_takeoff, traj.t_end)}
+    for ph, (a, b) in spans.items():
+        if b <= a:
+            continue
+        t = np.linspace(a, b, n)
+        s = traj.sample(t, ph)
+        dtau = np.diff(s["tau"], axis=0)
+        out["peak_joint_speed_rad_per_s"][ph] = float(np.abs(s["dq"][:, Q.joints]).max())
+        out["peak_torque_rate_Nm_per_s"][ph] = float(np.abs(dtau / np.diff(t)[:, None]).max())
+        out["torque_total_variation_Nm"][ph] = np.abs(dtau).sum(axis=0).tolist()     # [tau1, tau2]
+    return out
