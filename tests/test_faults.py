@@ -35,9 +35,9 @@ def _config(tmp_path, text: str, name="bad.yaml") -> Path:
     return p
 
 
-def _yaml(tmp_path, raw: bytes, name="raw.yaml") -> Path:
+def _file(tmp_path, name, data: str | bytes) -> Path:
     p = tmp_path / name
-    p.write_bytes(raw)
+    p.write_bytes(data if isinstance(data, bytes) else data.encode())
     return p
 
 
@@ -45,13 +45,7 @@ def _laughs(tmp_path):
     lines = ["a0: &a0 [x, x, x, x, x, x, x, x, x]"]
     for i in range(1, 9):
         lines.append(f"a{i}: &a{i} [" + ", ".join([f"*a{i - 1}"] * 9) + "]")
-    return _yaml(tmp_path, ("\n".join(lines) + "\nname: laughs\n").encode())
-
-
-def _file(tmp_path, name, text):
-    p = tmp_path / name
-    p.write_text(text)
-    return p
+    return _file(tmp_path, "laughs.yaml", "\n".join(lines) + "\nname: laughs\n")
 
 
 #: (id, command args built from tmp_path, text the message must contain)
@@ -73,9 +67,9 @@ CASES = [
     ("negative seed in the config", lambda t: ["baseline", _config(t, "baseline: {seed: -1}\n")], "baseline.seed"),
     ("negative seed on the command line", lambda t: ["baseline", MODEL_A, "--seed", "-3"], "--seed = -3"),
     ("zero starts", lambda t: ["baseline", MODEL_A, "--starts", "0"], "--starts = 0"),
-    ("config not UTF-8", lambda t: ["solve", _yaml(t, b"name: \xff\xfe Model\n")], "UTF-8"),
-    ("YAML syntax", lambda t: ["solve", _yaml(t, b"name: [a, b\n")], "yaml syntax"),
-    ("duplicate key", lambda t: ["solve", _yaml(t, f"extends: {MODEL_A}\nname: a\nname: b\n".encode())],
+    ("config not UTF-8", lambda t: ["solve", _file(t, "raw.yaml", b"name: \xff\xfe Model\n")], "UTF-8"),
+    ("YAML syntax", lambda t: ["solve", _file(t, "raw.yaml", b"name: [a, b\n")], "yaml syntax"),
+    ("duplicate key", lambda t: ["solve", _file(t, "raw.yaml", f"extends: {MODEL_A}\nname: a\nname: b\n".encode())],
      "duplicate key"),
     ("hostile YAML (aliases)", lambda t: ["solve", _laughs(t)], "anchors and aliases"),
     ("a huge unknown value", lambda t: ["solve", _config(t, "colour: [" + ", ".join(["1"] * 200000) + "]\n")],

@@ -281,7 +281,6 @@ def test_animation_has_axis_labels_and_says_its_speed(cfg_a):
     from jumpopt import Robot
     from jumpopt.plot_jump import animation_frames
     from jumpopt.shooting import ShootingProblem
-    from jumpopt.verify import resimulate  # noqa: F401  (the trajectory below is any jump)
     prob = ShootingProblem(cfg_a)
     traj = prob.trajectory([0.0] * prob.dimension)
     assert isinstance(traj.robot, Robot)

@@ -548,7 +548,6 @@ def _no_alias(self):
 
 
 _Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _mapping)
-_Loader.compose_alias = _no_alias
 
 
 def _compose_node(self, parent, index):

@@ -242,13 +242,6 @@ class Robot:
             for ph in PHASES}
 
     # ------------------------------------------------------------------------------------------
-    # symbolic access for other layers (expressions of the given symbols)
-    # ------------------------------------------------------------------------------------------
-    def sym_positions(self, q) -> dict:
-        out = self.f_positions(q)
-        return {k: out[i] for i, k in enumerate(POINTS)} if isinstance(out, tuple) else {POINTS[0]: out}
-
-    # ------------------------------------------------------------------------------------------
     # numpy API
     # ------------------------------------------------------------------------------------------
     def positions(self, q) -> dict[str, np.ndarray]:

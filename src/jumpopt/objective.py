@@ -9,14 +9,18 @@ h_max is the CoG's height at the apex [m], beta the inclination of eqs (43)-(45)
 
 from __future__ import annotations
 
+import functools
+
 import casadi as ca
 import numpy as np
 
 from .config import Objective
 
 
+@functools.lru_cache(maxsize=16)
 def objective_function(ob: Objective) -> ca.Function:
-    """(h_max [m], beta [deg]) -> F of eq. (46) (or -h_max)."""
+    """(h_max [m], beta [deg]) -> F of eq. (46) (or -h_max); built once per objective setting (the
+    shooting baseline scores every trial with it)."""
     h, beta = ca.SX.sym("h_max"), ca.SX.sym("beta_deg")
     if ob.kind == "height":
         F = -h
