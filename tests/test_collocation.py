@@ -248,3 +248,23 @@ def test_compiled_nlp_matches_and_is_cached(tmp_path):
     for s in (s1, s2):
         assert s.success and s.phases[0].T == pytest.approx(ref.phases[0].T, abs=1e-9)
         assert np.allclose(s.w, ref.w, atol=1e-7)
+
+
+@pytest.mark.parametrize("sch", SCHEMES)
+def test_control_rate_cost_has_the_calculus_of_variations_optimum(sch):
+    """min w int u'^2 dt with x' = u, x(0) = 0, x(1) = 1, u(0) = 0: the Euler-Lagrange equation gives
+    u = 1.5 (2t - t^2) (u'' constant, natural boundary u'(1) = 0), so u(1) = 1.5 and the cost 3 w."""
+    x1, u1 = ca.SX.sym("x", 1), ca.SX.sym("u", 1)
+    w = 0.01
+    ph = Phase("p", ca.Function("f", [x1, u1, Z0], [u1]), 40, 1.0, scheme=sch, control_rate_weight=w)
+    ph.bound_at("start", "u", [0], 0.0, 0.0)
+    ph.add_boundary(lambda e: ca.vertcat(e.x0, e.xf - 1), 0.0, 0.0)
+    prob = MultiPhaseProblem()
+    prob.add_phase(ph)
+    prob.set_objective(lambda ends: 0)
+    sol = prob.solve([Guess(1.0, np.array([0.0, 1.0]), np.array([[0.0], [1.0]]), np.ones((2, 1)),
+                            np.zeros((2, 0)))], IPOPT)
+    assert sol.success
+    p = sol.phases[0]
+    np.testing.assert_allclose(p.u[:, 0], 1.5 * (2 * p.t - p.t ** 2), atol=2e-3)
+    assert sol.objective == pytest.approx(3 * w, rel=1e-3)

@@ -8,7 +8,7 @@ import pytest
 
 from .helpers import quick_config
 
-QUICK = {"problem": {"stance_intervals": 40, "flight_intervals": 20, "guesses": ["deep"],
+QUICK = {"problem": {"stance_intervals": 60, "flight_intervals": 30, "guesses": ["deep"],
                      "joint_ranges_between_points": True},
          "baseline": {"max_simulations_per_start": 4, "workers": 1}}
 
@@ -19,7 +19,7 @@ def test_compare_writes_tables_figures_and_gif(tmp_path):
     b = quick_config(tmp_path, "model_b.yaml", name="Model B", **QUICK)
     out = tmp_path / "cmp"
     r = subprocess.run([sys.executable, "-m", "jumpopt", "compare", str(a), str(b), "--out", str(out),
-                        "--baseline-starts", "1"], capture_output=True, text=True)
+                        "--baseline-starts", "1", "--track-trials", "3"], capture_output=True, text=True)
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
     res = json.loads((out / "comparison.json").read_text())
     ma, mb = res["models"]
@@ -37,4 +37,12 @@ def test_compare_writes_tables_figures_and_gif(tmp_path):
                         capture_output=True, text=True)
     assert r2.returncode == 2 and "--force" in r2.stderr
     assert res["ok"] is True and ma["verified"] and mb["verified"]
-    assert "mesh hermite-simpson 40+20" in md and "commit " in md
+    assert "mesh hermite-simpson 60+30" in md and "commit " in md
+    # each optimum tracked (nominal + 3 mismatched trials) and re-solved with the body held within +-30 deg
+    for m in (ma, mb):
+        t = m["tracking"]
+        assert t["trials"] == 3 and 0 <= t["success_rate"] <= 1 and t["nominal_outcome"]
+        assert m["body_band"]["band_deg"] == 30 and m["body_band"]["jump_height_m"] > 0.2
+    for f in ("model_a/tracking/tracking.json", "model_b/tracking/trials.csv", "model_a/body_band/summary.json"):
+        assert (out / f).stat().st_size > 0, f
+    assert "tracked by eq. (26)" in md and "body held within ±30°" in md

@@ -70,6 +70,18 @@ def test_readme_api_tour_runs(capsys):
     ns = {}
     exec(compile(blocks[0], "README block 1", "exec"), ns)
     assert ns["sol"].success and ns["check"].passed and ns["theta1"].shape == ns["sol"].times().shape
+    assert ns["tracked"]["nominal"]["passed"] and ns["tracked"]["trials"]["finished"] == 4
     ns = {}
     exec(compile(blocks[1], "README block 2", "exec"), ns)
     assert ns["sol"].phases[0].T == pytest.approx(2.05, rel=2e-3)
+
+
+@pytest.mark.slow
+def test_tracking_under_mismatch_example(tmp_path):
+    r = _load("tracking_under_mismatch").main(quick=True, out=tmp_path)
+    d, m = r["1 N margin (default)"], r["10 N margin"]
+    assert d["nominal_height_m"] == pytest.approx(d["plan_height_m"], rel=0.02)
+    assert d["failures"]["early_liftoff"] > 0 and m["failures"]["early_liftoff"] == 0
+    assert m["success_rate"] > d["success_rate"]
+    assert m["plan_height_m"] < d["plan_height_m"]
+    assert (tmp_path / "tracking_heights_10N.png").exists()

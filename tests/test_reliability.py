@@ -56,7 +56,7 @@ def test_a_solve_that_fails_verification_exits_3_and_says_which_check(tmp_path):
 def test_compare_does_not_count_an_unverified_optimum(tmp_path):
     a = quick_config(tmp_path, name="Model A", problem={**COARSE20["problem"], "guesses": ["medium"]})
     out = tmp_path / "cmp"
-    r = jumpopt("compare", a, "--out", out)
+    r = jumpopt("compare", a, "--out", out, "--track-trials", 0, "--body-band-deg", 0)
     assert r.returncode == 3, r.stdout[-1500:] + r.stderr[-800:]
     res = json.loads((out / "comparison.json").read_text())
     assert res["ok"] is False and res["models"][0]["verified"] is False

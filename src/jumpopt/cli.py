@@ -22,9 +22,10 @@ from .collocation.codegen import CompilerError
 from .commands import EXIT, run_baseline, run_solve, run_statics
 from .compare import compare
 from .config import ConfigError, load_config
+from .parallel import SchedulerError
 from .result_files import GRIDS, TrajectoryFileError
 from .results import OutputError, ResultExistsError
-from .shooting import SchedulerError
+from .track import run_track
 
 MAX_MESSAGE = 300
 
@@ -85,11 +86,33 @@ def cmd_baseline(args, stop) -> int:
     return EXIT["ok"] if summary["success"] else EXIT["solve_failed"]
 
 
+def cmd_track(args, stop) -> int:
+    _count("trials", args.trials, lo=0)
+    _count("workers", args.workers, hi=256)
+    _count("seed", args.seed, lo=0, hi=2 ** 32 - 1)
+    res = run_track(args.result_dir, out=args.out, force=args.force, trials=args.trials, seed=args.seed,
+                    workers=args.workers, scheduler=args.scheduler, should_stop=stop)
+    if res["interrupted"]:
+        return EXIT["interrupted"]
+    if not res["passed"]:
+        why = [k for k, c in res["nominal"]["checks"].items() if not c["passed"]]
+        if not res["trials"]["passed"]:
+            why.append(f"success rate {100 * res['trials']['success_rate']:.0f} % < "
+                       f"{100 * res['trials']['min_success_rate']:.0f} %")
+        print(f"jumpopt: the tracked jump failed its checks: {', '.join(why)}", file=sys.stderr)
+        return EXIT["verification_failed"]
+    return EXIT["ok"]
+
+
 def cmd_compare(args, stop) -> int:
     _count("baseline-starts", args.baseline_starts)
     cfgs = [load_config(p) for p in args.configs]
     out = Path(args.out) if args.out else Path("results") / "compare"
-    result = compare(cfgs, args.configs, out, force=args.force, baseline_starts=args.baseline_starts)
+    _count("track-trials", args.track_trials, lo=0)
+    if args.body_band_deg is not None and not 0 <= args.body_band_deg <= 180:
+        raise UsageError(f"--body-band-deg = {args.body_band_deg}: expected a number in 0 ... 180")
+    result = compare(cfgs, args.configs, out, force=args.force, baseline_starts=args.baseline_starts,
+                     track_trials=args.track_trials, body_band_deg=args.body_band_deg, should_stop=stop)
     if result["ok"]:
         return EXIT["ok"]
     worst = max(m["exit_status"] for m in result["models"])
@@ -141,10 +164,24 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler address (pip install -e '.[dask]')")
     out_force(s, "results/baseline/<config name>")
 
+    s = command("track", "a solved jump executed by the tracking controller of eq. (26), nominal and under "
+                         "model mismatch", cmd_track)
+    s.add_argument("result_dir", metavar="RESULT_DIR",
+                   help="a result folder of jumpopt solve (or of one compared model)")
+    s.add_argument("--trials", type=int, metavar="N", help="mismatched trials (default: tracking.trials)")
+    s.add_argument("--seed", type=int, metavar="S", help="seed of the mismatch draws (default: tracking.seed)")
+    s.add_argument("--workers", type=int, metavar="W", help="parallel processes (default: tracking.workers)")
+    s.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler address (pip install -e '.[dask]')")
+    out_force(s, "RESULT_DIR/tracking")
+
     s = command("compare", "Model A against Model B (or any configs), solved, verified, side by side", cmd_compare)
     s.add_argument("configs", nargs="+", metavar="CONFIG", help="YAML configs (distinct names)")
     out_force(s, "results/compare")
     s.add_argument("--baseline-starts", type=int, metavar="N", help="also run the shooting baseline with N starts")
+    s.add_argument("--track-trials", type=int, metavar="N",
+                   help="mismatched tracking trials per model (default: tracking.trials; 0: nominal only)")
+    s.add_argument("--body-band-deg", type=float, default=30.0, metavar="DEG",
+                   help="also solve with the body angle within +-DEG (0: skip)")
     return p
 
 

@@ -138,7 +138,7 @@ def solve_into(folder: Path, cfg: Config, warm_start=None, refine_mesh: bool = F
         # the best objective whose verification fails is no result: take the best guess that passes
         tried = []
         for cand in [js, *js.runners_up]:
-            v = verify(cand.trajectory, cfg.verification)
+            v = verify(cand.trajectory, cfg.verification, config=cfg)
             tried.append((cand, v))
             if v.passed:
                 break
@@ -202,6 +202,17 @@ def print_summary(s: dict) -> None:
             print("  open-loop flight: " + ("within the robot targets" if fl["passed"] else
                   "outside the robot targets (" + ", ".join(fl["failed_checks"]) + "): the flight is open-loop "
                   "unstable; a tracking controller must hold it (not part of the verdict)"))
+    tr = v.get("tracked")
+    if tr:
+        def mm(x):
+            return "-" if x is None else f"{x * 1e3:.1f}"
+        b = tr["tracked_apex_inclination_deg"]
+        print(f"  plan / tracked by eq. (26) on the nominal robot: height {mm(tr['plan_apex_height_m'])} / "
+              f"{mm(tr['tracked_apex_height_m'])} mm, beta {tr['plan_apex_inclination_deg']:.2f} / "
+              f"{'-' if b is None else f'{b:.2f}'} deg, toe clearance {mm(tr['plan_apex_toe_clearance_m'])} / "
+              f"{mm(tr['tracked_apex_toe_clearance_m'])} mm, stops {tr['tracked_stop_energy_J'] * 1e3:.3f} mJ: "
+              f"{tr['outcome']}, {'within' if tr['passed'] else 'OUTSIDE'} the flight targets"
+              f"{'' if tr['gates'] else ' (not part of the verdict)'}")
     if "refined_jump_height_m" in v:
         print(f"  refined mesh {v['refined_stance_intervals']}+{v['refined_flight_intervals']}: "
               f"{v['refined_jump_height_m'] * 1e3:.1f} mm ({100 * v['refined_height_change_rel']:+.2f} % change, "

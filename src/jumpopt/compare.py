@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import re
 import subprocess
 import time
@@ -10,10 +11,11 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 
 from .commands import baseline_into, solve_into
-from .config import Config, ConfigError
+from .config import DEG, Config, ConfigError
 from .plot_jump import animate, plot_comparison, plot_strips
 from .results import atomic_write_text, save_figure, write_json, write_result
 from .statics import static_power_analysis
+from .track import track_into
 
 #: the paper's figures, by model name: Table 3 (simulation), Table 4 (experiment), §III-C (statics)
 PAPER = {
@@ -69,6 +71,29 @@ def comparison_markdown(result: dict) -> str:
         stops = round(r["replay_stop_energy_J"], 3) + 0.0         # + 0.0: no "-0.000" for round-off
         return f"{r['replay_apex_inclination_deg']:.1f} / {stops:.3f}"
     row("open-loop replay: β at apex [deg] / energy into the stops [J]", flight)
+    if any("tracking" in m for m in models):
+        def tracked(m):
+            t = m.get("tracking")
+            if not t:
+                return "–"
+            h = t["nominal_apex_height_m"]
+            return f"{_fmt(h, 1e3)} ({t['nominal_outcome'].replace(';', ', ')})"
+        row("tracked by eq. (26), nominal robot: height [mm] (outcome)", tracked)
+
+        def success(m):
+            t = m.get("tracking")
+            if not t or not t["trials"]:
+                return "–"
+            kinds = ", ".join(f"{k.replace('_', ' ')} {v}" for k, v in t["failures"].items() if v)
+            return f"{100 * t['success_rate']:.0f} % of {t['trials']}" + (f" ({kinds})" if kinds else "")
+        row("tracked under mismatch: success (failures)", success)
+    if any("body_band" in m for m in models):
+        band = next(m["body_band"]["band_deg"] for m in models if "body_band" in m)
+        row(f"height with the body held within ±{band:g}° [mm]", lambda m: "–" if "body_band" not in m else
+            _fmt(m["body_band"]["jump_height_m"], 1e3) + ("" if m["body_band"]["verified"] else " (not verified)"))
+        b0 = models[0].get("body_band", {}).get("jump_height_m")
+        row(f"height ratio to {models[0]['name']}, body within ±{band:g}°", lambda m: "–" if not b0 or
+            "body_band" not in m else f"{m['body_band']['jump_height_m'] / b0:.3f}")
     row("verification", lambda m: "passed" if m.get("verified") else
         ("FAILED: " + ", ".join(m.get("verification", {}).get("failed_checks", [])) if m.get("verification")
          else ("solve failed" if not m.get("success") else "not run")))
@@ -105,9 +130,13 @@ def _commit_id() -> str:
 
 
 def compare(cfgs: list[Config], paths: list, out, force: bool = False, baseline_starts=None,
-            progress: bool = True, gif: bool = True) -> dict:
-    """``jumpopt compare``: each config solved and verified into ``out/<name>``, then the table, the
-    figures and the GIF; the whole folder is written at once (nothing on Ctrl-C).
+            progress: bool = True, gif: bool = True, track_trials: int | None = None,
+            body_band_deg: float = 30.0, should_stop=None) -> dict:
+    """``jumpopt compare``: each config solved and verified into ``out/<name>``, its optimum tracked by
+    the controller of eq. (26) (nominal and ``track_trials`` mismatched trials, default the config's
+    ``tracking.trials``; 0: no tracking) into ``out/<name>/tracking``, and re-solved with the body
+    angle held within +-``body_band_deg`` (0: not) into ``out/<name>/body_band``; then the table, the
+    figures and the GIF. The whole folder is written at once (nothing on Ctrl-C).
 
     ``result["ok"]`` is True only when every model solved and passed its verification."""
     slugs = [slug(c.name) for c in cfgs]
@@ -116,19 +145,43 @@ def compare(cfgs: list[Config], paths: list, out, force: bool = False, baseline_
         names = [c.name for c in cfgs if slug(c.name) == dup]
         raise ConfigError(f"{paths[slugs.index(dup)]}: name = {names[-1]!r}: expected a name distinct from the "
                           f"other configs' (two would share the folder {dup}/)")
-    result = write_result(out, force, lambda folder: _compare_into(folder, cfgs, paths, baseline_starts, progress, gif))
+    result = write_result(out, force, lambda folder: _compare_into(folder, cfgs, paths, baseline_starts, progress, gif,
+                                                                   track_trials, body_band_deg, should_stop))
     if progress:
         print(f"-> {out}/comparison.json, comparison.md, motion_strips.png, fig11_comparison.png, jumps.gif")
     return result
 
 
-def _compare_into(root: Path, cfgs, paths, baseline_starts, progress, gif) -> dict:
+def _compare_into(root: Path, cfgs, paths, baseline_starts, progress, gif, track_trials=None, body_band_deg=30.0,
+                  should_stop=None) -> dict:
     models, trajs = [], []
     for cfg, path in zip(cfgs, paths):
         sub = root / slug(cfg.name)
         sub.mkdir()
         run = solve_into(sub, cfg, progress=progress)
         entry = {"name": cfg.name, "config": str(path), **run.summary, "exit_status": run.exit_status}
+        trials = cfg.tracking.trials if track_trials is None else track_trials
+        if run.solution.success:
+            (sub / "tracking").mkdir()
+            tr = track_into(sub / "tracking", cfg, run.trajectory, trials=trials, progress=progress,
+                            should_stop=should_stop)
+            entry["tracking"] = {"passed": tr["passed"], "nominal_passed": tr["nominal"]["passed"],
+                                 "nominal_outcome": tr["nominal"]["failures"] or "success",
+                                 "nominal_apex_height_m": tr["nominal"]["apex_height_m"],
+                                 "nominal_apex_inclination_deg": tr["nominal"]["apex_inclination_deg"],
+                                 "nominal_stop_energy_J": tr["nominal"]["stop_energy_J"],
+                                 "trials": tr["trials"]["finished"], "success_rate": tr["trials"]["success_rate"],
+                                 "failures": tr["trials"]["failures"], "interrupted": tr["interrupted"]}
+        if body_band_deg and body_band_deg > 0:
+            band = body_band_deg * DEG
+            held = dataclasses.replace(cfg, problem=dataclasses.replace(cfg.problem, body_angle_min=-band,
+                                                                        body_angle_max=band))
+            (sub / "body_band").mkdir()
+            bb = solve_into(sub / "body_band", held, progress=progress)
+            entry["body_band"] = {"band_deg": body_band_deg, "success": bb.solution.success,
+                                  "verified": bb.summary.get("verified"),
+                                  "jump_height_m": bb.summary["jump_height_m"],
+                                  "inclination_deg": bb.summary["inclination_deg"]}
         if baseline_starts:
             (sub / "baseline").mkdir()
             b = baseline_into(sub / "baseline", cfg, starts=baseline_starts, progress=progress)

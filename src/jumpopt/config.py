@@ -215,6 +215,23 @@ class Problem:
     # flight: the leg's motion only matters through beta at the apex, so it is damped harder
     flight_torque_regularization: float = _f("flight_torque_regularization_per_Nm2_s", 1.0, "nonnegative",
                                              default=1e-3, doc="the same in flight")
+    # flight: a cost on the torques' rate removes the chatter a free flight leaves (a controller could
+    # not follow it); it costs height (A -0.7 %, B -2.3 % at 1e-5), as the stance must leave the body
+    # spinning less for a smooth flight to land beta near 0 (docs/flight-smoothing.md)
+    flight_torque_rate_weight: float = _f("flight_torque_rate_weight_s_per_Nm2", 1.0, "nonnegative", default=1e-5,
+                                          doc="weight w of the integral of w |dtau/dt|^2 in flight")
+    # stance: a light one (height -0.05 %) removes the hip torque's 4 ms swings that a 2 ms zero-order
+    # hold turns into force steps out of the friction cone (the tracked nominal jump slips without it)
+    stance_torque_rate_weight: float = _f("stance_torque_rate_weight_s_per_Nm2", 1.0, "nonnegative", default=1e-7,
+                                          doc="the same in stance")
+    # the optimum's leg may still swing fast at the apex (nothing after it is in the NLP): into a stop
+    # right after, on a robot. A bound leaves it ready to land (docs/tracking.md)
+    apex_joint_speed_max: float | None = _f("apex_joint_speed_max_rad_per_s", 1.0, "nonnegative", default=None,
+                                            doc="optional bound on |dtheta| of both joints at the apex")
+    lexicographic_flight: bool = _f("lexicographic_flight", default=False,
+                                    doc="the rate cost in a second stage, the flight re-solved from takeoff")
+    flight_stage_inclination_band_deg: float = _f("flight_stage_inclination_band_deg", 1.0, "nonnegative", default=1.0,
+                                                  doc="the second stage keeps the apex beta this close to stage one's")
     # an arc at f_z = 0 (a free-fall squat) cannot be replayed open loop
     min_normal_force: float = _f("min_normal_force_N", 1.0, "nonnegative", default=1.0,
                                  doc="the toe stays loaded by at least this before takeoff")
@@ -287,6 +304,10 @@ class Verification:
                                    doc="open-loop replay: energy the joint stops absorb")
     open_loop_flight_gates: bool = _f("open_loop_flight_gates", default=False,
                                       doc="let the open-loop flight checks decide the verdict too")
+    # the same flight targets on the plan executed by the tracking controller (tracking.controller) on
+    # the nominal robot: what a robot's flight does, so they gate the verdict
+    tracked_flight_gates: bool = _f("tracked_flight_gates", default=True,
+                                    doc="let the tracked flight's checks (beta, toe, stops) decide the verdict")
     # a negative f_z between the points would lift the toe off; -1 mN allows IPOPT's tolerance
     min_normal_force_N: float = _f("min_normal_force_N", 1.0, default=-1e-3,
                                    doc="smallest f_z in stance on a fine resample")
@@ -340,6 +361,93 @@ class Statics:
 
 
 @dataclass(frozen=True, kw_only=True)
+class Controller:
+    """The tracking controller of eq. (26), Fig. 7: planned torque + joint PD, sampled with a zero-order hold."""
+    sample_time: float = _f("sample_time_ms", 1e-3, "positive", default=2e-3,
+                            doc="control period (§IV-D: 2 ms)")
+    # inferred: the paper states no delay; one sample is what an encoder read and a bus write cost
+    delay: float = _f("measurement_delay_ms", 1e-3, "nonnegative", default=0.0,
+                      doc="the measured joint state is this old")
+    # inferred (the paper gives no gains): Kp = I w^2, Kd = 2 zeta I w per joint, I the joint's
+    # smallest inertia of the two phases at the initial posture (stable in both); 25 Hz keeps
+    # w T = 0.31 at the 2 ms period, well inside the sampled loop's stability
+    bandwidth: float = _f("bandwidth_Hz", 1.0, "positive", default=25.0,
+                          doc="closed-loop bandwidth the default gains are designed for")
+    damping_ratio: float = _f("damping_ratio", 1.0, "positive", default=1.0, doc="zeta of the default gains")
+    hip_kp: float | None = _f("hip_kp_Nm_per_rad", 1.0, "nonnegative", default=None,
+                              doc="hip Kp (null: designed from the bandwidth)")
+    hip_kd: float | None = _f("hip_kd_Nm_s_per_rad", 1.0, "nonnegative", default=None, doc="hip Kd (null: designed)")
+    knee_kp: float | None = _f("knee_kp_Nm_per_rad", 1.0, "nonnegative", default=None,
+                               doc="knee Kp (null: designed from the bandwidth)")
+    knee_kd: float | None = _f("knee_kd_Nm_s_per_rad", 1.0, "nonnegative", default=None, doc="knee Kd (null: designed)")
+    # the paper's controller is time-indexed (no contact sensor); switching at the plan's takeoff also
+    # reverses the knee in time: a contact switch comes up to a period late, into the knee's stop
+    phase_source: str = _f("phase_source", default="plan",
+                           doc="contact (the plan of the phase the robot is in) or plan (switch at the plan's takeoff)")
+    # §IV-C: the plan keeps 20 % of the torque for the feedback; the command saturates at the full envelope
+    torque_margin: float = _f("torque_margin", 1.0, "fraction", default=1.0,
+                              doc="share of the peak torque the command may use")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Mismatch:
+    """How the real robot differs from the model: each trial draws every factor uniformly in its band
+    (all *inferred*: the paper measured none of them; roughly CAD-against-scale and datasheet spreads)."""
+    mass_percent: float = _f("mass_percent", 1.0, "nonnegative", default=10.0, doc="each link's mass, +-")
+    inertia_percent: float = _f("inertia_percent", 1.0, "nonnegative", default=10.0, doc="each link's inertia, +-")
+    cog_offset: float = _f("cog_offset_mm", 1e-3, "nonnegative", default=2e-3, doc="each link's CoG x_g, z_g, +-")
+    spring_stiffness_percent: float = _f("spring_stiffness_percent", 1.0, "nonnegative", default=10.0,
+                                         doc="spring constant, +-")
+    spring_pretension_percent: float = _f("spring_pretension_percent", 1.0, "nonnegative", default=10.0,
+                                          doc="pretension, +-")
+    friction_min_fraction: float = _f("friction_min_fraction", 1.0, "fraction", default=0.8,
+                                      doc="mu drawn in [this, 1] x the model's")
+    torque_constant_percent: float = _f("torque_constant_percent", 1.0, "nonnegative", default=5.0,
+                                        doc="K_T (torque per commanded torque), +-")
+    supply_voltage_percent: float = _f("supply_voltage_percent", 1.0, "nonnegative", default=5.0,
+                                       doc="e of eq. (40), +-")
+    posture: float = _f("posture_deg", DEG, "nonnegative", default=1.0 * DEG, doc="initial hip and knee angle, +-")
+    # §IV-D names both for its lower experimental heights; neither is measured there
+    guide_friction_max: float = _f("guide_friction_max_N", 1.0, "nonnegative", default=2.0,
+                                   doc="Coulomb friction of the linear guide, drawn in [0, this]")
+    guide_viscous_max: float = _f("guide_viscous_max_N_s_per_m", 1.0, "nonnegative", default=1.0,
+                                  doc="viscous friction of the guide, drawn in [0, this]")
+    wiring_mass_max: float = _f("wiring_mass_max_g", 1e-3, "nonnegative", default=50e-3,
+                                doc="the wiring's weight, carried by the body, drawn in [0, this]")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Tracking:
+    """``jumpopt track``: the plan executed by the controller of eq. (26) on a simulated robot."""
+    controller: Controller = _f("controller", factory=Controller)
+    mismatch: Mismatch = _f("mismatch", factory=Mismatch)
+    trials: int = _f("trials", check="starts", default=100, doc="mismatched trials")
+    seed: int = _f("seed", check="nonnegative", default=0, doc="seed of the mismatch draws")
+    workers: int = _f("workers", check="positive_int", default=2, doc="parallel processes")
+    rtol: float = _f("rtol", 1.0, "positive", default=1e-7, doc="integrator tolerance (relative)")
+    atol: float = _f("atol", 1.0, "positive", default=1e-9, doc="integrator tolerance (absolute)")
+    # the nominal tracked jump against the plan (the issue's targets for a robot)
+    max_height_error_percent: float = _f("max_height_error_percent", 1.0, "positive", default=1.0,
+                                         doc="nominal: CoG apex against the plan's")
+    max_apex_inclination_error_deg: float = _f("max_apex_inclination_error_deg", 1.0, "positive", default=2.0,
+                                               doc="nominal: beta at the apex against the plan's")
+    max_toe_clearance_error_percent: float = _f("max_toe_clearance_error_percent", 1.0, "positive", default=3.0,
+                                                doc="nominal: toe clearance at the apex against the plan's")
+    max_stop_energy_mJ: float = _f("max_stop_energy_mJ", 1e-3, "nonnegative", default=1.0,
+                                   doc="nominal: energy the joint stops absorb")
+    min_success_rate: float = _f("min_success_rate", 1.0, "fraction", default=0.9,
+                                 doc="share of the mismatched trials that must succeed")
+    # a trial fails on: slip, a fall, an early liftoff, a stop impact (inferred thresholds)
+    early_liftoff: float = _f("early_liftoff_ms", 1e-3, "positive", default=10e-3,
+                              doc="a takeoff this much before the plan's is an early liftoff")
+    # inferred: ~1 % of the actuators' positive work (~7 J), a hit the stops' rubber absorbs for real
+    stop_impact_energy: float = _f("stop_impact_energy_mJ", 1e-3, "nonnegative", default=50e-3,
+                                   doc="a trial whose stops absorb more has a stop impact")
+    min_toe_clearance: float = _f("min_toe_clearance_mm", 1e-3, "nonnegative", default=10e-3,
+                                  doc="a trial whose toe clears less at the apex has fallen")
+
+
+@dataclass(frozen=True, kw_only=True)
 class Config:
     name: str = _f("name", doc="the model's name (compare matches the paper's figures by Model A / Model B)")
     robot: RobotParams = _f("robot")
@@ -349,6 +457,7 @@ class Config:
     verification: Verification = _f("verification", factory=Verification)
     baseline: Baseline = _f("baseline", factory=Baseline)
     statics: Statics = _f("statics", factory=Statics)
+    tracking: Tracking = _f("tracking", factory=Tracking)
     source: str = field(default="", metadata={"internal": True})
 
 

@@ -59,3 +59,10 @@ def takeoff_guard():
     """f_z = 0 at takeoff, and with it f_x = 0 (the cone |f_x| <= mu f_z at f_z = 0), as
     (index into the stance z, value) pairs for the stance phase's end-point bounds."""
     return [(F_Z, 0.0), (F_X, 0.0)]
+
+
+def apex_inclination(f_inclination):
+    """beta at the apex [deg] (eqs 43-45), for a band around a given value (the smooth-flight stage)."""
+    def fn(e):
+        return f_inclination(e.xf[X.q]) * 180.0 / ca.pi
+    return fn

@@ -23,7 +23,9 @@ takeoff. End: the CoG's apex, dz_G = 0. Objective: eq. (46) or the pure height.
 
 from __future__ import annotations
 
+import dataclasses
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -33,7 +35,7 @@ from . import constraints as C
 from .collocation import Guess, MultiPhaseProblem, Phase, Solution
 from .collocation.transcription import graded_mesh
 from .config import Config, ConfigError
-from .layout import CONTROL_NAMES, DIFFERENTIAL, STATE_NAMES, U, X, Z
+from .layout import CONTROL_NAMES, DIFFERENTIAL, PHASES, STATE_NAMES, U, X, Z
 from .model import Robot
 from .motor import motor_speeds
 from .objective import inclination_deg_sym, objective_function
@@ -158,73 +160,113 @@ class JumpProblem:
         self.ocp = self._describe()
 
     # ------------------------------------------------------------------------------------------
-    def _describe(self) -> MultiPhaseProblem:
+    def _new_problem(self) -> MultiPhaseProblem:
+        sv = self.cfg.solver
+        prob = MultiPhaseProblem(symbolic="SX" if sv.expand and not sv.codegen else "MX")
+        prob.codegen, prob.codegen_dir = sv.codegen, sv.codegen_cache_dir
+        return prob
+
+    def _phase(self, name: str, control_rate_weight: float = 0.0) -> Phase:
+        """One phase of the jump: its dynamics, mesh, costs, bounds and path constraints."""
         r, cfg = self.robot, self.cfg
         pr = cfg.problem
         motor = cfg.robot.motor
         tmax = motor.max_joint_torque
-        sv = cfg.solver
-        prob = MultiPhaseProblem(symbolic="SX" if sv.expand and not sv.codegen else "MX")
-        prob.codegen, prob.codegen_dir = sv.codegen, sv.codegen_cache_dir
-        phases = []
-        for name, N, dur, mesh_ratio in (
-                ("stance", self.n_stance, (pr.stance_duration_min, pr.stance_duration_max), pr.stance_mesh_ratio),
-                ("flight", self.n_flight, (pr.flight_duration_min, pr.flight_duration_max), pr.flight_mesh_ratio)):
-            dyn, alg, inv, nc = _phase_functions(r, name)
-            g0 = self.g0[-nc:]                    # flight: the guide constraint alone
-            inv_shift = ca.Function(f"inv0_{name}", inv.sx_in(), [
-                inv(*inv.sx_in()) - ca.vertcat(ca.DM(g0), ca.DM.zeros(nc))])
-            # the flight's first point is the stance's last: its guide constraint already holds there
-            x_scale = [X_SCALE[n] for n in X]
-            z_scale = [Z_SCALE[n] for n in Z[name]]
-            u = ca.SX.sym("u", len(U))
-            w_reg = pr.torque_regularization if name == "stance" else pr.flight_torque_regularization
-            reg = ca.Function("reg", [ca.SX.sym("x", len(X)), u, ca.SX.sym("z", len(Z[name]))],
-                              [w_reg * ca.sumsqr(u)])
-            ph = Phase(name, dyn, N, dur, scheme=self.scheme, algebraic=alg, invariant=inv_shift,
-                       mesh=graded_mesh(N, mesh_ratio), linear_controls=pr.linear_controls,
-                       midpoint_control_weight=pr.midpoint_control_weight,
-                       differential=DIFFERENTIAL[name],
-                       x_scale=x_scale, z_scale=z_scale, u_scale=1.0,
-                       running_cost=reg if w_reg > 0 else None,
-                       invariant_at_start=(name == "stance"), state_names=list(STATE_NAMES),
-                       control_names=list(CONTROL_NAMES), algebraic_names=list(Z[name]))
-            lo, hi = r.joint_min + pr.joint_limit_margin, r.joint_max - pr.joint_limit_margin
-            ph.bound_states(lo, hi, index=X.joints)                              # joint ranges: bounds
-            if pr.joint_ranges_between_points:          # and on the interpolant between the points
-                ph.add_path(lambda x, u, z: x[X.joints], lo, hi, name="joint ranges", where="between")
-            # joint speeds within the motor model's domain, |omega_M| <= omega_n (eq. 40-41)
-            w_n = motor_speeds(motor)[1] / motor.gear_ratio
-            ph.bound_states(-w_n, w_n, index=X.joint_rates)
-            if pr.body_angle_min is not None or pr.body_angle_max is not None:
-                ph.bound_states(pr.body_angle_min, pr.body_angle_max, index=X["phi"])
-            ph.bound_controls(-tmax, tmax)                                       # flat top of (40)-(41)
-            for expr, lb, ub in C.motor_envelope(motor):
-                ph.add_path(expr, lb, ub, name="motor envelope", where="everywhere")
-            if name == "stance":
-                # f_z >= the contact margin before takeoff (the end-point bound below wins at the last
-                # point), a plain bound: an arc at f_z = 0 (a free-fall squat) is optimal but cannot be
-                # replayed open loop, since any error lifts the toe off early
-                ph.bound_algebraic(pr.min_normal_force, None, index=Z["stance"]["f_z"])
-                # guard at takeoff: f_z = 0, as an end-point bound (a constraint row would duplicate
-                # the active bound f_z >= 0); the cone then forces f_x = 0 there, so it is stated as a
-                # bound too and the cone rows stop one point short
-                for idx, value in C.takeoff_guard():
-                    ph.bound_at("end", "z", idx, value, value)
-                ph.add_path(C.friction_cone(r.mu * pr.friction_safety_factor), -np.inf, 0.0, name="friction cone",
-                            where="points-but-last")
-                ph.add_boundary(C.initial_posture(cfg.initial_posture), 0.0, 0.0, name="initial posture")
-            else:
-                ph.add_boundary(C.apex(), 0.0, 0.0, name="apex")
-            phases.append(prob.add_phase(ph))
+        if name == "stance":
+            N, dur, mesh_ratio = self.n_stance, (pr.stance_duration_min, pr.stance_duration_max), pr.stance_mesh_ratio
+        else:
+            N, dur, mesh_ratio = self.n_flight, (pr.flight_duration_min, pr.flight_duration_max), pr.flight_mesh_ratio
+        dyn, alg, inv, nc = _phase_functions(r, name)
+        g0 = self.g0[-nc:]                    # flight: the guide constraint alone
+        inv_shift = ca.Function(f"inv0_{name}", inv.sx_in(), [
+            inv(*inv.sx_in()) - ca.vertcat(ca.DM(g0), ca.DM.zeros(nc))])
+        # the flight's first point is the stance's last: its guide constraint already holds there
+        x_scale = [X_SCALE[n] for n in X]
+        z_scale = [Z_SCALE[n] for n in Z[name]]
+        u = ca.SX.sym("u", len(U))
+        w_reg = pr.torque_regularization if name == "stance" else pr.flight_torque_regularization
+        reg = ca.Function("reg", [ca.SX.sym("x", len(X)), u, ca.SX.sym("z", len(Z[name]))],
+                          [w_reg * ca.sumsqr(u)])
+        ph = Phase(name, dyn, N, dur, scheme=self.scheme, algebraic=alg, invariant=inv_shift,
+                   mesh=graded_mesh(N, mesh_ratio), linear_controls=pr.linear_controls,
+                   midpoint_control_weight=pr.midpoint_control_weight,
+                   control_rate_weight=control_rate_weight,
+                   differential=DIFFERENTIAL[name],
+                   x_scale=x_scale, z_scale=z_scale, u_scale=1.0,
+                   running_cost=reg if w_reg > 0 else None,
+                   invariant_at_start=(name == "stance"), state_names=list(STATE_NAMES),
+                   control_names=list(CONTROL_NAMES), algebraic_names=list(Z[name]))
+        lo, hi = r.joint_min + pr.joint_limit_margin, r.joint_max - pr.joint_limit_margin
+        ph.bound_states(lo, hi, index=X.joints)                              # joint ranges: bounds
+        if pr.joint_ranges_between_points:          # and on the interpolant between the points
+            ph.add_path(lambda x, u, z: x[X.joints], lo, hi, name="joint ranges", where="between")
+        # joint speeds within the motor model's domain, |omega_M| <= omega_n (eq. 40-41)
+        w_n = motor_speeds(motor)[1] / motor.gear_ratio
+        ph.bound_states(-w_n, w_n, index=X.joint_rates)
+        if pr.body_angle_min is not None or pr.body_angle_max is not None:
+            ph.bound_states(pr.body_angle_min, pr.body_angle_max, index=X["phi"])
+        ph.bound_controls(-tmax, tmax)                                       # flat top of (40)-(41)
+        for expr, lb, ub in C.motor_envelope(motor):
+            ph.add_path(expr, lb, ub, name="motor envelope", where="everywhere")
+        if name == "stance":
+            # f_z >= the contact margin before takeoff (the end-point bound below wins at the last
+            # point), a plain bound: an arc at f_z = 0 (a free-fall squat) is optimal but cannot be
+            # replayed open loop, since any error lifts the toe off early
+            ph.bound_algebraic(pr.min_normal_force, None, index=Z["stance"]["f_z"])
+            # guard at takeoff: f_z = 0, as an end-point bound (a constraint row would duplicate
+            # the active bound f_z >= 0); the cone then forces f_x = 0 there, so it is stated as a
+            # bound too and the cone rows stop one point short
+            for idx, value in C.takeoff_guard():
+                ph.bound_at("end", "z", idx, value, value)
+            ph.add_path(C.friction_cone(r.mu * pr.friction_safety_factor), -np.inf, 0.0, name="friction cone",
+                        where="points-but-last")
+            ph.add_boundary(C.initial_posture(cfg.initial_posture), 0.0, 0.0, name="initial posture")
+        else:
+            ph.add_boundary(C.apex(), 0.0, 0.0, name="apex")
+            if pr.apex_joint_speed_max is not None:
+                v = pr.apex_joint_speed_max
+                ph.bound_at("end", "x", list(range(len(X)))[X.joint_rates], -v, v)
+        return ph
+
+    def _objective(self, ends):
+        """Eq. (46) (or the height) at the last phase's end, the apex."""
+        xf = ends[-1].xf
+        return objective_function(self.cfg.problem.objective)(
+            xf[X["z_G"]], inclination_deg_sym(self.robot.f_inclination, xf[X.q]))
+
+    def _describe(self) -> MultiPhaseProblem:
+        prob = self._new_problem()
+        pr = self.cfg.problem
+        rate = {"stance": pr.stance_torque_rate_weight,
+                "flight": 0.0 if pr.lexicographic_flight else pr.flight_torque_rate_weight}
+        phases = [prob.add_phase(self._phase(name, rate[name])) for name in PHASES]
         prob.link_states(phases[0], phases[1])
+        prob.set_objective(self._objective)
+        return prob
 
-        F = objective_function(pr.objective)
+    def flight_problem(self, x_takeoff, apex_inclination_deg: float | None = None) -> MultiPhaseProblem:
+        """The flight alone from a fixed takeoff state, with the flight torque-rate cost: the second
+        stage of a solve (``problem.flight_torque_rate_weight_s_per_Nm2`` > 0).
 
-        def objective(ends):
-            xf = ends[1].xf
-            return F(xf[X["z_G"]], inclination_deg_sym(r.f_inclination, xf[X.q]))
-        prob.set_objective(objective)
+        After takeoff the CoG is ballistic (the guide's force is horizontal), so the takeoff state
+        fixes the apex height and the flight's duration; only beta and the toe clearance at the
+        apex depend on the flight controls. Re-solving the flight from the optimum's takeoff state
+        with a cost on the torques' rate therefore smooths the flight at no cost in height (a
+        lexicographic optimum: the height first, then eq. (46)'s beta term plus the flight's
+        effort and torque-rate costs). ``apex_inclination_deg``: stage one's beta at the apex; stage
+        two keeps beta within ``problem.flight_stage_inclination_band_deg`` of it (eq. 46 weighs beta
+        too lightly to hold it against the rate cost).
+        """
+        prob = self._new_problem()
+        ph = self._phase("flight", control_rate_weight=self.cfg.problem.flight_torque_rate_weight)
+        x_to = np.asarray(x_takeoff, float)
+        ph.bound_at("start", "x", list(range(len(X))), x_to, x_to)
+        if apex_inclination_deg is not None:
+            band = self.cfg.problem.flight_stage_inclination_band_deg
+            ph.add_boundary(C.apex_inclination(self.robot.f_inclination), apex_inclination_deg - band,
+                            apex_inclination_deg + band, name="apex inclination band")
+        prob.add_phase(ph)
+        prob.set_objective(self._objective)
         return prob
 
     # ------------------------------------------------------------------------------------------
@@ -282,6 +324,40 @@ class JumpProblem:
         x_st, u = np.vstack([x_st, x_st[-1]]), np.vstack([u, u[-1]])
         return [Guess(T_st, tau_st, x_st, u, z_st), Guess(T_fl, tf / T_fl, x_fl, u_fl, z_fl)]
 
+    def smooth_flight(self, sol: Solution, ipopt_options: dict | None = None) -> Solution:
+        """Stage two of a solve: the flight of ``sol`` re-solved by :meth:`flight_problem` from its
+        takeoff state; returns the stance of ``sol`` joined to the new flight.
+
+        The joined solution keeps stage one's objective (by which guesses are ranked) and adds both
+        stages' iterations and times; ``info["flight_stage"]`` records stage two (status, iterations,
+        objective) and stage one's apex beta. If stage two fails, ``sol`` is returned unchanged with
+        that record (its ``success`` false) and a warning.
+        """
+        st, fl = sol.phases
+        beta1 = float(np.rad2deg(self.robot.inclination(fl.x[-1, X.q])))
+        prob = self.flight_problem(st.x[-1], beta1)
+        start = Solution(phases=[dataclasses.replace(fl, t0=0.0, t=fl.t - fl.t0)], objective=sol.objective,
+                         status=sol.status, success=True, iterations=0, solve_time=0.0, build_time=0.0,
+                         n_variables=0, n_constraints=0)
+        s2 = prob.solve(start, ipopt_options)
+        record = {"status": s2.status, "success": s2.success, "iterations": s2.iterations,
+                  "objective": s2.objective, "solve_time_s": s2.solve_time, "build_time_s": s2.build_time,
+                  "weight_s_per_Nm2": self.cfg.problem.flight_torque_rate_weight,
+                  "stage_one_apex_inclination_deg": beta1}
+        if not s2.success:
+            warnings.warn(f"the smooth-flight stage failed ({s2.status}); the flight of stage one is kept",
+                          stacklevel=2)
+            sol.info["flight_stage"] = record
+            return sol
+        f2 = s2.phases[0]
+        f2 = dataclasses.replace(f2, t0=st.tf, t=f2.t + st.tf)
+        joined = Solution(phases=[st, f2], objective=sol.objective, status=sol.status, success=True,
+                          iterations=sol.iterations + s2.iterations, solve_time=sol.solve_time + s2.solve_time,
+                          build_time=sol.build_time + s2.build_time, n_variables=sol.n_variables,
+                          n_constraints=sol.n_constraints, w=None, info=dict(sol.info))
+        joined.info["flight_stage"] = record
+        return joined
+
     def solve(self, guess="auto", ipopt_options: dict | None = None, progress=None,
               from_optimum: bool | None = None) -> JumpSolution:
         """Solve from the config's structured guesses (keeping the best), or from a given guess.
@@ -311,10 +387,15 @@ class JumpProblem:
         for name, g in items:
             t = time.perf_counter()
             sol = self.ocp.solve(g, opts)
+            pr = self.cfg.problem
+            if sol.success and pr.lexicographic_flight and pr.flight_torque_rate_weight > 0:
+                sol = self.smooth_flight(sol, dict(self.cfg.solver.ipopt, **(ipopt_options or {})))
             attempts.append({"guess": name, "status": sol.status, "success": sol.success,
                              "objective": sol.objective, "iterations": sol.iterations,
                              "solve_time_s": sol.solve_time, "wall_time_s": time.perf_counter() - t,
                              "jump_height_m": float(sol.phases[-1].x[-1, X["z_G"]])})
+            if "flight_stage" in sol.info:
+                attempts[-1]["flight_stage"] = sol.info["flight_stage"]
             if progress is not None:
                 progress(attempts[-1])
             found.append((name, sol))

@@ -25,6 +25,7 @@ from scipy.optimize import brentq
 from .config import Posture, RobotParams
 from .layout import JOINTS, PHASES, Q
 
+GUIDE_FRICTION_SPEED = 0.01     #: [m/s] smoothing speed of the guide's Coulomb friction (inferred)
 LINKS = ("body", "thigh", "shin", "rl", "foot")
 POINTS = ("hip", "knee", "ankle", "toe") + tuple(f"cog_{n}" for n in LINKS) + ("cog",)
 
@@ -63,8 +64,13 @@ class Robot:
 
     nq = 5
 
-    def __init__(self, params: RobotParams, spring_width: float | None = None):
+    def __init__(self, params: RobotParams, spring_width: float | None = None,
+                 guide_friction: tuple[float, float] = (0.0, 0.0)):
+        """``guide_friction``: (Coulomb [N], viscous [N s/m]) friction of the linear guide on the hip's
+        vertical motion, which the paper names as one cause of its lower experimental heights (§IV-D)
+        and does not model (default none). The Coulomb part is smoothed as tanh(v / 1 cm/s)."""
         self.params = params
+        self.guide_friction = (float(guide_friction[0]), float(guide_friction[1]))
         p = params
         self.masses = np.array([getattr(p.links, n).mass for n in LINKS])
         self.inertias = np.array([getattr(p.links, n).inertia for n in LINKS])
@@ -200,6 +206,11 @@ class Robot:
         self.B = np.array(B)
         # constrained forward dynamics, eqs (32)-(34), solved as one KKT system
         Q_gen = B @ (tau + self._tau_stop)
+        fc, fv = self.guide_friction
+        if fc > 0 or fv > 0:            # a force along the guide on the hip, against its velocity
+            J_hip_z = ca.jacobian(pos["hip"][1], q)
+            v_hip = (J_hip_z @ dq)[0]
+            Q_gen = Q_gen - J_hip_z.T * (fc * ca.tanh(v_hip / GUIDE_FRICTION_SPEED) + fv * v_hip)
         self._fd = {}
         for ph in PHASES:
             E = self._E[ph]

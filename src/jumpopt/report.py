@@ -3,7 +3,8 @@
     python -m jumpopt.report results/compare/comparison.json README.md
 
 replaces the text between ``<!-- results:begin -->`` and ``<!-- results:end -->`` and copies the
-comparison's figures (:data:`FIGURES`) into ``docs/figures/`` beside the README.
+comparison's figures (:data:`FIGURES`, and each model's tracking figures as ``<model>_tracking.png``,
+``<model>_heights.png``) into ``docs/figures/`` beside the README.
 """
 
 from __future__ import annotations
@@ -12,11 +13,12 @@ import json
 import sys
 from pathlib import Path
 
-from .compare import comparison_markdown
+from .compare import comparison_markdown, slug
 from .results import atomic_write_bytes, atomic_write_text
 
 BEGIN, END = "<!-- results:begin -->", "<!-- results:end -->"
 FIGURES = ("motion_strips.png", "fig11_comparison.png", "jumps.gif")
+TRACKING_FIGURES = ("tracking.png", "heights.png")
 
 
 def update_readme(comparison_json: str | Path, readme: str | Path) -> str:
@@ -31,10 +33,14 @@ def update_readme(comparison_json: str | Path, readme: str | Path) -> str:
     new = head + BEGIN + "\n" + src + table + END + tail
     atomic_write_text(readme, new)
     figures = Path(readme).parent / "docs" / "figures"
-    for name in FIGURES:
-        src_fig = Path(comparison_json).parent / name
+    root = Path(comparison_json).parent
+    copies = [(root / name, figures / name) for name in FIGURES]
+    for m in result["models"]:              # each model's tracked jump and its mismatch heights
+        for name in TRACKING_FIGURES:
+            copies.append((root / slug(m["name"]) / "tracking" / name, figures / f"{slug(m['name'])}_{name}"))
+    for src_fig, dst in copies:
         if src_fig.is_file():
-            atomic_write_bytes(figures / name, src_fig.read_bytes())
+            atomic_write_bytes(dst, src_fig.read_bytes())
     return table
 
 

@@ -90,41 +90,41 @@ def write_statics_files(folder: Path, cfg: Config, res: StaticsResult, leg: Stat
     write_config(folder, cfg)
 
 
-def read_trajectory_csv(path: str | Path) -> dict:
+def read_trajectory_csv(path: str | Path, what: str = "--warm-start") -> dict:
     """A ``trajectory.csv`` (or the result folder holding one) as arrays per phase:
     ``{phase: {"t", "x", "u"}}``. Raises :class:`TrajectoryFileError` for anything else."""
     p = Path(path)
     f = p / "trajectory.csv" if p.is_dir() else p
     if not f.is_file():
-        raise TrajectoryFileError(f"--warm-start = {str(path)!r}: expected a result folder with trajectory.csv")
+        raise TrajectoryFileError(f"{what} = {str(path)!r}: expected a result folder with trajectory.csv")
     try:
         with open(f, newline="", encoding="utf-8") as fh:
             reader = csv.DictReader(fh)
             missing = [c for c in CSV_COLUMNS if c not in (reader.fieldnames or []) and c != "point"]
             if missing:
-                raise TrajectoryFileError(f"--warm-start = {str(path)!r}: expected a jumpopt trajectory.csv "
+                raise TrajectoryFileError(f"{what} = {str(path)!r}: expected a jumpopt trajectory.csv "
                                           f"(columns {', '.join(missing[:4])}{' ...' if len(missing) > 4 else ''} "
                                           "missing)")
             rows = list(reader)
     except (UnicodeDecodeError, csv.Error) as exc:
-        raise TrajectoryFileError(f"--warm-start = {str(path)!r}: expected a CSV text file ({exc})"[:250]) from None
+        raise TrajectoryFileError(f"{what} = {str(path)!r}: expected a CSV text file ({exc})"[:250]) from None
     out = {}
     for ph in PHASES:
         rr = [r for r in rows if r["phase"] == ph]
         if len(rr) < 2:
-            raise TrajectoryFileError(f"--warm-start = {str(path)!r}: expected at least 2 rows of phase {ph} "
+            raise TrajectoryFileError(f"{what} = {str(path)!r}: expected at least 2 rows of phase {ph} "
                                       f"(found {len(rr)})")
         try:
             t = np.array([float(r["t"]) for r in rr])
             x = np.array([[float(r[k]) for k in STATE_NAMES] for r in rr])
             u = np.array([[float(r[k]) for k in CONTROL_NAMES] for r in rr])
         except (TypeError, ValueError):
-            raise TrajectoryFileError(f"--warm-start = {str(path)!r}: expected numbers in every row") from None
+            raise TrajectoryFileError(f"{what} = {str(path)!r}: expected numbers in every row") from None
         if not (np.all(np.isfinite(x)) and np.all(np.isfinite(u)) and np.all(np.diff(t) >= 0)):
-            raise TrajectoryFileError(f"--warm-start = {str(path)!r}: expected finite values and rising times")
+            raise TrajectoryFileError(f"{what} = {str(path)!r}: expected finite values and rising times")
         out[ph] = {"t": t, "x": x, "u": u}
     if out["flight"]["t"][-1] <= out["stance"]["t"][-1] or out["stance"]["t"][-1] <= 0:
-        raise TrajectoryFileError(f"--warm-start = {str(path)!r}: expected a stance phase followed by a flight phase")
+        raise TrajectoryFileError(f"{what} = {str(path)!r}: expected a stance phase followed by a flight phase")
     return out
 
 

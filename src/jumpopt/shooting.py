@@ -26,8 +26,6 @@ the counterpart of fmincon's interior point for simple bounds). Multistart: scra
 
 from __future__ import annotations
 
-import multiprocessing as mp
-import signal
 import time
 import warnings
 from dataclasses import dataclass
@@ -35,23 +33,19 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize
 from scipy.stats import qmc
-from tqdm import tqdm
 
 from .bspline import TorqueSpline
 from .config import Config, dump_config
 from .layout import Q
 from .model import Robot
 from .objective import failed_trial_objective, objective_value
+from .parallel import SchedulerError, run_tasks  # noqa: F401  (SchedulerError: part of this API)
 from .simulate import Simulator
 from .trajectory import JumpTrajectory
 
 
 class _OutOfBudget(Exception):
     pass
-
-
-class SchedulerError(ValueError):
-    """The Dask scheduler named by ``--scheduler`` cannot be reached."""
 
 
 @dataclass
@@ -208,18 +202,9 @@ def cluster_optima(results: list, tau_max: float, tol_objective: float = 2e-3, t
     return [{k: v for k, v in c.items() if k != "_z"} for c in clusters]
 
 
-def _ignore_sigint() -> None:
-    """Pool worker initializer: the parent alone handles Ctrl-C (and ends the workers)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-def _run_start_args(args):
-    return run_start(*args)
-
-
 def multistart(cfg: Config, starts: int, workers: int, seed: int, scheduler: str | None = None,
                progress: bool = True, on_result=None, should_stop=None) -> tuple[list, bool]:
-    """Run the starts; returns (results, interrupted).
+    """Run the starts (:func:`jumpopt.parallel.run_tasks`); returns (results by start, interrupted).
 
     A KeyboardInterrupt (Ctrl-C) ends the run: pool workers are terminated, Dask futures cancelled,
     and the finished starts are returned with ``interrupted = True``. ``should_stop``: a callable
@@ -228,78 +213,13 @@ def multistart(cfg: Config, starts: int, workers: int, seed: int, scheduler: str
     """
     prob = shooting_problem(cfg)
     Z0 = sobol_starts(prob.dimension, starts, seed, prob.tau_max)
-    results: list = []
-    interrupted = False
-    bar = None
-    client, own_client = scheduler, False
-    if isinstance(scheduler, str):          # connect first: an unreachable scheduler is bad input
-        client, own_client = _connect(scheduler), True
-    if progress:
-        bar = tqdm(total=starts, desc=f"{cfg.name}: shooting starts", unit="start")
-
-    def done(r):
-        results.append(r)
-        if on_result is not None:
-            on_result(r)
-        if bar is not None:
-            best = min(x["objective"] for x in results)
-            bar.set_postfix(best=f"{best:.4f}")
-            bar.update(1)
+    prob.should_stop = should_stop
     try:
-        if client is not None:
-            _multistart_dask(cfg, client, Z0, done)
-        elif workers <= 1:
-            prob.should_stop = should_stop
-            try:
-                for i in range(starts):
-                    done(run_start(cfg, i, Z0[i]))
-                    if should_stop is not None and should_stop():
-                        raise KeyboardInterrupt
-            finally:
-                prob.should_stop = None
-        else:
-            pool = mp.get_context("spawn").Pool(min(workers, starts), initializer=_ignore_sigint)
-            try:
-                for r in pool.imap_unordered(_run_start_args, [(cfg, i, Z0[i]) for i in range(starts)]):
-                    done(r)
-                pool.close()
-            except BaseException:
-                pool.terminate()
-                raise
-            finally:
-                pool.join()
-    except KeyboardInterrupt:
-        interrupted = True
-    except Exception:
-        # an interrupt raised while CasADi computes comes out of the call as another exception
-        if should_stop is None or not should_stop():
-            raise
-        interrupted = True
+        results, interrupted = run_tasks(
+            run_start, [(cfg, i, Z0[i]) for i in range(starts)], workers=workers, scheduler=scheduler,
+            progress=f"{cfg.name}: shooting starts" if progress else None, unit="start", on_result=on_result,
+            postfix=lambda rs: {"best": f"{min(x['objective'] for x in rs):.4f}"}, should_stop=should_stop)
     finally:
-        if bar is not None:
-            bar.close()
-        if own_client:
-            client.close()
+        prob.should_stop = None
     results.sort(key=lambda r: r["start"])
     return results, interrupted
-
-
-def _connect(address: str):
-    from dask.distributed import Client
-    try:
-        return Client(address, timeout="5s")
-    except (OSError, TimeoutError, ValueError) as exc:
-        raise SchedulerError(f"--scheduler = {address!r}: expected a reachable Dask scheduler "
-                             f"({type(exc).__name__}: {str(exc)[:100]})") from None
-
-
-def _multistart_dask(cfg, client, Z0, done) -> None:
-    from dask.distributed import as_completed
-    futs = [client.submit(run_start, cfg, i, Z0[i], pure=False) for i in range(len(Z0))]
-    try:
-        for fut in as_completed(futs):
-            done(fut.result())
-    except KeyboardInterrupt:
-        for f in futs:
-            f.cancel()
-        raise

@@ -98,6 +98,26 @@ class JumpTrajectory:
         return cls(robot, st.tf, fl.tf, sampler, "collocation", sol)
 
     @classmethod
+    def from_table(cls, data: dict, robot: Robot) -> JumpTrajectory:
+        """A trajectory read back from a file (:func:`jumpopt.result_files.read_trajectory_csv`: per phase
+        ``t``, ``x``, ``u``): values linear between the rows of each phase, forces from the dynamics.
+        On the file's fine grid (0.3-0.5 ms apart) that is within round-off of the solution for the
+        controls and within 1e-4 rad for the states."""
+        st, fl = data["stance"], data["flight"]
+
+        def sampler(ts, phases):
+            q, dq, tau, f, phase = _empty(len(ts))
+            for i, (t, ph) in enumerate(zip(ts, phases)):
+                d = st if ph == "stance" else fl
+                x = np.array([np.interp(t, d["t"], d["x"][:, j]) for j in range(d["x"].shape[1])])
+                u = np.array([np.interp(t, d["t"], d["u"][:, j]) for j in range(d["u"].shape[1])])
+                _, fi = robot.forward_dynamics(x[X.q], x[X.dq], u, ph)
+                f[i, [FORCES[n] for n in FORCE_NAMES[ph]]] = fi
+                q[i], dq[i], tau[i], phase[i] = x[X.q], x[X.dq], u, ph
+            return {"t": ts, "q": q, "dq": dq, "tau": tau, "f": f, "phase": phase.astype(str)}
+        return cls(robot, float(st["t"][-1]), float(fl["t"][-1]), sampler, "table")
+
+    @classmethod
     def from_simulation(cls, res: SimResult, tau_fn, sim) -> JumpTrajectory:
         t_to = res.takeoff_time if res.takeoff_time is not None else float(res.t[-1])
 
@@ -109,7 +129,7 @@ class JumpTrajectory:
                     ph = "stance"
                 x = res.state_at(t, ph)
                 u = sim.actuator(tau_fn, t, x)
-                _, fi, _ = sim.rhs[ph](x, u)
+                fi = sim.rhs[ph](x, u)[1]
                 q[i], dq[i], tau[i], f[i] = x[X.q], x[X.dq], u, np.asarray(fi).ravel()
                 phase[i] = ph
             return {"t": ts, "q": q, "dq": dq, "tau": tau, "f": f, "phase": phase.astype(str)}

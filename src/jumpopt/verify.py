@@ -155,9 +155,38 @@ def energy_balance(traj: JumpTrajectory, n_stance: int = 4000, n_flight: int = 2
             "energy_residual_rel": float(abs(W - (E1 - E0)) / max(W_pos, 1e-12))}
 
 
-def verify(traj: JumpTrajectory, thresholds: Thresholds | None = None) -> Verification:
-    """Re-simulate, resample and balance the energy of a jump; judge each number by its threshold."""
-    th = thresholds or Thresholds()
+def tracked_flight(traj: JumpTrajectory, cfg, th: Thresholds) -> tuple[dict, list]:
+    """The plan executed by the tracking controller of eq. (26) on the nominal robot
+    (:mod:`jumpopt.tracking`, ``cfg.tracking.controller``): the numbers, plan against tracked, and the
+    flight checks (beta and toe clearance at the apex, energy into the stops) at the verification's
+    thresholds: what the open-loop flight cannot show."""
+    from .tracking import Reference, run_trial
+    ref = Reference.from_trajectory(traj, cfg.tracking.controller.sample_time, traj.robot)
+    row = run_trial(cfg, ref, None).row
+    plan = ref.apex
+    apex = row["status"] == "apex"
+    values = {"outcome": row["failures"] or "success", "status": row["status"],
+              **{f"plan_{k}": v for k, v in plan.items()},
+              **{f"tracked_{k}": row[k] for k in ("apex_height_m", "apex_inclination_deg", "apex_toe_clearance_m",
+                                                   "takeoff_time_s", "stop_energy_J", "range_excursion_deg",
+                                                   "stance_joint_error_max_deg", "flight_joint_error_max_deg")}}
+    beta_err = abs(row["apex_inclination_deg"] - plan["apex_inclination_deg"]) if apex else float("inf")
+    toe_err = (abs(row["apex_toe_clearance_m"] - plan["apex_toe_clearance_m"]) /
+               max(abs(plan["apex_toe_clearance_m"]), 1e-9)) if apex else float("inf")
+    checks = [Check("tracked_reaches_apex", row["status"], "apex", apex),
+              _at_most("tracked_apex_inclination_error", beta_err, th.max_apex_inclination_error_deg),
+              _at_most("tracked_apex_toe_clearance_error", toe_err, th.max_apex_toe_clearance_error_percent / 100),
+              _at_most("tracked_stop_energy", row["stop_energy_J"], th.max_stop_energy_mJ * 1e-3)]
+    return values, checks
+
+
+def verify(traj: JumpTrajectory, thresholds: Thresholds | None = None, config=None) -> Verification:
+    """Re-simulate, resample and balance the energy of a jump; judge each number by its threshold.
+
+    With ``config`` (the jump's :class:`~jumpopt.config.Config`) the plan is also executed by the
+    tracking controller on the nominal robot (:func:`tracked_flight`); its flight checks decide the
+    verdict when ``verification.tracked_flight_gates`` is true (the default)."""
+    th = thresholds or (config.verification if config is not None else Thresholds())
     res, _, sim = resimulate(traj)
     h = float(traj.sample([traj.t_end])["q"][0, Q["z_G"]])
     values = {"resim_status": res.status, "resim_jump_height_m": res.apex_height,
@@ -198,6 +227,14 @@ def verify(traj: JumpTrajectory, thresholds: Thresholds | None = None) -> Verifi
         v.checks += flight
     else:
         v.reported = flight
+    if config is not None:
+        values, checks = tracked_flight(traj, config, th)
+        values["gates"] = th.tracked_flight_gates
+        values["checks"] = {c.name: c.to_dict() for c in checks}
+        values["passed"] = all(c.passed for c in checks)
+        v.values["tracked"] = values
+        if th.tracked_flight_gates:
+            v.checks += checks
     return v
 
 
@@ -225,7 +262,6 @@ def replay_report(traj: JumpTrajectory, res, robot: Robot, n: int = 800) -> dict
     t_to_rep = res.takeoff_time if res.takeoff_time is not None else float(res.t[-1])
     spans = {"stance": (0.0, min(traj.t_takeoff, t_to_rep)),
              "flight": (max(traj.t_takeoff, t_to_rep), min(traj.t_end, float(res.t[-1])))}
-    stop_work = 0.0
     for ph, (a, b) in spans.items():
         if b <= a or (ph == "flight" and res.takeoff_time is None):
             out[f"{ph}_joint_error_rms_deg"] = out[f"{ph}_joint_error_max_deg"] = None
@@ -236,18 +272,13 @@ def replay_report(traj: JumpTrajectory, res, robot: Robot, n: int = 800) -> dict
         err = np.rad2deg(rep[:, X.joints] - plan)
         out[f"{ph}_joint_error_rms_deg"] = float(np.sqrt(np.mean(err ** 2)))
         out[f"{ph}_joint_error_max_deg"] = float(np.max(np.abs(err)))
-    # the stops act on the replay alone: their power on the integrator's own steps (adaptive at
-    # rtol 1e-10, so they cluster where a stop is hit), each phase on its own samples
-    excursion = 0.0
-    for ph in ("stance", "flight"):
-        m = res.phase == ph
-        if m.sum() < 2:
-            continue
-        t, q, dq = res.t[m], res.q[m], res.dq[m]
-        tau_stop = np.array(robot.f_stop.map(len(t))(q.T, dq.T)).T
-        stop_work += float(trapezoid(np.sum(tau_stop * dq[:, Q.joints], axis=1), t))
-        th = q[:, Q.joints]
-        excursion = max(excursion, float(np.max(robot.joint_min - th)), float(np.max(th - robot.joint_max)))
-    out["replay_range_excursion_deg"] = float(np.rad2deg(max(excursion, 0.0)))
-    out["replay_stop_energy_J"] = float(-stop_work)        # energy the stops took out (>= 0 when they absorb)
+    out["replay_range_excursion_deg"] = range_excursion_deg(res, robot)
+    # the stops act on the replay alone; their power is integrated with the state (SimResult.stop_energy)
+    out["replay_stop_energy_J"] = float(res.stop_energy)
     return out
+
+
+def range_excursion_deg(res, robot: Robot) -> float:
+    """The largest excursion of a simulated run past the mechanical joint ranges [deg] (0 inside)."""
+    th = res.q[:, Q.joints]
+    return float(np.rad2deg(max(float(np.max(robot.joint_min - th)), float(np.max(th - robot.joint_max)), 0.0)))

@@ -91,7 +91,10 @@ class Phase:
     interval; by default the inner values are free and the controls linear between consecutive
     points). On arcs where the objective barely depends on the controls free inner controls can ring
     (node/midpoint alternation); the linear variant cannot. ``midpoint_control_weight`` w: a softer
-    remedy, adding w h |u_inner - line|^2 per interval to the cost.
+    remedy, adding w h |u_inner - line|^2 per interval to the cost. ``control_rate_weight`` w: adds
+    w sum |u_i+1 - u_i|^2 / (t_i+1 - t_i) over consecutive collocation points (the integral of
+    w |du/dt|^2 for controls linear between the points): a cost on the control's rate, which leaves
+    a constant control free.
     """
     name: str
     dynamics: ca.Function
@@ -106,6 +109,7 @@ class Phase:
     mesh: object = None          # interval weights (N, normalised): None is a uniform mesh
     linear_controls: bool = False
     midpoint_control_weight: float = 0.0
+    control_rate_weight: float = 0.0
     x_scale: object = None       # typical magnitudes: the NLP works with x / x_scale (etc.)
     u_scale: object = None
     z_scale: object = None

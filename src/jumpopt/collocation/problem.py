@@ -215,6 +215,10 @@ class MultiPhaseProblem:
         lin = off if ph.linear_controls else []
         if ph.midpoint_control_weight > 0 and off:
             cost += ph.midpoint_control_weight * h * sum(ca.sumsqr(e) for e in off)
+        if ph.control_rate_weight > 0:
+            fr = [0.0, *sch.inner_fractions, 1.0]
+            cost += ph.control_rate_weight * sum(ca.sumsqr(U[i + 1] - U[i]) / ((fr[i + 1] - fr[i]) * h)
+                                                 for i in range(s))
         d = ca.vertcat(d, *lin)
         return ca.Function(f"interval_{ph.name}", vs + [h], [d, cost, b]), bounds
 
@@ -296,7 +300,8 @@ class MultiPhaseProblem:
             lbg.append(np.tile(blb, ph.intervals))
             ubg.append(np.tile(bub, ph.intervals))
             g_btw = gc.take(nb * ph.intervals).reshape(ph.intervals, nb)
-            if ph.running_cost is not None:
+            # the running cost, the midpoint-control and the control-rate costs (zero when none is set)
+            if ph.running_cost is not None or ph.midpoint_control_weight > 0 or ph.control_rate_weight > 0:
                 cost = cost + ca.sum2(c)
             sc = {k: ca.DM(getattr(ph, k + "_scale")) for k in ("x", "u", "z")}
             sl = {"x": slice(0, ph.nx), "u": slice(ph.nx, ph.nx + ph.nu), "z": slice(ph.nx + ph.nu, nv)}

@@ -1,0 +1,91 @@
+"""Will the robot do it? The plan tracked by eq. (26) under model mismatch, against the plan's margins.
+
+For Model A and Model B, each variant of the plan is solved (80 + 40 Hermite-Simpson), tracked on the
+nominal robot and on N mismatched robots (``tracking.mismatch`` defaults, seed 0), and tabulated: plan
+height, tracked nominal height and outcome, success rate and the failure kinds. The variants vary the
+margins the failures point at: the joint-range margin (a takeoff that rides the knee's range at
+full speed hits the stop when the takeoff comes a fraction of a control period late), the toe-force
+margin (the free-fall squat at 1 N lifts off under mismatch) and a bound on the joint speeds at the apex
+(the leg may swing into a stop right after it), and the friction cone's margin (the robot's mu may be
+20 % lower than the model's).
+
+    python benchmarks/tracking_margins.py --trials 100 --markdown docs/tracking.md
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import time
+from pathlib import Path
+
+from jumpopt.config import DEG, load_config
+from jumpopt.jump import JumpProblem
+from jumpopt.track import track_plan
+
+ROOT = Path(__file__).resolve().parents[1]
+#: (label, joint_limit_margin_deg, min_normal_force_N, apex_joint_speed_max_rad_per_s, friction_safety_factor)
+VARIANTS = [
+    ("defaults: 3°, 1 N, apex free, 0.9 μ", 3.0, 1.0, None, 0.9),
+    ("toe force 10 N", 3.0, 10.0, None, 0.9),
+    ("10 N, joint margin 6°", 6.0, 10.0, None, 0.9),
+    ("10 N, 6°, apex speed 2 rad/s", 6.0, 10.0, 2.0, 0.9),
+    ("10 N, 6°, 2 rad/s, cone 0.75 μ (robust configs)", 6.0, 10.0, 2.0, 0.75),
+]
+
+
+def run(model: str, label, margin_deg, fz, apex_speed, cone, trials: int, workers: int) -> dict:
+    cfg = load_config(ROOT / "configs" / f"model_{model}.yaml")
+    pr = dataclasses.replace(cfg.problem, joint_limit_margin=margin_deg * DEG, min_normal_force=fz,
+                             apex_joint_speed_max=apex_speed, friction_safety_factor=cone)
+    cfg = dataclasses.replace(cfg, problem=pr)
+    js = JumpProblem(cfg).solve()
+    res = track_plan(cfg, js.trajectory, trials=trials, workers=workers, progress=False)
+    n, t = res["nominal"], res["trials"]
+    return {"model": cfg.name, "variant": label, "plan_mm": js.apex_height_m * 1e3,
+            "nominal_mm": None if n["apex_height_m"] is None else n["apex_height_m"] * 1e3,
+            "nominal": n["failures"] or "success", "nominal_passed": n["passed"],
+            "nominal_stop_mJ": n["stop_energy_J"] * 1e3, "rate": t["success_rate"], "trials": t["finished"],
+            "failures": t["failures"], "heights": t["apex_height_m"]}
+
+
+def markdown(rows: list, command: str, trials: int) -> str:
+    lines = [f"# Tracking the plan under model mismatch\n\nGenerated {time.strftime('%Y-%m-%d')} by `{command}`: "
+             f"each plan tracked by eq. (26) (2 ms, zero-order hold, full motor envelope, gains from a 25 Hz "
+             f"bandwidth) on the nominal robot and on {trials} mismatched robots (the `tracking.mismatch` "
+             "defaults, seed 0).\n",
+             "| model | plan variant | plan height [mm] | tracked, nominal robot [mm] (outcome, stops mJ) | "
+             "success under mismatch | failures | apex height under mismatch, median (5–95 %) [mm] |",
+             "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        nom = "–" if r["nominal_mm"] is None else f"{r['nominal_mm']:.1f}"
+        kinds = ", ".join(f"{k.replace('_', ' ')} {v}" for k, v in r["failures"].items() if v) or "none"
+        h = r["heights"]
+        hs = "–" if not h else f"{h['median'] * 1e3:.0f} ({h['q05'] * 1e3:.0f}–{h['q95'] * 1e3:.0f})"
+        lines.append(f"| {r['model']} | {r['variant']} | {r['plan_mm']:.1f} | {nom} ({r['nominal']}, "
+                     f"{r['nominal_stop_mJ']:.1f}) | {100 * r['rate']:.0f} % of {r['trials']} | {kinds} | {hs} |")
+    return "\n".join(lines) + "\n"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--trials", type=int, default=100)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--markdown", type=Path, help="write the table to this file")
+    args = ap.parse_args()
+    rows = []
+    for model in ("a", "b"):
+        for v in VARIANTS:
+            rows.append(run(model, *v, trials=args.trials, workers=args.workers))
+            r = rows[-1]
+            print(f"{r['model']} | {r['variant']}: plan {r['plan_mm']:.1f} mm, nominal {r['nominal']}, "
+                  f"success {100 * r['rate']:.0f} %", flush=True)
+    md = markdown(rows, f"python benchmarks/tracking_margins.py --trials {args.trials} --markdown docs/tracking.md",
+                  args.trials)
+    print(md)
+    if args.markdown:
+        args.markdown.write_text(md)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,15 @@
+# Model B planned for a robot that differs from the model (docs/tracking.md): the margins that the
+# tracking trials under mismatch (jumpopt track) measured as the fixes for their failures.
+extends: model_b.yaml
+name: Model B (robust)
+problem:
+  # inferred (measured, docs/tracking.md): the free-fall squat at the 1 N default lifts the toe early
+  # under mismatch (masses +-10 %, guide friction); 10 N removes every early liftoff
+  min_normal_force_N: 10
+  # inferred (measured): the takeoff reaches the knee's range at ~60 rad/s; a takeoff a fraction of the
+  # 2 ms control period late runs 3 deg further, into the stop
+  joint_limit_margin_deg: 6
+  # inferred (measured): the leg swinging at the apex hits a stop right after it
+  apex_joint_speed_max_rad_per_s: 2
+  # inferred: the robot's mu may be 20 % below the model's (tracking.mismatch.friction_min_fraction 0.8)
+  friction_safety_factor: 0.75

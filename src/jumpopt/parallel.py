@@ -1,0 +1,109 @@
+"""Independent tasks (multistart starts, tracking trials) in this process, in a process pool or on a
+Dask cluster, with a progress bar; Ctrl-C keeps what finished.
+
+Library code: no signal handler is installed here (the CLI owns SIGINT); pool workers ignore SIGINT so
+the parent alone decides, and terminates them.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import signal
+from collections.abc import Callable
+
+from tqdm import tqdm
+
+
+class SchedulerError(ValueError):
+    """The Dask scheduler given cannot be reached (bad input: one line, exit status 2)."""
+
+
+def _ignore_sigint() -> None:
+    """Pool worker initializer: the parent alone handles Ctrl-C (and ends the workers)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _call(args):
+    fn, a = args
+    return fn(*a)
+
+
+def connect(address: str):
+    from dask.distributed import Client
+    try:
+        return Client(address, timeout="5s")
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise SchedulerError(f"--scheduler = {address!r}: expected a reachable Dask scheduler "
+                             f"({type(exc).__name__}: {str(exc)[:100]})") from None
+
+
+def run_tasks(fn: Callable, tasks: list, workers: int = 1, scheduler=None, progress: str | None = None,
+              unit: str = "task", on_result: Callable | None = None, postfix: Callable | None = None,
+              should_stop: Callable | None = None) -> tuple[list, bool]:
+    """``fn(*args)`` for each ``args`` in ``tasks``; returns (results in completion order, interrupted).
+
+    ``fn`` must be importable (a module-level function) for a pool or a cluster. ``scheduler``: a Dask
+    address or Client (then ``workers`` is ignored). ``progress``: the bar's label (None: no bar);
+    ``postfix(results)`` -> dict shown beside it. ``should_stop``: checked between in-process tasks (a
+    signal that arrives while CasADi computes cannot raise there; the caller's handler can set what it
+    returns). A KeyboardInterrupt ends the run: pool workers are terminated, futures cancelled.
+    """
+    results: list = []
+    interrupted = False
+    client, own_client = scheduler, False
+    if isinstance(scheduler, str):          # connect first: an unreachable scheduler is bad input
+        client, own_client = connect(scheduler), True
+    bar = tqdm(total=len(tasks), desc=progress, unit=unit) if progress is not None else None
+
+    def done(r):
+        results.append(r)
+        if on_result is not None:
+            on_result(r)
+        if bar is not None:
+            if postfix is not None:
+                bar.set_postfix(postfix(results))
+            bar.update(1)
+    try:
+        if client is not None:
+            _run_dask(client, fn, tasks, done)
+        elif workers <= 1 or len(tasks) <= 1:
+            for a in tasks:
+                done(fn(*a))
+                if should_stop is not None and should_stop():
+                    raise KeyboardInterrupt
+        else:
+            pool = mp.get_context("spawn").Pool(min(workers, len(tasks)), initializer=_ignore_sigint)
+            try:
+                for r in pool.imap_unordered(_call, [(fn, a) for a in tasks]):
+                    done(r)
+                pool.close()
+            except BaseException:
+                pool.terminate()
+                raise
+            finally:
+                pool.join()
+    except KeyboardInterrupt:
+        interrupted = True
+    except Exception:
+        # an interrupt raised while CasADi computes comes out of the call as another exception
+        if should_stop is None or not should_stop():
+            raise
+        interrupted = True
+    finally:
+        if bar is not None:
+            bar.close()
+        if own_client:
+            client.close()
+    return results, interrupted
+
+
+def _run_dask(client, fn, tasks, done) -> None:
+    from dask.distributed import as_completed
+    futs = [client.submit(fn, *a, pure=False) for a in tasks]
+    try:
+        for fut in as_completed(futs):
+            done(fut.result())
+    except KeyboardInterrupt:
+        for f in futs:
+            f.cancel()
+        raise
