@@ -6,8 +6,8 @@ problem:
   # inferred (measured, docs/tracking.md): the free-fall squat at the 1 N default lifts the toe early
   # under mismatch (masses +-10 %, guide friction); 10 N removes every early liftoff
   min_normal_force_N: 10
-  # inferred (measured): the takeoff reaches the knee's range at ~60 rad/s; a takeoff a fraction of the
-  # 2 ms control period late runs 3 deg further, into the stop
+  # inferred (measured): the takeoff reaches the knee's range at ~60 rad/s; under mismatch the tracked
+  # knee runs past the plan's into the stop (3 deg: 6 % stop impacts; 6 deg: none)
   joint_limit_margin_deg: 6
   # inferred (measured): the leg swinging at the apex hits a stop right after it
   apex_joint_speed_max_rad_per_s: 2
