@@ -46,9 +46,25 @@ def measure(model: str, label, ws, wf, lex) -> dict:
             "speed_flight": sm["peak_joint_speed_rad_per_s"]["flight"], "time_s": time.perf_counter() - t}
 
 
+NARRATIVE = """The flight's controls matter to eq. (46) only through β at the apex, so the max-height optimum leaves
+them nearly free and they chatter (Model B's knee torque reversed between its limits a dozen times). A
+cost on the torques' rate (`problem.flight_torque_rate_weight_s_per_Nm2`, the integral of w |τ̇|²)
+removes the chatter, but **it is not free in height**, against the premise that after takeoff the height
+is fixed: the smooth flights land β near 0 only from a takeoff that leaves the body spinning less, so
+the stance changes. Held to the same takeoff state (the second-stage rows: the flight alone re-solved
+from the max-height takeoff with β within 1° of it, `problem.lexicographic_flight: true`), the height
+is exactly kept but the flight cannot be smoothed much: Model B's body leaves the ground at 61 rad/s
+and the leg must swing through its range to stop it before the apex. No setting measured here reaches a
+5× lower flight TV on both joints, β within 2° and an unchanged height at once. The default (1e-5 in
+flight, 1e-7 in stance) takes Model B's chatter out (9× / 21× lower TV) for 2.3 % of its height and
+Model A's 2.4–2.7× for 0.7 %; the table is the trade-off for a user who weighs them differently.
+"""
+
+
 def markdown(rows: list, command: str) -> str:
     lines = [f"# Smoothing the plan: what it costs\n\nGenerated {time.strftime('%Y-%m-%d')} by `{command}` "
              "(80 + 40 Hermite-Simpson intervals, the config's guesses).\n",
+             NARRATIVE,
              "Total variation (TV) is the sum of |change| of a joint torque over a fine resample of the phase "
              "(hip / knee): a chattering torque has a large one. The first row of each model is the optimum "
              "without any rate cost.\n",

@@ -111,7 +111,7 @@ def markdown(rows: list, command: str, trials: int) -> str:
     for r in rows:
         if r["variant"].startswith("configs/") and r["trials"]:
             lines.append("\n" + sensitivity_markdown(*sensitivity_rows(r["rows"], TRIAL_COLUMNS),
-                                                     title=f"What costs height under mismatch, {r['model']} (robust)"))
+                                                     title=f"What costs height under mismatch, {r['model']}"))
     return "\n".join(lines) + "\n"
 
 

@@ -10,7 +10,7 @@ from jumpopt import Robot
 from jumpopt.layout import Q, X
 from jumpopt.mismatch import draw, nominal
 from jumpopt.simulate import Simulator
-from jumpopt.tracking import Gains, classify, design_gains, joint_inertias
+from jumpopt.tracking import classify, design_gains, joint_inertias
 
 
 def _held_posture_run(robot, q0, gains, ff, t_max=1.5, sample_time=2e-3, delay=0.0):

@@ -22,6 +22,7 @@ from .collocation.codegen import CompilerError
 from .commands import EXIT, run_baseline, run_solve, run_statics
 from .compare import compare
 from .config import ConfigError, load_config
+from .mujoco_cmd import MujocoMissing, run_mujoco
 from .parallel import SchedulerError
 from .result_files import GRIDS, TrajectoryFileError
 from .results import OutputError, ResultExistsError
@@ -104,6 +105,17 @@ def cmd_track(args, stop) -> int:
     return EXIT["ok"]
 
 
+def cmd_mujoco(args, stop) -> int:
+    if args.video and "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
+        os.environ["MUJOCO_GL"] = "egl"          # offscreen rendering without a display (the CLI owns the process)
+    res = run_mujoco(args.result_dir, out=args.out, force=args.force, video=args.video)
+    if not res["passed"]:
+        bad = [k for k, c in res["checks"].items() if not c["passed"]]
+        print(f"jumpopt: the MuJoCo checks failed: {', '.join(bad)}", file=sys.stderr)
+        return EXIT["verification_failed"]
+    return EXIT["ok"]
+
+
 def cmd_compare(args, stop) -> int:
     _count("baseline-starts", args.baseline_starts)
     cfgs = [load_config(p) for p in args.configs]
@@ -174,6 +186,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler address (pip install -e '.[dask]')")
     out_force(s, "RESULT_DIR/tracking")
 
+    s = command("mujoco", "a solved jump tracked in MuJoCo (an independent engine), against the plan", cmd_mujoco)
+    s.add_argument("result_dir", metavar="RESULT_DIR", help="a result folder of jumpopt solve")
+    s.add_argument("--video", action="store_true", help="also render mujoco.gif offscreen (needs OpenGL)")
+    out_force(s, "RESULT_DIR/mujoco")
+
     s = command("compare", "Model A against Model B (or any configs), solved, verified, side by side", cmd_compare)
     s.add_argument("configs", nargs="+", metavar="CONFIG", help="YAML configs (distinct names)")
     out_force(s, "results/compare")
@@ -187,7 +204,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _one_line(exc) -> str:
     text = " ".join(str(exc).split())
-    return text if len(text) <= MAX_MESSAGE - 16 else text[:MAX_MESSAGE - 20] + " ..."
+    # "jumpopt: error: " (16) + the text stays under MAX_MESSAGE characters
+    return text if len(text) < MAX_MESSAGE - 16 else text[:MAX_MESSAGE - 21] + " ..."
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -210,7 +228,8 @@ def main(argv: list[str] | None = None) -> int:
     previous = signal.signal(signal.SIGINT, on_sigint)
     try:
         return args.func(args, stop)
-    except (ConfigError, UsageError, ResultExistsError, OutputError, TrajectoryFileError, SchedulerError) as exc:
+    except (ConfigError, UsageError, ResultExistsError, OutputError, TrajectoryFileError, SchedulerError,
+            MujocoMissing) as exc:
         print(f"jumpopt: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT["bad_input"]
     except CompilerError as exc:

@@ -12,6 +12,7 @@ import matplotlib.pyplot as plt
 
 from .commands import baseline_into, solve_into
 from .config import DEG, Config, ConfigError
+from .mujoco_cmd import mujoco_available, mujoco_into
 from .plot_jump import animate, plot_comparison, plot_strips
 from .results import atomic_write_text, save_figure, write_json, write_result
 from .statics import static_power_analysis
@@ -87,6 +88,10 @@ def comparison_markdown(result: dict) -> str:
             kinds = ", ".join(f"{k.replace('_', ' ')} {v}" for k, v in t["failures"].items() if v)
             return f"{100 * t['success_rate']:.0f} % of {t['trials']}" + (f" ({kinds})" if kinds else "")
         row("tracked under mismatch: success (failures)", success)
+    if any("mujoco" in m for m in models):
+        row("tracked in MuJoCo: height [mm], its soft / a stiff contact", lambda m: "–" if "mujoco" not in m else
+            f"{_fmt(m['mujoco']['default_contact_apex_height_m'], 1e3)} / "
+            f"{_fmt(m['mujoco']['stiff_contact_apex_height_m'], 1e3)}")
     if any("body_band" in m for m in models):
         band = next(m["body_band"]["band_deg"] for m in models if "body_band" in m)
         row(f"height with the body held within ±{band:g}° [mm]", lambda m: "–" if "body_band" not in m else
@@ -135,7 +140,8 @@ def compare(cfgs: list[Config], paths: list, out, force: bool = False, baseline_
     """``jumpopt compare``: each config solved and verified into ``out/<name>``, its optimum tracked by
     the controller of eq. (26) (nominal and ``track_trials`` mismatched trials, default the config's
     ``tracking.trials``; 0: no tracking) into ``out/<name>/tracking``, and re-solved with the body
-    angle held within +-``body_band_deg`` (0: not) into ``out/<name>/body_band``; then the table, the
+    angle held within +-``body_band_deg`` (0: not) into ``out/<name>/body_band``, and tracked in MuJoCo
+    where the ``mujoco`` package is installed (``out/<name>/mujoco``); then the table, the
     figures and the GIF. The whole folder is written at once (nothing on Ctrl-C).
 
     ``result["ok"]`` is True only when every model solved and passed its verification."""
@@ -172,6 +178,14 @@ def _compare_into(root: Path, cfgs, paths, baseline_starts, progress, gif, track
                                  "nominal_stop_energy_J": tr["nominal"]["stop_energy_J"],
                                  "trials": tr["trials"]["finished"], "success_rate": tr["trials"]["success_rate"],
                                  "failures": tr["trials"]["failures"], "interrupted": tr["interrupted"]}
+        if run.solution.success and mujoco_available():
+            (sub / "mujoco").mkdir()
+            mj = mujoco_into(sub / "mujoco", cfg, run.trajectory, progress=progress)
+            entry["mujoco"] = {"passed": mj["passed"], "plan_apex_height_m": mj["plan"]["apex_height_m"],
+                               "default_contact_apex_height_m": mj["mujoco_default_contact"]["apex_height_m"],
+                               "stiff_contact_apex_height_m": mj["mujoco_stiff_contact"]["apex_height_m"],
+                               "default_contact_inclination_deg": mj["mujoco_default_contact"]["apex_inclination_deg"],
+                               "stiff_contact_inclination_deg": mj["mujoco_stiff_contact"]["apex_inclination_deg"]}
         if body_band_deg and body_band_deg > 0:
             band = body_band_deg * DEG
             held = dataclasses.replace(cfg, problem=dataclasses.replace(cfg.problem, body_angle_min=-band,

@@ -448,6 +448,24 @@ class Tracking:
 
 
 @dataclass(frozen=True, kw_only=True)
+class Mujoco:
+    """``jumpopt mujoco``: the tracked jump in an independent engine, and where the two models must agree."""
+    # the issue's target: MuJoCo's tracked apex within 5 % of the plan's
+    max_height_error_percent: float = _f("max_height_error_percent", 1.0, "positive", default=5.0,
+                                         doc="MuJoCo's tracked CoG apex against the plan's")
+    # two exact rigid-body computations of the same geometry: round-off only
+    max_mass_matrix_rel_error: float = _f("max_mass_matrix_rel_error", 1.0, "positive", default=1e-6,
+                                          doc="mass matrix and gravity forces, MuJoCo against ours")
+    max_holding_torque_error_Nm: float = _f("max_holding_torque_error_Nm", 1.0, "positive", default=1e-4,
+                                            doc="holding torques of the initial posture, MuJoCo against ours")
+    # None: MuJoCo's own default (0.02 s), a soft contact; the stiff variant is reported beside it
+    contact_timeconst: float | None = _f("contact_timeconst_ms", 1e-3, "positive", default=None,
+                                         doc="solref time constant of contact and joint limits (null: MuJoCo's)")
+    stiff_contact_timeconst: float = _f("stiff_contact_timeconst_ms", 1e-3, "positive", default=1e-3,
+                                        doc="the stiff-contact variant reported beside it")
+
+
+@dataclass(frozen=True, kw_only=True)
 class Config:
     name: str = _f("name", doc="the model's name (compare matches the paper's figures by Model A / Model B)")
     robot: RobotParams = _f("robot")
@@ -458,6 +476,7 @@ class Config:
     baseline: Baseline = _f("baseline", factory=Baseline)
     statics: Statics = _f("statics", factory=Statics)
     tracking: Tracking = _f("tracking", factory=Tracking)
+    mujoco: Mujoco = _f("mujoco", factory=Mujoco)
     source: str = field(default="", metadata={"internal": True})
 
 

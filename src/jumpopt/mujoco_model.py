@@ -45,8 +45,11 @@ def _f(v: float) -> str:
     return f"{float(v):.17g}"
 
 
-def mjcf(params: RobotParams, guide: bool = True, name: str = "jumpopt_leg") -> str:
-    """The MJCF text of the leg for ``params`` (SI). ``guide=False`` frees the hip's x (checks only)."""
+def mjcf(params: RobotParams, guide: bool = True, name: str = "jumpopt_leg",
+         solref_timeconst: float | None = None) -> str:
+    """The MJCF text of the leg for ``params`` (SI). ``guide=False`` frees the hip's x (checks only).
+    ``solref_timeconst`` [s]: the time constant of MuJoCo's soft contact and joint limits (default:
+    MuJoCo's own, 0.02 s); the equalities of the parallel link are always stiff (0.5 ms)."""
     L = params.links
     L5 = params.parallel_link_offset
     mu = params.friction_coefficient
@@ -63,6 +66,8 @@ def mjcf(params: RobotParams, guide: bool = True, name: str = "jumpopt_leg") -> 
            ((n, cog_polar(getattr(L, n).cog_x, getattr(L, n).cog_z)) for n in ("thigh", "shin", "rl", "foot"))}
     j = params.joints
     ccw, cw = "0 -1 0", "0 1 0"     # a hinge about -y turns x towards z (the paper's positive angles)
+    solref = "" if solref_timeconst is None else f' solref="{_f(solref_timeconst)} 1"'
+    solref_limit = "" if solref_timeconst is None else f' solreflimit="{_f(solref_timeconst)} 1"'
     x_slide = '' if guide else '<joint name="x" type="slide" axis="1 0 0" damping="0"/>'
     toe = L.foot.length - L5
     spring = ""
@@ -82,12 +87,14 @@ def mjcf(params: RobotParams, guide: bool = True, name: str = "jumpopt_leg") -> 
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{_f(TIMESTEP)}" gravity="0 0 {_f(-params.gravity)}" integrator="RK4" cone="pyramidal"/>
   <default>
-    <geom contype="0" conaffinity="0" rgba="0.3 0.4 0.8 1"/>
+    <geom contype="0" conaffinity="0" rgba="0.3 0.4 0.8 1"{solref}/>
+    <joint{solref_limit}/>
   </default>
   <worldbody>
     <geom name="ground" type="plane" pos="0 0 {_f(-TOE_RADIUS)}" size="2 2 0.1" contype="1" conaffinity="1" condim="3"
           friction="{_f(mu)} 0.005 0.0001" rgba="0.8 0.8 0.8 1"/>
     <light pos="0 -1 2" dir="0 1 -1"/>
+    <camera name="side" pos="0 -1.3 0.35" xyaxes="1 0 0 0 0 1"/>
     <body name="body" pos="0 0 0">
       {x_slide}
       <joint name="z" type="slide" axis="0 0 1"/>
@@ -120,8 +127,8 @@ def mjcf(params: RobotParams, guide: bool = True, name: str = "jumpopt_leg") -> 
     </body>
   </worldbody>
   <equality>
-    <joint joint1="foot" joint2="knee" polycoef="0 1 0 0 0" solref="0.0005 1"/>
-    <joint joint1="rl" joint2="knee" polycoef="0 1 0 0 0" solref="0.0005 1"/>
+    <joint joint1="foot" joint2="knee" polycoef="0 1 0 0 0" solref="0.0002 1" solimp="0.9999 0.9999 0.001 0.5 2"/>
+    <joint joint1="rl" joint2="knee" polycoef="0 1 0 0 0" solref="0.0002 1" solimp="0.9999 0.9999 0.001 0.5 2"/>
   </equality>{spring}
   <actuator>
     <motor name="hip" joint="hip" gear="1"/>
