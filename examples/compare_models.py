@@ -25,9 +25,10 @@ ROOT = Path(__file__).resolve().parents[1]
 def main(quick: bool = False, out: Path = ROOT / "results" / "examples") -> dict:
     """Returns {model name: {"apex_height_m", "verified", "replay_height_m"}}."""
     out.mkdir(parents=True, exist_ok=True)
-    # quick: a coarser mesh, with the joint ranges held between the points too (at 40 + 20 the state
-    # interpolant otherwise leaves them between the points, and the verification says so)
-    mesh = {"stance_intervals": 40, "flight_intervals": 20} if quick else {}
+    # quick: a coarser mesh, with the joint ranges held between the points too (the state interpolant
+    # otherwise leaves them between the points, and the verification says so); at 40 + 20 Model B's
+    # open-loop stance drifts 0.7 deg from its plan, past the 0.5 deg check
+    mesh = {"stance_intervals": 60, "flight_intervals": 30} if quick else {}
     results, trajs, names = {}, [], []
     for name in ("model_a", "model_b"):
         cfg = load_config(ROOT / "configs" / f"{name}.yaml")
