@@ -268,3 +268,58 @@ def test_control_rate_cost_has_the_calculus_of_variations_optimum(sch):
     p = sol.phases[0]
     np.testing.assert_allclose(p.u[:, 0], 1.5 * (2 * p.t - p.t ** 2), atol=2e-3)
     assert sol.objective == pytest.approx(3 * w, rel=1e-3)
+
+
+# ------------------------------------------------------------------------------------------------
+# replay, Radau's first control, (x, u) dynamics
+# ------------------------------------------------------------------------------------------------
+
+def _di_problem(sch, N, u0=None):
+    ph = Phase("p", ca.Function("di2", [X2, U1], [ca.vertcat(X2[1], U1)]), N, (0.1, 10.0), scheme=sch)
+    ph.bound_controls(-1.0, 1.0)
+    if u0 is not None:
+        ph.bound_at("start", "u", [0], u0, u0)
+    ph.add_boundary(lambda e: ca.vertcat(e.x0, e.xf - ca.vertcat(1, 0)), 0.0, 0.0)
+    prob = MultiPhaseProblem()
+    prob.add_phase(ph)
+    prob.set_objective(lambda ends: ends[0].T)
+    return prob, prob.solve([Guess(1.0, np.array([0.0, 1.0]), np.array([[0, 0], [1, 0.0]]))], IPOPT)
+
+
+@pytest.mark.parametrize("sch", SCHEMES)
+def test_a_boundary_condition_on_the_first_control_moves_the_optimum(sch):
+    """u(0) = 0 on the min-time double integrator: the optimum must be slower than 2 s, for Radau too
+    (whose first point is not collocated: its control is tied to the first collocated ones)."""
+    _, free = _di_problem(sch, 10)
+    _, held = _di_problem(sch, 10, u0=0.0)
+    assert free.success and held.success
+    assert held.phases[0].T > free.phases[0].T + 1e-3
+    assert held.phases[0].u[0, 0] == pytest.approx(0.0, abs=1e-9)
+    if sch.startswith("radau"):        # u(0) is on the line through the first two collocated controls
+        p = held.phases[0]
+        r = (p.t[1] - p.t[0]) / (p.t[2] - p.t[1])
+        assert p.u[0, 0] == pytest.approx((1 + r) * p.u[1, 0] - r * p.u[2, 0], abs=1e-9)
+
+
+@pytest.mark.parametrize("sch", SCHEMES)
+def test_replay_measures_what_the_controls_produce(sch):
+    """With the switch inside an interval (N odd), the replayed end state meets the boundary within the
+    scheme's error at that mesh; the replay of a smooth DAE matches to the integrator's tolerance."""
+    prob, sol = _di_problem(sch, 41)
+    r = prob.replay(sol)
+    assert r.end_state_error < 1e-3 and r.objective_error < 1e-12       # T is a Mayer term
+    assert r.phases[0].x_end_replayed.shape == (2,)
+
+
+def test_replay_of_a_dae_with_a_running_cost():
+    x, u, z = ca.SX.sym("x", 1), ca.SX.sym("u", 1), ca.SX.sym("z", 1)
+    ph = Phase("p", ca.Function("f", [x, u, z], [z]), 20, 1.0, algebraic=ca.Function("a", [x, u, z], [z - u - x]),
+               running_cost=ca.Function("L", [x, u, z], [u ** 2]))
+    ph.add_boundary(lambda e: ca.vertcat(e.x0 - 1, e.xf), 0.0, 0.0)
+    prob = MultiPhaseProblem()
+    prob.add_phase(ph)
+    prob.set_objective(lambda ends: 0)
+    sol = prob.solve([Guess(1.0, np.array([0.0, 1.0]), np.array([[1.0], [0.0]]))], IPOPT)
+    r = prob.replay(sol)
+    assert sol.success and r.end_state_error < 1e-5 and r.objective_error < 1e-5 * abs(sol.objective)
+    assert r.phases[0].lagrange_replayed == pytest.approx(sol.objective, rel=1e-5)

@@ -222,3 +222,20 @@ def test_tracked_nominal_jump_follows_its_plan(coarse_result):
     assert n["stance_joint_error_max_deg"] < 1.0
     assert abs(n["takeoff_time_s"] - plan.t_takeoff) <= cfg.tracking.controller.sample_time + 1e-9
     assert n["apex_height_m"] == pytest.approx(plan.sample([plan.t_end])["q"][0, Q["z_G"]], rel=0.02)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("workers", [1, 2])
+def test_ctrl_c_keeps_the_finished_trials(coarse_result, tmp_path, workers):
+    import json
+    from .test_reliability import _group_alive, _interrupt
+    out = tmp_path / "tr"
+    rc, took, text, pgid = _interrupt(["track", coarse_result, "--trials", 400, "--workers", workers, "--out", out],
+                                      "success=", 2.0, tmp_path)
+    assert rc == 130 and took < 15, (rc, took, text[-1500:])
+    assert not _group_alive(pgid) and "Traceback" not in text
+    t = json.loads((out / "tracking.json").read_text())
+    assert t["interrupted"] is True and t["passed"] is False
+    assert 0 < t["trials"]["finished"] < 400 and t["trials"]["requested"] == 400
+    rows = (out / "trials.csv").read_text().splitlines()
+    assert len(rows) == 1 + 1 + t["trials"]["finished"]

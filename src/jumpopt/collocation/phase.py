@@ -78,11 +78,23 @@ def _bounds(n, lb, ub):
     return lb, ub
 
 
+def _with_z(fn: ca.Function, what: str) -> ca.Function:
+    """A Function of (x, u) (a problem without algebraic variables) as one of (x, u, z) with z empty."""
+    if fn.n_in() == 3:
+        return fn
+    if fn.n_in() != 2:
+        raise ValueError(f"{what}: expected a casadi.Function of (x, u) or (x, u, z), got {fn.n_in()} inputs")
+    x, u = ca.SX.sym("x", fn.size1_in(0)), ca.SX.sym("u", fn.size1_in(1))
+    z = ca.SX.sym("z", 0)
+    return ca.Function(fn.name(), [x, u, z], fn(x, u) if fn.n_out() > 1 else [fn(x, u)], ["x", "u", "z"],
+                       fn.name_out())
+
+
 @dataclass
 class Phase:
     """One phase of a multi-phase optimal control problem.
 
-    ``dynamics``: ``casadi.Function`` (x, u, z) -> x'. ``mesh``: optional interval weights (the
+    ``dynamics``: ``casadi.Function`` (x, u, z) -> x' (or (x, u) -> x' without algebraic variables). ``mesh``: optional interval weights (the
     interval lengths are T times the normalised weights; default uniform). ``algebraic``: optional Function
     (x, u, z) -> residual. ``running_cost``: optional Function (x, u, z) -> scalar, integrated over
     the phase by the scheme's own quadrature. ``duration``: a number (fixed) or (lb, ub) (free).
@@ -120,6 +132,9 @@ class Phase:
     boundary: list = field(default_factory=list)
 
     def __post_init__(self):
+        self.dynamics = _with_z(self.dynamics, "dynamics")
+        if self.running_cost is not None:
+            self.running_cost = _with_z(self.running_cost, "running_cost")
         self.nx = self.dynamics.size1_in(0)
         self.nu = self.dynamics.size1_in(1)
         self.nz = self.dynamics.size1_in(2)

@@ -29,13 +29,16 @@ Constraint vector ``g`` (in this order)::
         for k in 0..N_p-1:  path constraints with where="everywhere" or "between" on interval
                             k's inner control points (per constraint, per control point in time
                             order)
+        Radau only: u_0 - (1 + r) u_1 + r u_2 (nu rows, r = (t_1 - t_0) / (t_2 - t_1); the first point's
+                    control is tied to the line through the first two collocated ones, since Radau
+                    collocates at the points 1..d of an interval)
         boundary constraints of p, in the order added
     linkage constraints, in the order added
 
 :attr:`MultiPhaseProblem.layout` holds the explicit index maps: ``layout.phases[p]`` has integer
 arrays ``T`` (1), ``x`` (P, nx), ``u`` (P, nu), ``z`` (P, nz), ``g_algebraic`` (P, na), ``g_path``
 (P, rows), ``g_invariant`` (list per point), ``g_defect`` (N, s nd [+ (s - 1) nu]), ``g_between`` (N, rows),
-``g_boundary``;
+``g_control_tie`` (Radau), ``g_boundary``;
 ``layout.g_linkage`` lists one array per linkage.
 """
 
@@ -50,7 +53,7 @@ import numpy as np
 
 from .phase import Ends, Phase
 from .solution import PhaseSolution, Solution
-from .transcription import point_times, scheme
+from .transcription import Radau, point_times, scheme
 
 
 @dataclass
@@ -65,6 +68,7 @@ class PhaseLayout:
     g_defect: np.ndarray
     g_between: np.ndarray
     g_boundary: np.ndarray
+    g_control_tie: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
 
 
 @dataclass
@@ -310,12 +314,25 @@ class MultiPhaseProblem:
                         u0=sc["u"] * first[sl["u"]], uf=sc["u"] * last[sl["u"]],
                         z0=sc["z"] * first[sl["z"]], zf=sc["z"] * last[sl["z"]], t0=t0, T=T)
             ends_all.append(ends)
+            # Radau collocates at the points 1..d of each interval: the phase's first control would enter
+            # no equation (arbitrary, and a bound on u(0) would mean nothing), so it is tied to the line
+            # through the first two collocated controls (the interpolant is linear from t0 to the second
+            # collocated point, and u(0) is its value there)
+            g_tie = np.zeros(0, int)
+            if isinstance(sch, Radau) and ph.nu:
+                if P > 2:
+                    tp = point_times(sch, ph.intervals, ph.fractions)
+                    r = (tp[1] - tp[0]) / (tp[2] - tp[1])
+                    g_tie = add_rows(V[sl["u"], 0] - (1 + r) * V[sl["u"], 1] + r * V[sl["u"], 2], 0.0, 0.0)
+                else:
+                    g_tie = add_rows(V[sl["u"], 0] - V[sl["u"], 1], 0.0, 0.0)
             g_bnd = [add_rows(c_.fn(ends), c_.lb, c_.ub) for c_ in ph.boundary]
             layout.phases.append(PhaseLayout(
                 T=iT, x=ix, u=iu, z=iz,
                 g_algebraic=np.array([p["algebraic"] for p in pts]),
                 g_invariant=[p["invariant"] for p in pts], g_path=[p["path"] for p in pts],
-                g_defect=g_def, g_between=g_btw, g_boundary=np.concatenate(g_bnd) if g_bnd else np.zeros(0, int)))
+                g_defect=g_def, g_between=g_btw, g_boundary=np.concatenate(g_bnd) if g_bnd else np.zeros(0, int),
+                g_control_tie=g_tie))
             t0 = t0 + T
         for (i, j, fn, lb, ub, _name) in self.linkages:
             layout.g_linkage.append(add_rows(fn(ends_all[i], ends_all[j]), lb, ub))
@@ -420,6 +437,12 @@ class MultiPhaseProblem:
         sol.info["ipopt_stats"] = {k: v for k, v in stats.items() if k != "iterations"}   # timings, counts
         sol.info["ipopt_options"] = dict(ipopt_options or {})
         return sol
+
+    def replay(self, sol: Solution, rtol: float = 1e-11, atol: float = 1e-12):
+        """``sol``'s controls integrated through the phases' own ODE/DAE: end-state and objective
+        mismatch (:func:`jumpopt.collocation.replay.replay`)."""
+        from .replay import replay
+        return replay(self, sol, rtol, atol)
 
     def solution_from_vector(self, w, objective, stats, wall) -> Solution:
         phases = []
