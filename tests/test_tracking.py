@@ -228,6 +228,7 @@ def test_tracked_nominal_jump_follows_its_plan(coarse_result):
 @pytest.mark.parametrize("workers", [1, 2])
 def test_ctrl_c_keeps_the_finished_trials(coarse_result, tmp_path, workers):
     import json
+
     from .test_reliability import _group_alive, _interrupt
     out = tmp_path / "tr"
     rc, took, text, pgid = _interrupt(["track", coarse_result, "--trials", 400, "--workers", workers, "--out", out],

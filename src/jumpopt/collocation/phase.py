@@ -94,8 +94,9 @@ def _with_z(fn: ca.Function, what: str) -> ca.Function:
 class Phase:
     """One phase of a multi-phase optimal control problem.
 
-    ``dynamics``: ``casadi.Function`` (x, u, z) -> x' (or (x, u) -> x' without algebraic variables). ``mesh``: optional interval weights (the
-    interval lengths are T times the normalised weights; default uniform). ``algebraic``: optional Function
+    ``dynamics``: ``casadi.Function`` (x, u, z) -> x' (or (x, u) -> x' without algebraic variables).
+    ``mesh``: optional interval weights (the interval lengths are T times the normalised weights;
+    default uniform). ``algebraic``: optional Function
     (x, u, z) -> residual. ``running_cost``: optional Function (x, u, z) -> scalar, integrated over
     the phase by the scheme's own quadrature. ``duration``: a number (fixed) or (lb, ub) (free).
     ``linear_controls``: for schemes with inner points (Hermite-Simpson, Radau), hold each inner
