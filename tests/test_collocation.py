@@ -323,3 +323,51 @@ def test_replay_of_a_dae_with_a_running_cost():
     r = prob.replay(sol)
     assert sol.success and r.end_state_error < 1e-5 and r.objective_error < 1e-5 * abs(sol.objective)
     assert r.phases[0].lagrange_replayed == pytest.approx(sol.objective, rel=1e-5)
+
+
+def test_integral_constraint_has_its_known_optimum():
+    """min int u^2 dt with x' = u, x(0) = 0, x(1) free and int x dt = 1/3: the Euler-Lagrange solution
+    is u = a (1 - t) (natural boundary at t = 1) with int x = a/3, so a = 1 and the cost 1/3."""
+    x1, u1 = ca.SX.sym("x", 1), ca.SX.sym("u", 1)
+    ph = Phase("p", ca.Function("f", [x1, u1], [u1]), 30, 1.0, scheme="hermite-simpson",
+               running_cost=ca.Function("L", [x1, u1], [u1 ** 2]))
+    ph.add_integral(lambda x, u, z: x, 1.0 / 3.0, 1.0 / 3.0, name="mean position")
+    ph.add_boundary(lambda e: e.x0, 0.0, 0.0)
+    prob = MultiPhaseProblem()
+    prob.add_phase(ph)
+    prob.set_objective(lambda ends: 0)
+    sol = prob.solve([Guess(1.0, np.array([0.0, 1.0]), np.array([[0.0], [0.5]]))], IPOPT)
+    p = sol.phases[0]
+    assert sol.success and sol.objective == pytest.approx(1.0 / 3.0, rel=1e-6)
+    np.testing.assert_allclose(p.u[:, 0], 1 - p.t, atol=1e-6)
+    assert len(prob.layout.phases[0].g_integral) == 1
+
+
+def test_multipliers_are_kept_and_warm_start_ipopt():
+    prob, sol = _di_problem("hermite-simpson", 20)
+    assert sol.lam_g is not None and len(sol.lam_g) == prob.layout.n_g and len(sol.lam_x) == prob.layout.n_w
+    again = prob.solve(sol, dict(IPOPT, warm_start_init_point="yes", mu_init=1e-8), multipliers=sol)
+    assert again.success and again.iterations < sol.iterations
+    assert again.phases[0].T == pytest.approx(sol.phases[0].T, abs=1e-8)
+    with pytest.raises(ValueError, match="multipliers"):
+        _di_problem("trapezoidal", 5)[0].solve(sol, IPOPT, multipliers=sol)
+
+
+def test_solver_options_pass_through_and_graded_mesh():
+    from jumpopt.collocation import graded_mesh
+    w = graded_mesh(9, 4.0, two_sided=True)
+    assert w[0] == w[-1] == 1.0 and w[4] == pytest.approx(4.0) and np.all(np.diff(w[:5]) > 0)
+    assert graded_mesh(5, 3.0)[-1] == pytest.approx(3.0)
+    ph = Phase("p", ca.Function("di2", [X2, U1], [ca.vertcat(X2[1], U1)]), 10, (0.1, 10.0))
+    ph.bound_controls(-1.0, 1.0)
+    ph.add_boundary(lambda e: ca.vertcat(e.x0, e.xf - ca.vertcat(1, 0)), 0.0, 0.0)
+    prob = MultiPhaseProblem(symbolic="MX", solver_options={"expand": True})
+    prob.add_phase(ph)
+    prob.set_objective(lambda ends: ends[0].T)
+    sol = prob.solve([Guess(1.0, np.array([0.0, 1.0]), np.array([[0, 0], [1, 0.0]]))], IPOPT)
+    assert sol.success and sol.phases[0].T == pytest.approx(2.0, abs=1e-6)
+    bad = MultiPhaseProblem(solver_options={"no_such_nlpsol_option": 1})   # reaches nlpsol: it says so
+    bad.add_phase(ph)
+    bad.set_objective(lambda ends: ends[0].T)
+    with pytest.raises(RuntimeError, match="no_such_nlpsol_option"):
+        bad.solve([Guess(1.0, np.array([0.0, 1.0]), np.array([[0, 0], [1, 0.0]]))], IPOPT)

@@ -3,7 +3,7 @@
 from .phase import Ends, Phase
 from .problem import Guess, Layout, MultiPhaseProblem, SolverAborted
 from .solution import PhaseSolution, Solution
-from .transcription import SCHEME_NAMES
+from .transcription import SCHEME_NAMES, graded_mesh
 
 __all__ = ["Ends", "Guess", "Layout", "MultiPhaseProblem", "Phase", "PhaseSolution", "SCHEME_NAMES", "Solution",
-           "SolverAborted"]
+           "SolverAborted", "graded_mesh"]

@@ -131,6 +131,7 @@ class Phase:
     algebraic_names: list = field(default_factory=list)
     path: list = field(default_factory=list)
     boundary: list = field(default_factory=list)
+    integrals: list = field(default_factory=list)
 
     def __post_init__(self):
         self.dynamics = _with_z(self.dynamics, "dynamics")
@@ -228,6 +229,12 @@ class Phase:
                 raise ValueError(f"phase {self.name}: path constraint {name!r} held between the points must be "
                                  "affine in (x, u, z)")
         self.path.append(Constraint(fn, lb, ub, name, where))
+        self._changed()
+
+    def add_integral(self, fn, lb, ub, name: str = ""):
+        """An integral constraint lb <= int_0^T fn(x, u, z) dt <= ub over the phase, by the scheme's own
+        quadrature (the one of the running cost). ``fn`` -> SX column."""
+        self.integrals.append(Constraint(fn, lb, ub, name))
         self._changed()
 
     def add_boundary(self, fn, lb, ub, name: str = ""):

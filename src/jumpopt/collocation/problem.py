@@ -32,13 +32,14 @@ Constraint vector ``g`` (in this order)::
         Radau only: u_0 - (1 + r) u_1 + r u_2 (nu rows, r = (t_1 - t_0) / (t_2 - t_1); the first point's
                     control is tied to the line through the first two collocated ones, since Radau
                     collocates at the points 1..d of an interval)
+        integral constraints of p (rows of each, in the order added: the intervals' quadratures summed)
         boundary constraints of p, in the order added
     linkage constraints, in the order added
 
 :attr:`MultiPhaseProblem.layout` holds the explicit index maps: ``layout.phases[p]`` has integer
 arrays ``T`` (1), ``x`` (P, nx), ``u`` (P, nu), ``z`` (P, nz), ``g_algebraic`` (P, na), ``g_path``
 (P, rows), ``g_invariant`` (list per point), ``g_defect`` (N, s nd [+ (s - 1) nu]), ``g_between`` (N, rows),
-``g_control_tie`` (Radau), ``g_boundary``;
+``g_control_tie`` (Radau), ``g_integral``, ``g_boundary``;
 ``layout.g_linkage`` lists one array per linkage.
 """
 
@@ -69,6 +70,7 @@ class PhaseLayout:
     g_between: np.ndarray
     g_boundary: np.ndarray
     g_control_tie: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+    g_integral: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
 
 
 @dataclass
@@ -111,10 +113,13 @@ class _Counter:
 class MultiPhaseProblem:
     """Consecutive phases, linkage constraints between them, and a Mayer + Lagrange objective."""
 
-    def __init__(self, symbolic: str = "SX"):
+    def __init__(self, symbolic: str = "SX", solver_options: dict | None = None):
         """``symbolic``: "SX" inlines the mapped point and interval functions into one expression graph
         (fast evaluation, slower solver creation); "MX" keeps them as map nodes (derivatives built once
-        per function: fast creation, slower evaluation)."""
+        per function: fast creation, slower evaluation). ``solver_options``: options of CasADi's
+        ``nlpsol`` itself (e.g. ``{"expand": True}``, ``{"ipopt.linear_solver": "spral"}``), passed
+        through as given; the IPOPT options of :meth:`solve` are added with their ``ipopt.`` prefix."""
+        self.solver_options = dict(solver_options or {})
         if symbolic not in ("SX", "MX"):
             raise ValueError("symbolic must be 'SX' or 'MX'")
         self.sym = getattr(ca, symbolic)
@@ -187,6 +192,10 @@ class MultiPhaseProblem:
             out[variant] = (ca.Function(f"points_{ph.name}_{variant}", [v], [g], ["v"], ["g"]), rows)
         return out
 
+    @staticmethod
+    def _syms(ph: Phase):
+        return ca.SX.sym("x", ph.nx), ca.SX.sym("u", ph.nu), ca.SX.sym("z", ph.nz)
+
     def _interval_function(self, ph: Phase, sch):
         """Defects (differential states only) and running-cost quadrature of one interval, on the
         scaled vectors of its s + 1 points and the interval length h."""
@@ -224,7 +233,10 @@ class MultiPhaseProblem:
             cost += ph.control_rate_weight * sum(ca.sumsqr(U[i + 1] - U[i]) / ((fr[i + 1] - fr[i]) * h)
                                                  for i in range(s))
         d = ca.vertcat(d, *lin)
-        return ca.Function(f"interval_{ph.name}", vs + [h], [d, cost, b]), bounds
+        integ = [sum(wi * ca.vec(c.fn(X[i], U[i], Z[i])) for wi, i in zip(sch.quadrature(h), range(s + 1)))
+                 for c in ph.integrals]
+        q = ca.vertcat(*integ) if integ else ca.SX(0, 1)
+        return ca.Function(f"interval_{ph.name}", vs + [h], [d, cost, b, q]), bounds
 
     def build(self):
         """Transcribe into one NLP; sets :attr:`layout` and bounds. Returns the build time [s].
@@ -294,7 +306,7 @@ class MultiPhaseProblem:
             h = T * ca.DM(ph.fractions).T          # 1 x N interval lengths
             ivf, (blb, bub) = self._interval_function(ph, sch)
             cols = [V[:, i:P - 1:s] if i < s else V[:, s::s] for i in range(s + 1)]
-            d, c, b = ivf.map(ph.intervals)(*cols, h)
+            d, c, b, qi = ivf.map(ph.intervals)(*cols, h)
             nd, nb = d.shape[0], b.shape[0]
             g_parts.append(ca.vec(d))
             lbg.append(np.zeros(nd * ph.intervals))
@@ -326,13 +338,19 @@ class MultiPhaseProblem:
                     g_tie = add_rows(V[sl["u"], 0] - (1 + r) * V[sl["u"], 1] + r * V[sl["u"], 2], 0.0, 0.0)
                 else:
                     g_tie = add_rows(V[sl["u"], 0] - V[sl["u"], 1], 0.0, 0.0)
+            g_int = np.zeros(0, int)
+            if ph.integrals:          # each integral: its intervals' quadratures summed
+                g_int = add_rows(ca.sum2(qi), np.concatenate([np.broadcast_to(np.asarray(c_.lb, float), (
+                    c_.fn(*self._syms(ph)).shape[0],)) for c_ in ph.integrals]), np.concatenate(
+                    [np.broadcast_to(np.asarray(c_.ub, float), (c_.fn(*self._syms(ph)).shape[0],))
+                     for c_ in ph.integrals]))
             g_bnd = [add_rows(c_.fn(ends), c_.lb, c_.ub) for c_ in ph.boundary]
             layout.phases.append(PhaseLayout(
                 T=iT, x=ix, u=iu, z=iz,
                 g_algebraic=np.array([p["algebraic"] for p in pts]),
                 g_invariant=[p["invariant"] for p in pts], g_path=[p["path"] for p in pts],
                 g_defect=g_def, g_between=g_btw, g_boundary=np.concatenate(g_bnd) if g_bnd else np.zeros(0, int),
-                g_control_tie=g_tie))
+                g_control_tie=g_tie, g_integral=g_int))
             t0 = t0 + T
         for (i, j, fn, lb, ub, _name) in self.linkages:
             layout.g_linkage.append(add_rows(fn(ends_all[i], ends_all[j]), lb, ub))
@@ -353,10 +371,11 @@ class MultiPhaseProblem:
         return self.build_time
 
     def _get_solver(self, ipopt_options: dict):
-        key = tuple(sorted((k, repr(v)) for k, v in ipopt_options.items()))
+        key = tuple(sorted((k, repr(v)) for k, v in {**ipopt_options, **{"nlpsol." + k: v for k, v in
+                                                                         self.solver_options.items()}}.items()))
         if self._solver is None or self._solver_opts != key:
             t = time.perf_counter()
-            opts = {"ipopt." + k: v for k, v in ipopt_options.items()}
+            opts = {**self.solver_options, **{"ipopt." + k: v for k, v in ipopt_options.items()}}
             opts.setdefault("ipopt.print_level", 0)
             opts["print_time"] = False
             opts.setdefault("ipopt.sb", "yes")
@@ -406,14 +425,15 @@ class MultiPhaseProblem:
     # ------------------------------------------------------------------------------------------
     # solving
     # ------------------------------------------------------------------------------------------
-    def solve(self, guess, ipopt_options: dict | None = None) -> Solution:
+    def solve(self, guess, ipopt_options: dict | None = None, multipliers: Solution | None = None) -> Solution:
         """Solve from ``guess`` (list of :class:`Guess`, a :class:`Solution`, or a w0 vector).
 
         A guess outside the bounds is moved onto them; ``Solution.info["guess_clipped"]`` counts the
         entries, and a warning says how many moved further than round-off (not for a warm start
         from a :class:`Solution`, whose interpolant may graze the bounds between its points).
         Raises :class:`SolverAborted` when IPOPT was stopped by an exception outside its algorithm
-        (an interrupt).
+        (an interrupt). ``multipliers``: an earlier :class:`Solution` of this same NLP layout whose
+        Lagrange multipliers (``lam_g``, ``lam_x``) start IPOPT's (with ``warm_start_init_point``).
         """
         if self._stale():
             self.build()
@@ -427,12 +447,19 @@ class MultiPhaseProblem:
             warnings.warn(f"{n_far} of {len(w0)} guess entries lay outside their bounds and were moved onto them",
                           stacklevel=2)
         t = time.perf_counter()
-        res = solver(x0=clipped, lbx=self.lbw, ubx=self.ubw, lbg=self.lbg, ubg=self.ubg)
+        args = {"x0": clipped, "lbx": self.lbw, "ubx": self.ubw, "lbg": self.lbg, "ubg": self.ubg}
+        if multipliers is not None:
+            if multipliers.lam_g is None or len(multipliers.lam_g) != len(self.lbg):
+                raise ValueError("multipliers: expected a Solution of this problem's NLP layout (lam_g of "
+                                 f"{len(self.lbg)} rows)")
+            args.update(lam_g0=multipliers.lam_g, lam_x0=multipliers.lam_x)
+        res = solver(**args)
         wall = time.perf_counter() - t
         stats = solver.stats()
         if stats.get("return_status") == "NonIpopt_Exception_Thrown":
             raise SolverAborted("IPOPT was stopped by an exception outside its algorithm (an interrupt?)")
         sol = self.solution_from_vector(np.array(res["x"]).ravel(), float(res["f"]), stats, wall)
+        sol.lam_g, sol.lam_x = np.array(res["lam_g"]).ravel(), np.array(res["lam_x"]).ravel()
         sol.info["guess_clipped"] = n_clipped
         sol.info["ipopt_stats"] = {k: v for k, v in stats.items() if k != "iterations"}   # timings, counts
         sol.info["ipopt_options"] = dict(ipopt_options or {})

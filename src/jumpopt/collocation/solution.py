@@ -65,6 +65,11 @@ class Solution:
     n_constraints: int
     w: np.ndarray | None = None
     info: dict = field(default_factory=dict)
+    #: IPOPT's Lagrange multipliers of the constraints g (in the layout's row order: defects, path,
+    #: boundary ... see MultiPhaseProblem) and of the bounds on w, of the scaled NLP (w = value / scale);
+    #: None for a solution not from one NLP
+    lam_g: np.ndarray | None = None
+    lam_x: np.ndarray | None = None
 
     @property
     def t_end(self) -> float:

@@ -187,11 +187,17 @@ def mesh_fractions(intervals: int, mesh=None) -> np.ndarray:
     return m / m.sum()
 
 
-def graded_mesh(intervals: int, ratio: float) -> np.ndarray:
+def graded_mesh(intervals: int, ratio: float, two_sided: bool = False) -> np.ndarray:
     """Weights of a geometric mesh whose last interval is ``ratio`` times its first (1 = uniform).
+    ``two_sided``: graded from both ends towards the middle (the middle intervals ``ratio`` times the
+    end ones: fine at both ends of a phase).
 
     Stating the ratio rather than the growth per interval keeps the grading when the mesh is refined."""
-    return ratio ** (np.arange(intervals) / max(intervals - 1, 1))
+    if not two_sided:
+        return ratio ** (np.arange(intervals) / max(intervals - 1, 1))
+    k = np.arange(intervals)
+    d = np.minimum(k, intervals - 1 - k) / max((intervals - 1) / 2, 1)
+    return ratio ** d
 
 
 def node_times(fractions) -> np.ndarray:
