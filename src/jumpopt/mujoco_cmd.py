@@ -18,11 +18,12 @@ import numpy as np
 from .config import Config
 from .layout import Q
 from .model import Robot
+from .mujoco_model import mjcf
 from .mujoco_run import MujocoLeg, MujocoMissing, _mujoco, agreement, track_in_mujoco
 from .result_files import write_config
 from .results import atomic_write_text, save_figure, write_json, write_result
 from .track import load_plan
-from .tracking import Reference, run_trial, trial_gains
+from .tracking import Reference, at_most, run_trial, trial_gains
 
 __all__ = ["run_mujoco", "mujoco_into", "mujoco_available", "MujocoMissing"]
 
@@ -33,11 +34,6 @@ def mujoco_available() -> bool:
     except MujocoMissing:
         return False
     return True
-
-
-def _check(value, threshold) -> dict:
-    ok = value is not None and np.isfinite(value) and value <= threshold
-    return {"value": value, "threshold": threshold, "passed": bool(ok)}
 
 
 def mujoco_into(folder: Path, cfg: Config, plan, video: bool = False, progress: bool = True) -> dict:
@@ -55,14 +51,14 @@ def mujoco_into(folder: Path, cfg: Config, plan, video: bool = False, progress: 
     plan_h = ref.apex["apex_height_m"]
     hold_err = float(np.max(np.abs(np.subtract(agree["holding_torques_mujoco_Nm"],
                                                agree["holding_torques_project_Nm"]))))
-    checks = {"mass_matrix": _check(agree["mass_matrix_rel_error"], mc.max_mass_matrix_rel_error),
-              "gravity": _check(agree["gravity_rel_error"], mc.max_mass_matrix_rel_error),
-              "holding_torques": _check(hold_err, mc.max_holding_torque_error_Nm)}
+    checks = {"mass_matrix": at_most(agree["mass_matrix_rel_error"], mc.max_mass_matrix_rel_error),
+              "gravity": at_most(agree["gravity_rel_error"], mc.max_mass_matrix_rel_error),
+              "holding_torques": at_most(hold_err, mc.max_holding_torque_error_Nm)}
     if "spring_force_error_Nm" in agree:
-        checks["spring_force"] = _check(agree["spring_force_error_Nm"], mc.max_holding_torque_error_Nm)
+        checks["spring_force"] = at_most(agree["spring_force_error_Nm"], mc.max_holding_torque_error_Nm)
     d = runs["mujoco_default_contact"].summary
     h_err = abs(d["apex_height_m"] - plan_h) / plan_h if d["status"] == "apex" else None
-    checks["mujoco_apex_height"] = _check(h_err, mc.max_height_error_percent / 100)
+    checks["mujoco_apex_height"] = at_most(h_err, mc.max_height_error_percent / 100)
     out = {"config": cfg.name, "agreement": agree, "checks": checks,
            "passed": all(c["passed"] for c in checks.values()),
            "plan": {**ref.apex, "takeoff_time_s": ref.t_takeoff},
@@ -74,12 +70,12 @@ def mujoco_into(folder: Path, cfg: Config, plan, video: bool = False, progress: 
                                    "mujoco_stiff_contact": mc.stiff_contact_timeconst},
            "controller": {"sample_time_s": cfg.tracking.controller.sample_time, **gains.to_dict(),
                           "phase_source": cfg.tracking.controller.phase_source}}
-    atomic_write_text(folder / "model.xml", MujocoLeg(cfg.robot).xml)
+    atomic_write_text(folder / "model.xml", mjcf(cfg.robot, solref_timeconst=mc.contact_timeconst))
     fig = _figure(plan, runs, cfg.name)
     save_figure(fig, folder / "mujoco.png")
     plt.close(fig)
     if video:
-        out["video"] = _video(cfg, ref, gains, folder / "mujoco.gif")
+        out["video"] = _video(cfg, runs["mujoco_default_contact"], folder / "mujoco.gif")
     write_json(folder / "mujoco.json", out)
     write_config(folder, cfg)
     if progress:
@@ -106,8 +102,8 @@ def _figure(plan, runs, name):
     return fig
 
 
-def _video(cfg, ref, gains, path: Path) -> str:
-    """Render the default-contact run offscreen as a GIF; returns what happened (one line)."""
+def _video(cfg, run, path: Path) -> str:
+    """Render ``run`` (the default-contact one) offscreen as a GIF; returns what happened (one line)."""
     try:
         import mujoco
         leg = MujocoLeg(cfg.robot, solref_timeconst=cfg.mujoco.contact_timeconst)
@@ -117,7 +113,6 @@ def _video(cfg, ref, gains, path: Path) -> str:
                f"{str(exc)[:80]}; try MUJOCO_GL=egl or osmesa)")
         print(f"  video {msg}")
         return msg
-    run = track_in_mujoco(cfg, ref, gains, solref_timeconst=cfg.mujoco.contact_timeconst)
     from matplotlib import animation
     frames = []
     for ti in np.arange(0.0, run.t[-1], 0.01):

@@ -231,7 +231,6 @@ class Simulator:
             return _state_at(dense, min(t, dense[-1][2]))
 
         def body():
-            status = None
             phase, t, x = "stance", 0.0, x0
             ticks = [0.0] if sample_time is None else list(np.arange(0.0, t_max, sample_time))
             cur[0] = command(0.0, measured(-delay), phase)
@@ -280,7 +279,7 @@ class Simulator:
                         events["integration_failed"] = float(sol.t[-1])
                         return "timeout"
                     t, x = t_next, sol.y[:, -1]
-            return status or "timeout"
+            return "timeout"
 
         try:
             status = body()
@@ -328,6 +327,12 @@ class Simulator:
                          phase=np.array(phases), status=status, events=events, nfev=nfev,
                          stop_energy=float(x[-1, len(X)]), command=np.array(cmds) if closed_loop else None,
                          _dense=dense)
+
+
+def range_excursion_deg(res: SimResult, robot: Robot) -> float:
+    """The largest excursion of a simulated run past the mechanical joint ranges [deg] (0 inside)."""
+    th = res.q[:, Q.joints]
+    return float(np.rad2deg(max(float(np.max(robot.joint_min - th)), float(np.max(th - robot.joint_max)), 0.0)))
 
 
 def simulate(robot: Robot, tau_fn, q0, dq0=None, t_max: float = 1.0, **kw) -> SimResult:

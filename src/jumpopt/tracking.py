@@ -26,7 +26,7 @@ from .config import Tracking as TrackingSettings
 from .layout import JOINTS, Q, X
 from .mismatch import RealRobot, draw, nominal
 from .model import Robot
-from .simulate import SimResult, Simulator
+from .simulate import SimResult, Simulator, range_excursion_deg
 
 PHASE_SOURCES = ("contact", "plan")    #: which half of the plan the controller follows (see TrackingController)
 SUBSAMPLES = 8       #: plan samples per control period averaged into its feed-forward
@@ -155,9 +155,6 @@ class TrackingController:
     def _index(self, t: float) -> int:
         return int(min(round(t / self.ref.sample_time), len(self.ref.t) - 1))
 
-    def feedforward(self, t: float, phase: str) -> np.ndarray:
-        return self.ref.tau_ff[phase][self._index(t)]
-
     def __call__(self, t: float, x_measured, phase: str) -> np.ndarray:
         k = self._index(t)
         if self.phase_source == "plan":
@@ -227,15 +224,13 @@ def classify(res: SimResult, robot: Robot, ref: Reference, st: TrackingSettings)
         kinds.append("stop_impact")
     if res.status == "timeout":
         kinds.append("timeout")
-    th = res.q[:, Q.joints]
-    excursion = max(float(np.max(robot.joint_min - th)), float(np.max(th - robot.joint_max)), 0.0)
     row = {"success": not kinds, "failures": ";".join(kinds), "status": res.status,
            "takeoff_time_s": t_to, "apex_time_s": res.apex_time,
            "apex_height_m": float(q_end[Q["z_G"]]) if res.status == "apex" else None,
            "apex_inclination_deg": float(np.rad2deg(robot.inclination(q_end))) if res.status == "apex" else None,
            "apex_toe_clearance_m": toe if res.status == "apex" else None,
            "highest_cog_m": float(res.q[:, Q["z_G"]].max()),
-           "stop_energy_J": float(res.stop_energy), "range_excursion_deg": float(np.rad2deg(excursion)),
+           "stop_energy_J": float(res.stop_energy), "range_excursion_deg": range_excursion_deg(res, robot),
            "peak_command_Nm": float(np.abs(res.command).max()) if res.command is not None else None,
            "saturated_share": _saturated_share(res)}
     row.update(_joint_errors(res, ref))
@@ -286,22 +281,31 @@ def trial_row(cfg: Config, ref: Reference, index: int, seed: int) -> dict:
     return run_trial(cfg, ref, index, seed).row
 
 
+def at_most(value, threshold) -> dict:
+    """A number against its threshold: {"value", "threshold", "passed"} (None and non-finite fail)."""
+    ok = value is not None and np.isfinite(value) and value <= threshold
+    return {"value": value, "threshold": threshold, "passed": bool(ok)}
+
+
+def apex_errors(row: dict, plan: dict) -> tuple:
+    """(relative CoG apex error, beta error [deg], relative toe-clearance error) of a tracked jump's row
+    against the plan's apex (:attr:`Reference.apex`); None each when the run reached no apex."""
+    if row["status"] != "apex":
+        return None, None, None
+    return (abs(row["apex_height_m"] - plan["apex_height_m"]) / plan["apex_height_m"],
+            abs(row["apex_inclination_deg"] - plan["apex_inclination_deg"]),
+            abs(row["apex_toe_clearance_m"] - plan["apex_toe_clearance_m"]) / max(abs(plan["apex_toe_clearance_m"]),
+                                                                                  1e-9))
+
+
 def nominal_checks(row: dict, ref: Reference, st: TrackingSettings) -> dict:
     """The nominal tracked jump against the plan, each number with its threshold and verdict."""
-    def check(value, threshold):
-        ok = value is not None and np.isfinite(value) and value <= threshold
-        return {"value": value, "threshold": threshold, "passed": bool(ok)}
-    ok_apex = row["status"] == "apex"
-    plan = ref.apex
-    h_err = abs(row["apex_height_m"] - plan["apex_height_m"]) / plan["apex_height_m"] if ok_apex else None
-    b_err = abs(row["apex_inclination_deg"] - plan["apex_inclination_deg"]) if ok_apex else None
-    c_err = (abs(row["apex_toe_clearance_m"] - plan["apex_toe_clearance_m"]) /
-             max(abs(plan["apex_toe_clearance_m"]), 1e-9)) if ok_apex else None
+    h_err, b_err, c_err = apex_errors(row, ref.apex)
     return {"succeeded": {"value": row["failures"] or "success", "threshold": "success", "passed": row["success"]},
-            "height_error": check(h_err, st.max_height_error_percent / 100),
-            "apex_inclination_error_deg": check(b_err, st.max_apex_inclination_error_deg),
-            "toe_clearance_error": check(c_err, st.max_toe_clearance_error_percent / 100),
-            "stop_energy_J": check(row["stop_energy_J"], st.max_stop_energy_mJ * 1e-3)}
+            "height_error": at_most(h_err, st.max_height_error_percent / 100),
+            "apex_inclination_error_deg": at_most(b_err, st.max_apex_inclination_error_deg),
+            "toe_clearance_error": at_most(c_err, st.max_toe_clearance_error_percent / 100),
+            "stop_energy_J": at_most(row["stop_energy_J"], st.max_stop_energy_mJ * 1e-3)}
 
 
 def summarize_trials(rows: list, requested: int) -> dict:

@@ -28,7 +28,8 @@ from .config import Verification as Thresholds
 from .layout import F, Q, U, X
 from .model import Robot
 from .motor import torque_ratio
-from .simulate import Simulator
+from .simulate import Simulator, range_excursion_deg
+from .tracking import Reference, apex_errors, run_trial
 from .trajectory import JumpTrajectory
 
 
@@ -160,7 +161,6 @@ def tracked_flight(traj: JumpTrajectory, cfg, th: Thresholds) -> tuple[dict, lis
     (:mod:`jumpopt.tracking`, ``cfg.tracking.controller``): the numbers, plan against tracked, and the
     flight checks (beta and toe clearance at the apex, energy into the stops) at the verification's
     thresholds: what the open-loop flight cannot show."""
-    from .tracking import Reference, run_trial
     ref = Reference.from_trajectory(traj, cfg.tracking.controller.sample_time, traj.robot)
     row = run_trial(cfg, ref, None).row
     plan = ref.apex
@@ -170,9 +170,7 @@ def tracked_flight(traj: JumpTrajectory, cfg, th: Thresholds) -> tuple[dict, lis
               **{f"tracked_{k}": row[k] for k in ("apex_height_m", "apex_inclination_deg", "apex_toe_clearance_m",
                                                    "takeoff_time_s", "stop_energy_J", "range_excursion_deg",
                                                    "stance_joint_error_max_deg", "flight_joint_error_max_deg")}}
-    beta_err = abs(row["apex_inclination_deg"] - plan["apex_inclination_deg"]) if apex else float("inf")
-    toe_err = (abs(row["apex_toe_clearance_m"] - plan["apex_toe_clearance_m"]) /
-               max(abs(plan["apex_toe_clearance_m"]), 1e-9)) if apex else float("inf")
+    _, beta_err, toe_err = (float("inf") if e is None else e for e in apex_errors(row, plan))
     checks = [Check("tracked_reaches_apex", row["status"], "apex", apex),
               _at_most("tracked_apex_inclination_error", beta_err, th.max_apex_inclination_error_deg),
               _at_most("tracked_apex_toe_clearance_error", toe_err, th.max_apex_toe_clearance_error_percent / 100),
@@ -277,8 +275,3 @@ def replay_report(traj: JumpTrajectory, res, robot: Robot, n: int = 800) -> dict
     out["replay_stop_energy_J"] = float(res.stop_energy)
     return out
 
-
-def range_excursion_deg(res, robot: Robot) -> float:
-    """The largest excursion of a simulated run past the mechanical joint ranges [deg] (0 inside)."""
-    th = res.q[:, Q.joints]
-    return float(np.rad2deg(max(float(np.max(robot.joint_min - th)), float(np.max(th - robot.joint_max)), 0.0)))
