@@ -1,8 +1,11 @@
-"""The paper's B-spline single shooting against multi-phase collocation, on Model A, same metrics.
+"""The paper's B-spline torques, by single shooting and by collocation, against free torques, on
+Model A, same metrics.
 
-Shows: one collocation solve reaches a better objective of eq. (46) than the shooting multistart
-(eqs 35-38, RK45 at rtol 1e-3, L-BFGS-B; at this budget), and its torques, replayed open loop,
-reach the same apex. Prints heights, objectives and wall times.
+Shows: (1) the shooting multistart (eqs 35-38, the saturating actuator, L-BFGS-B with the exact
+gradient of jumpopt.shooting_exact); (2) the same B-spline class solved by collocation
+(BSplineJumpProblem: the 16 free control points are NLP parameters), which is a subset of (3) free
+torques by collocation, so (3) jumps at least as high as (2); (3)'s torques, replayed open loop,
+reach its apex. Prints heights, objectives and wall times.
 ``python examples/shooting_vs_collocation.py [--quick]``
 """
 
@@ -14,6 +17,7 @@ import time
 from pathlib import Path
 
 from jumpopt import load_config
+from jumpopt.bspline_jump import BSplineJumpProblem
 from jumpopt.jump import JumpProblem
 from jumpopt.metrics import jump_metrics
 from jumpopt.shooting import multistart
@@ -36,6 +40,10 @@ def main(quick: bool = False) -> dict:
     mesh = {"stance_intervals": 40, "flight_intervals": 20} if quick else {}
     js = JumpProblem(cfg, **mesh).solve("deep")
     t_coll = time.perf_counter() - t
+    t = time.perf_counter()
+    bs = BSplineJumpProblem(cfg, **mesh).solve("deep")
+    t_bs = time.perf_counter() - t
+    mb = jump_metrics(bs.trajectory, cfg)
     m = jump_metrics(js.trajectory, cfg)
     res, _, _ = resimulate(js.trajectory)
     if best is None:
@@ -43,10 +51,12 @@ def main(quick: bool = False) -> dict:
     else:
         print(f"shooting:    {starts} starts, best objective {best['objective']:.4f}, height "
               f"{best['jump_height_m'] * 1e3:.1f} mm, {t_shoot:.1f} s")
-    print(f"collocation: objective {m['objective']:.4f}, height {m['jump_height_m'] * 1e3:.1f} mm, {t_coll:.1f} s; "
-          f"its torques replayed open loop: {res.apex_height * 1e3:.1f} mm ({res.status})")
-    return {"shooting": best, "collocation": m, "collocation_replay_height_m": res.apex_height,
-            "collocation_replay_status": res.status}
+    print(f"B-spline class by collocation: objective {mb['objective']:.4f}, height "
+          f"{mb['jump_height_m'] * 1e3:.1f} mm, {t_bs:.1f} s")
+    print(f"free torques by collocation: objective {m['objective']:.4f}, height {m['jump_height_m'] * 1e3:.1f} mm, "
+          f"{t_coll:.1f} s; its torques replayed open loop: {res.apex_height * 1e3:.1f} mm ({res.status})")
+    return {"shooting": best, "collocation": m, "bspline_collocation": mb,
+            "collocation_replay_height_m": res.apex_height, "collocation_replay_status": res.status}
 
 
 if __name__ == "__main__":

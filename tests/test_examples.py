@@ -44,6 +44,7 @@ def test_shooting_vs_collocation_example():
     r = _load("shooting_vs_collocation").main(quick=True)
     coll = r["collocation"]
     assert r["shooting"] is None or coll["objective"] < r["shooting"]["objective"]
+    assert r["bspline_collocation"]["jump_height_m"] <= coll["jump_height_m"] * (1 + 1e-6)
     assert r["collocation_replay_status"] == "apex"
     assert r["collocation_replay_height_m"] == pytest.approx(coll["jump_height_m"], rel=0.02)
 

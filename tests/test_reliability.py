@@ -223,12 +223,16 @@ def test_yaml_12_numbers_are_numbers(tmp_path):
 @pytest.mark.slow
 def test_baseline_counts_only_real_jumps_and_keeps_its_budget(tmp_path):
     out = tmp_path / "bl"
-    r = jumpopt("baseline", CONFIGS / "model_a.yaml", "--starts", 4, "--out", out)
+    budget = 40
+    cfg = quick_config(tmp_path, baseline={"max_simulations_per_start": budget})
+    r = jumpopt("baseline", cfg, "--starts", 4, "--out", out)
     assert r.returncode in (0, 1), r.stderr[-800:]
     import csv
     rows = list(csv.DictReader(open(out / "starts.csv")))
-    budget = 150
-    assert all(int(row["simulations"]) <= budget for row in rows), [row["simulations"] for row in rows]
+    # no evaluation starts past the budget; one evaluation is at most 1 + 2 x 16 runs (the differences
+    # fallback of a trial that enters a joint stop, jumpopt.shooting_exact)
+    assert all(int(row["simulations"]) <= budget + 32 for row in rows), [row["simulations"] for row in rows]
+    assert all(row["stop_reason"] in ("converged", "budget", "line search", "abnormal") for row in rows)
     for row in rows:
         if row["status"] == "apex":
             assert float(row["toe_clearance_m"]) >= 0.010

@@ -80,7 +80,7 @@ def test_determinism_under_seed(small_cfg):
 def test_slip_is_a_failed_trial(small_cfg):
     cfg, _ = small_cfg
     prob = ShootingProblem(cfg)
-    z = np.concatenate([np.full(prob.n_free, prob.tau_max), np.full(prob.n_free, -prob.tau_max)])
+    z = np.concatenate([np.full(prob.points.n_free, prob.tau_max), np.full(prob.points.n_free, -prob.tau_max)])
     res, _ = prob.simulate(z)          # full hip flexion with full knee extension: the toe slides
     assert res.status == "slip"       # (where the event is located is tested in test_dynamics)
     tr = prob.trial(z)

@@ -9,6 +9,7 @@ except the finished starts of ``baseline``, marked interrupted).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import signal
 import sys
@@ -79,12 +80,16 @@ def cmd_baseline(args, stop) -> int:
     _count("workers", args.workers, hi=256)
     _count("seed", args.seed, lo=0, hi=2 ** 32 - 1)
     cfg = load_config(args.config)
+    if args.method:
+        cfg = dataclasses.replace(cfg, baseline=dataclasses.replace(cfg.baseline, method=args.method))
     out = Path(args.out) if args.out else _default_out(args.config, "baseline")
     summary = run_baseline(cfg, out, force=args.force, starts=args.starts, workers=args.workers,
                            seed=args.seed, scheduler=args.scheduler, should_stop=stop)
-    if summary["interrupted"]:
+    if summary.get("interrupted"):
         return EXIT["interrupted"]
-    return EXIT["ok"] if summary["success"] else EXIT["solve_failed"]
+    if not summary["success"]:
+        return EXIT["solve_failed"]
+    return EXIT["verification_failed"] if summary.get("verified") is False else EXIT["ok"]
 
 
 def cmd_track(args, stop) -> int:
@@ -168,8 +173,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--csv-grid", choices=GRIDS, default="fine",
                    help="trajectory.csv rows: a fine resample, or the collocation points themselves")
 
-    s = command("baseline", "the paper's B-spline single shooting with multistart", cmd_baseline)
+    s = command("baseline", "the paper's B-spline torques: single shooting with multistart, or solved by "
+                            "collocation", cmd_baseline)
     s.add_argument("config", help="YAML config")
+    s.add_argument("--method", choices=("shooting", "collocation"),
+                   help="how the B-spline class is solved (default: baseline.method)")
     s.add_argument("--starts", type=int, metavar="N", help="number of starts (default: baseline.starts)")
     s.add_argument("--workers", type=int, metavar="W", help="parallel processes (default: baseline.workers)")
     s.add_argument("--seed", type=int, metavar="S", help="seed of the Sobol starts (default: baseline.seed)")

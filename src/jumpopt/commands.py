@@ -90,8 +90,9 @@ def solve_jump(cfg: Config, warm_start=None, progress: bool = False, problem: Ju
 
 
 def refine(cfg: Config, jp: JumpProblem, js: JumpSolution) -> tuple[JumpSolution, dict]:
-    """Solve again on a mesh twice as fine, warm-started from ``js``; (refined solution, numbers)."""
-    fine = JumpProblem(cfg, robot=jp.robot, stance_intervals=2 * jp.n_stance, flight_intervals=2 * jp.n_flight)
+    """Solve again on a mesh twice as fine (the same kind of problem as ``jp``), warm-started from
+    ``js``; (refined solution, numbers)."""
+    fine = type(jp)(cfg, robot=jp.robot, stance_intervals=2 * jp.n_stance, flight_intervals=2 * jp.n_flight)
     js2 = fine.solve(js)
     h1, h2 = js.apex_height_m, js2.apex_height_m
     return js2, {"refined_success": js2.success, "refined_jump_height_m": h2,
@@ -124,14 +125,17 @@ def jump_summary(cfg: Config, js: JumpSolution, verification: Verification | Non
 
 
 def solve_into(folder: Path, cfg: Config, warm_start=None, refine_mesh: bool = False, check: bool = True,
-               progress: bool = True, csv_grid: str = "fine") -> SolveRun:
+               progress: bool = True, csv_grid: str = "fine", problem: JumpProblem | None = None,
+               method: str = "collocation") -> SolveRun:
     """Solve, verify (and refine), write summary.json, trajectory.csv (on ``csv_grid``), jump.png
-    into ``folder``."""
+    into ``folder``. ``problem``: the jump NLP to solve (default: free torques,
+    :class:`~jumpopt.jump.JumpProblem`; e.g. :class:`~jumpopt.bspline_jump.BSplineJumpProblem`),
+    ``method`` its name in the summary."""
     if progress:
         start = f"warm start from {warm_start}" if warm_start else f"guesses {', '.join(cfg.problem.guesses)}"
-        print(f"{cfg.name}: collocation ({cfg.problem.scheme}, {cfg.problem.stance_intervals}+"
+        print(f"{cfg.name}: {method} ({cfg.problem.scheme}, {cfg.problem.stance_intervals}+"
               f"{cfg.problem.flight_intervals} intervals), {start}", flush=True)
-    jp, js = solve_jump(cfg, warm_start=warm_start, progress=progress)
+    jp, js = solve_jump(cfg, warm_start=warm_start, progress=progress, problem=problem)
     verification = None
     rejected = []
     if js.success and check:
@@ -148,12 +152,14 @@ def solve_into(folder: Path, cfg: Config, warm_start=None, refine_mesh: bool = F
         rejected = [{"guess": c.guess, "jump_height_m": c.apex_height_m, "failed_checks": v.failed_checks}
                     for c, v in tried if not v.passed]
         if refine_mesh:
-            js2, numbers = refine(cfg, jp, js)
+            js2, numbers = refine(jp.cfg, jp, js)
             verification.add(numbers, refined_check(numbers["refined_height_change_rel"], js2.success,
                                                     cfg.verification))
-    summary = jump_summary(cfg, js, verification, jp)
+    summary = jump_summary(cfg, js, verification, jp, method=method)
     summary["guesses_failing_verification"] = rejected
-    write_jump_files(folder, cfg, js.trajectory, summary, title=f"{cfg.name}: collocation", grid=csv_grid)
+    if hasattr(jp, "spline_points") and js.success:
+        summary["control_points_Nm"] = jp.spline_points(js).tolist()
+    write_jump_files(folder, cfg, js.trajectory, summary, title=f"{cfg.name}: {method}", grid=csv_grid)
     run = SolveRun(summary, js, jp, verification)
     if progress:
         print_summary(summary)
@@ -234,13 +240,21 @@ def print_summary(s: dict) -> None:
 # --------------------------------------------------------------------------------------------------
 
 STARTS_COLUMNS = ["start", "status", "objective", "jump_height_m", "inclination_deg", "toe_clearance_m",
-                  "iterations", "simulations", "wall_time_s", "cluster", "optimizer_message"]
+                  "iterations", "simulations", "wall_time_s", "stop_reason", "cluster", "optimizer_message"]
 
 
 def baseline_into(folder: Path, cfg: Config, starts=None, workers=None, seed=None, scheduler=None,
                   progress: bool = True, should_stop=None) -> dict:
-    """The shooting multistart into ``folder``: summary.json, starts.csv, and the best jump's files."""
+    """The paper's B-spline class into ``folder``: by ``baseline.method`` "shooting", the multistart
+    (summary.json, starts.csv, and the best jump's files); by "collocation",
+    :class:`~jumpopt.bspline_jump.BSplineJumpProblem` solved and verified like a jump
+    (:func:`solve_into`)."""
     b = cfg.baseline
+    if b.method == "collocation":
+        from .bspline_jump import BSplineJumpProblem
+        run = solve_into(folder, cfg, progress=progress, problem=BSplineJumpProblem(cfg),
+                         method="bspline-collocation")
+        return run.summary
     starts = starts or b.starts
     workers = workers or b.workers
     seed = b.seed if seed is None else seed
@@ -251,7 +265,10 @@ def baseline_into(folder: Path, cfg: Config, starts=None, workers=None, seed=Non
     prob = shooting_problem(cfg)
     clusters = cluster_optima(results, prob.tau_max)
     ok = [r for r in results if r["status"] == "apex"]
-    summary = {"config": cfg.name, "method": "shooting", "starts": starts, "finished_starts": len(results),
+    stops = {k: sum(r.get("stop_reason") == k for r in results) for k in ("converged", "budget", "line search",
+                                                                           "abnormal")}
+    summary = {"config": cfg.name, "method": "shooting", "gradient": b.gradient, "starts": starts,
+               "finished_starts": len(results), "stop_reasons": stops,
                "successful_starts": len(ok), "distinct_optima": len(clusters), "optima": clusters[:20],
                "simulations": int(sum(r["simulations"] for r in results)), "wall_time_s": wall,
                "workers": workers, "seed": seed, "scheduler": scheduler, "interrupted": interrupted,

@@ -334,14 +334,28 @@ class Baseline:
     starts: int = _f("starts", check="starts", default=64, doc="multistart: number of starts")
     workers: int = _f("workers", check="positive_int", default=2, doc="parallel processes")
     seed: int = _f("seed", check="nonnegative", default=0, doc="seed of the scrambled Sobol starts")
-    max_iterations: int = _f("max_iterations", check="positive_int", default=30,
+    # fmincon's defaults (MaxIterations 1000, MaxFunctionEvaluations 3000 for its interior point)
+    max_iterations: int = _f("max_iterations", check="positive_int", default=1000,
                              doc="L-BFGS-B iterations per start")
+    # the local optimiser's gradient: exact (CVODES sensitivities, jumpopt.shooting_exact) or
+    # finite-differences (forward differences of fd_step_Nm on the RK45 simulation at rtol/atol;
+    # at the paper's rtol 1e-3 they are noise: docs/shooting.md)
+    gradient: str = _f("gradient", default="exact", doc="exact or finite-differences")
+    sensitivity_tolerance: float = _f("sensitivity_tolerance", 1.0, "positive", default=1e-8,
+                                      doc="exact gradient: CVODES rtol = atol")
+    fd_step: float = _f("fd_step_Nm", 1.0, "positive", default=0.01,
+                        doc="finite-differences: step on the control points")
+    # Inferred (ours): L-BFGS-B's projected-gradient and relative-reduction tolerances
+    gradient_tolerance: float = _f("gradient_tolerance", 1.0, "positive", default=1e-6,
+                                   doc="exact gradient: L-BFGS-B gtol")
+    objective_tolerance: float = _f("objective_tolerance", 1.0, "positive", default=1e-10,
+                                    doc="exact gradient: L-BFGS-B ftol")
     rtol: float = _f("rtol", 1.0, "positive", default=1e-3, doc="RK45 relative tolerance")   # §IV-C: 0.001
     atol: float = _f("atol", 1.0, "positive", default=1e-3, doc="RK45 absolute tolerance")   # §IV-C: 0.001
     max_time: float = _f("max_time_s", 1.0, "positive", default=1.0, doc="simulated time per trial")
     # Inferred budgets (ours): simulations per local optimisation, and RK45 rhs evaluations per
     # simulation (past it the trial fails: the eq. (31) stop makes RK45 crawl)
-    max_simulations_per_start: int = _f("max_simulations_per_start", check="positive_int", default=150,
+    max_simulations_per_start: int = _f("max_simulations_per_start", check="positive_int", default=3000,
                                         doc="simulations per local optimisation")
     max_rhs_per_simulation: int = _f("max_rhs_per_simulation", check="positive_int", default=4000,
                                      doc="RK45 rhs evaluations per simulation")
@@ -351,6 +365,20 @@ class Baseline:
     # §IV-C: slip is detected while f_z >= 5 N
     slip_force_min: float = _f("slip_force_min_N", 1.0, "nonnegative", default=5.0,
                                doc="slip (|f_x| > mu f_z) is detected while f_z >= this")
+    # §IV-C: "the maximum and minimum values of the control points were set as 80 % of the stalling
+    # torque of the motor": null takes that rule, torque_margin x gamma x K_T e / R (with the inferred
+    # supply voltage e); the spline may exceed the flat top tau_M,max and is saturated there
+    point_bound: float | None = _f("control_point_bound_Nm", 1.0, "positive", default=None,
+                                   doc="|p| bound of the control points at the joint (null: 80 % of stall, §IV-C)")
+    # how `jumpopt baseline` solves the class: the paper's single shooting, or collocation (ours)
+    method: str = _f("method", default="shooting", doc="shooting or collocation")
+    # B-spline collocation: the spline saturated at the motor's envelope like the shooting's actuator
+    # (true), or the spline itself held within it (false: a smaller class). Inferred (ours): the
+    # saturation is smoothed (log-sum-exp) by this width, so IPOPT sees a smooth row
+    saturate: bool = _f("collocation_saturation", default=True,
+                        doc="collocation: the spline saturated at the envelope, as the shooting's actuator")
+    saturation_width: float = _f("saturation_smoothing_Nm", 1.0, "positive", default=0.005,
+                                 doc="collocation: width of the smoothed saturation")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -615,6 +643,10 @@ def _validate(cfg: Config, src: str) -> None:
     if b.fixed_start + b.fixed_end > b.last_index:
         fail("baseline.fixed_end_points", b.fixed_end,
              f"fixed_start_points + fixed_end_points < N + 1 = {b.last_index + 1}")
+    if b.gradient not in ("exact", "finite-differences"):
+        fail("baseline.gradient", b.gradient, "exact or finite-differences")
+    if b.method not in ("shooting", "collocation"):
+        fail("baseline.method", b.method, "shooting or collocation")
     if b.end_value not in ("zero", "holding"):
         fail("baseline.fixed_end_value", b.end_value, "zero or holding")
     for key in ("ipopt", "warm_start_ipopt"):

@@ -359,7 +359,7 @@ class JumpProblem:
         return joined
 
     def solve(self, guess="auto", ipopt_options: dict | None = None, progress=None,
-              from_optimum: bool | None = None) -> JumpSolution:
+              from_optimum: bool | None = None, parameters: dict | None = None) -> JumpSolution:
         """Solve from the config's structured guesses (keeping the best), or from a given guess.
 
         ``guess``: "auto" (every guess in ``problem.guesses``), a guess name, a list of
@@ -367,6 +367,7 @@ class JumpProblem:
         from an optimum: only then is ``solver.warm_start_ipopt`` added to the IPOPT options).
         ``from_optimum=True`` says a list of :class:`Guess` is an earlier optimum too (a result
         file read back), so it gets the warm-start options as well.
+        ``parameters``: starting values of the NLP's static parameters by name, if it has any.
         Raises :class:`~jumpopt.collocation.SolverAborted` when IPOPT was stopped (e.g. Ctrl-C).
         """
         opts = dict(self.cfg.solver.ipopt)
@@ -386,7 +387,7 @@ class JumpProblem:
         found = []
         for name, g in items:
             t = time.perf_counter()
-            sol = self.ocp.solve(g, opts)
+            sol = self.ocp.solve(g, opts, parameters=parameters)
             pr = self.cfg.problem
             if sol.success and pr.lexicographic_flight and pr.flight_torque_rate_weight > 0:
                 sol = self.smooth_flight(sol, dict(self.cfg.solver.ipopt, **(ipopt_options or {})))

@@ -60,3 +60,29 @@ def envelope_line(m: Motor, tau, dtheta):
     g = m.gear_ratio
     k = g * m.torque_constant / m.resistance
     return tau + k * m.back_emf_constant * g * dtheta, -k * m.supply_voltage, k * m.supply_voltage
+
+
+def smooth_saturate(m: Motor, tau, dtheta, width: float):
+    """:func:`saturate` for CasADi: clip(tau, tau_ll, tau_ul) with the min and max of eqs (40)-(41)'s
+    lines smoothed by log-sum-exp of ``width`` [Nm] (within width * ln 3 of the exact clip)."""
+    import casadi as ca
+    g = m.gear_ratio
+    w = g * dtheta
+    hi = g * m.torque_constant * (m.supply_voltage - m.back_emf_constant * w) / m.resistance
+    lo = -g * m.torque_constant * (m.supply_voltage + m.back_emf_constant * w) / m.resistance
+    top = m.max_joint_torque
+    up = width * ca.logsumexp(ca.vertcat(tau, -top, lo) / width)              # smooth max(tau, tau_ll)
+    return -width * ca.logsumexp(ca.vertcat(-up, -top, -hi) / width)         # smooth min(., tau_ul)
+
+
+def stall_joint_torque(m: Motor) -> float:
+    """The motor's stalling torque K_T e / R seen at the joint (gamma times it) [Nm]."""
+    return m.gear_ratio * m.torque_constant * m.supply_voltage / m.resistance
+
+
+def control_point_bound(cfg) -> float:
+    """|p| <= this for the B-spline's control points [Nm at the joint]: ``baseline.control_point_bound_Nm``,
+    or the paper's rule (§IV-C): 80 % (the config's torque margin) of the stalling torque."""
+    b = cfg.baseline.point_bound
+    m = cfg.robot.motor
+    return float(b) if b is not None else m.torque_margin * stall_joint_torque(m)

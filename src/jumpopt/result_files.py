@@ -131,7 +131,23 @@ def read_trajectory_csv(path: str | Path, what: str = "--warm-start") -> dict:
 def warm_start_guess(robot, path: str | Path) -> list[Guess]:
     """A trajectory file as the initial guess of a jump NLP, one :class:`Guess` per phase, with the
     algebraic variables (accelerations, constraint forces) consistent with the dynamics."""
-    data = read_trajectory_csv(path)
+    return table_guess(robot, read_trajectory_csv(path))
+
+
+def trajectory_guess(traj, n_stance: int = 200, n_flight: int = 100) -> list[Guess]:
+    """A :class:`~jumpopt.trajectory.JumpTrajectory` (e.g. a simulated shooting trial) as the initial
+    guess of a jump NLP, sampled on both sides of takeoff."""
+    ts, phases = traj.grid_both_sides(n_stance, n_flight)
+    smp = traj.sample(ts, phases)
+    data = {}
+    for ph in PHASES:
+        m = phases == ph
+        data[ph] = {"t": ts[m], "x": np.column_stack([smp["q"][m], smp["dq"][m]]), "u": smp["tau"][m]}
+    return table_guess(traj.robot, data)
+
+
+def table_guess(robot, data: dict) -> list[Guess]:
+    """Per-phase arrays ``{phase: {"t", "x", "u"}}`` as one :class:`Guess` per phase."""
     guesses = []
     for ph in PHASES:
         t, x, u = data[ph]["t"], data[ph]["x"], data[ph]["u"]

@@ -1,27 +1,34 @@
 """The paper's baseline (§IV-C, Fig. 9): B-spline torque single shooting with multistart.
 
 Each joint's actuator torque is an open uniform B-spline (eqs 35-38; n = 3, N = 13) on
-[0, T_control]. p_0 is the holding torque of the initial posture (§IV-C). Which other control points
-are fixed the paper does not say: the config's ``baseline.fixed_start_points`` first points are
-held at the holding torque (a smooth start from rest) and the ``fixed_end_points`` last ones at zero
-(or the holding torque); the N - 2n + 1 = 8 in between are design variables per joint, bounded by
-+-(torque margin x peak torque x gamma). Every evaluation runs the event-driven simulator with the
-paper's settings (RK45, rtol = atol = 1e-3, saturating motor, takeoff at f_z < 0, slip at f_z >= 5 N)
-up to the apex and scores eq. (46). A trial is a jump only if it reaches an apex with the toe at
-least ``baseline.min_toe_clearance_mm`` above the ground (a slip or a toe that barely lifts is not
-a jump). Any other trial (slip, fall, timeout, no clearance) is a failed trial, scored by
-:func:`~jumpopt.objective.failed_trial_objective`: above every possible jump whatever the objective
-kind, and falling as its CoG got higher, so the optimiser still sees a slope (a flat penalty would
-stop a gradient method at its first failed start).
+[0, T_control], saturated at the motor's envelope (eqs 39-41). p_0 is the holding torque of the
+initial posture (§IV-C). Which other control points are fixed the paper does not say: the config's
+``baseline.fixed_start_points`` first points are held at the holding torque (a smooth start from
+rest) and the ``fixed_end_points`` last ones at zero (or the holding torque); the N - 2n + 1 = 8 in
+between are design variables per joint, bounded by ``baseline.control_point_bound_Nm`` (default the
+paper's 80 % of the stalling torque, :func:`jumpopt.motor.control_point_bound`). A trial runs the
+event-driven simulation (takeoff at f_z < 0, slip while f_z >= 5 N, fall) up to the apex and
+scores eq. (46). A trial is a jump only if it reaches an apex with the toe at least
+``baseline.min_toe_clearance_mm`` above the ground (a slip or a toe that barely lifts is not a
+jump). Any other trial (slip, fall, timeout, no clearance) is a failed trial, scored by
+:func:`~jumpopt.objective.failed_trial_objective` of its highest CoG (of its apex, for no
+clearance): above every possible jump whatever the objective kind, and falling as its CoG got
+higher, so the optimiser still sees a slope.
 
-Budgets (stated in the config): at most ``max_simulations_per_start`` simulations per local
-optimisation, and ``max_rhs_per_simulation`` right-hand-side evaluations per simulation - a trial
-whose RK45 integration exceeds it (the paper's joint stop, eq. 31, makes flight stiff when a joint
-rests in its stop) is scored as failed ("timeout").
+Local optimiser: scipy's L-BFGS-B within the bounds (a bounded quasi-Newton method, the counterpart
+of fmincon's interior point for simple bounds), with ``baseline.gradient``:
 
-Local optimiser: scipy's L-BFGS-B with forward-difference gradients (a bounded quasi-Newton method,
-the counterpart of fmincon's interior point for simple bounds). Multistart: scrambled Sobol starts
-(scipy.stats.qmc) in parallel processes, or on a Dask cluster.
+* ``exact`` (default): each trial by CVODES with its forward sensitivities and the switching
+  times differentiated implicitly (:mod:`jumpopt.shooting_exact`), one simulation per evaluation;
+* ``finite-differences``: forward differences of ``baseline.fd_step_Nm`` on the event-driven RK45
+  simulation at ``baseline.rtol``/``atol`` (the paper's 1e-3: its differences are noise,
+  docs/shooting.md), 1 + 16 simulations per gradient, at most ``max_rhs_per_simulation``
+  right-hand sides per simulation (past it: "timeout").
+
+Budgets (stated in the config, fmincon's defaults): ``max_simulations_per_start`` (3000) and
+``max_iterations`` (1000) per local optimisation; each start's stopping reason is recorded
+(:func:`stop_reason`). Multistart: scrambled Sobol starts (scipy.stats.qmc) in parallel processes,
+or on a Dask cluster.
 """
 
 from __future__ import annotations
@@ -34,10 +41,11 @@ import numpy as np
 from scipy.optimize import minimize
 from scipy.stats import qmc
 
-from .bspline import TorqueSpline
+from .bspline import ControlPoints, TorqueSpline
 from .config import Config, dump_config
 from .layout import Q
 from .model import Robot
+from .motor import control_point_bound
 from .objective import failed_trial_objective, objective_value
 from .parallel import SchedulerError, run_tasks  # noqa: F401  (SchedulerError: part of this API)
 from .simulate import Simulator
@@ -68,24 +76,18 @@ class ShootingProblem:
                              max_rhs=b.max_rhs_per_simulation, slip_force_min=b.slip_force_min)
         self.q0 = self.robot.initial_q(cfg.initial_posture)
         self.hold, _ = self.robot.holding_torques(self.q0)
-        self.n_points = b.last_index + 1
-        self.free = np.arange(b.fixed_start, self.n_points - b.fixed_end)
-        self.n_free = len(self.free)
-        self.tau_max = cfg.robot.motor.max_joint_torque
+        self.points = ControlPoints(b, self.hold)
+        self.tau_max = control_point_bound(cfg)
         self.nsim = 0
+        self._exact = None
         self.should_stop = None       # a callable: True stops the run between simulations (Ctrl-C)
 
     @property
     def dimension(self) -> int:
-        return 2 * self.n_free
+        return self.points.dimension
 
     def control_points(self, z) -> np.ndarray:
-        b = self.cfg.baseline
-        P = np.zeros((2, self.n_points))
-        P[:, : b.fixed_start] = self.hold[:, None]
-        P[:, self.n_points - b.fixed_end:] = self.hold[:, None] if b.end_value == "holding" else 0.0
-        P[:, self.free] = np.asarray(z, float).reshape(2, self.n_free)
-        return P
+        return self.points.matrix(z)
 
     def spline(self, z) -> TorqueSpline:
         return TorqueSpline(self.control_points(z), self.cfg.baseline.degree, self.cfg.baseline.control_time)
@@ -105,41 +107,91 @@ class ShootingProblem:
         if res.status != "apex":
             return Trial(failed_trial_objective(ob, highest), res.status, None, None)
         clearance = float(self.robot.positions(res.q[-1])["toe"][1])
-        if clearance < self.cfg.baseline.min_toe_clearance:
-            return Trial(failed_trial_objective(ob, highest), "no clearance", None, None, clearance)
+        if clearance < self.cfg.baseline.min_toe_clearance:        # scored by its apex: a slope to climb
+            return Trial(failed_trial_objective(ob, res.apex_height), "no clearance", None, None, clearance)
         h = res.apex_height
         beta = float(np.rad2deg(self.robot.inclination(res.q[-1])))
         return Trial(objective_value(ob, h, beta), res.status, h, beta, clearance)
 
     def trajectory(self, z) -> JumpTrajectory:
-        """The trial replayed without the rhs budget, as a trajectory view."""
+        """The trial replayed without the rhs budget, as a trajectory view (for the exact gradient: by
+        the event-driven simulator at rtol = atol = 1e-9, an independent check of CVODES's trial)."""
+        if self.cfg.baseline.gradient == "exact":
+            sim = Simulator(self.robot, rtol=1e-9, atol=1e-9, method="DOP853", saturating=True,
+                            slip_force_min=self.cfg.baseline.slip_force_min)
+            tau = self.spline(z)
+            res = sim.run(tau, self.q0, t_max=self.cfg.baseline.max_time, max_rhs=None)
+            return JumpTrajectory.from_simulation(res, tau, sim)
         res, tau = self.simulate(z, budgeted=False)
         return JumpTrajectory.from_simulation(res, tau, self.sim)
 
-    def local_solve(self, z0, max_iterations: int | None = None) -> dict:
-        """One local optimisation from z0 (L-BFGS-B, forward differences of 0.01 Nm)."""
+    @property
+    def exact(self):
+        """The :class:`~jumpopt.shooting_exact.ExactShooting` evaluator of this problem (built once)."""
+        if self._exact is None:
+            from .shooting_exact import ExactShooting
+            self._exact = ExactShooting(self, tolerance=self.cfg.baseline.sensitivity_tolerance)
+        return self._exact
+
+    def local_solve(self, z0, max_iterations: int | None = None, trace=None) -> dict:
+        """One local optimisation from z0 by L-BFGS-B within the points' bounds, with
+        ``baseline.gradient``: "exact" (CVODES sensitivities, :mod:`jumpopt.shooting_exact`; one
+        simulation per evaluation) or "finite-differences" (forward differences of
+        ``baseline.fd_step_Nm`` on the RK45 simulation: 1 + 16 simulations per gradient).
+
+        At most ``baseline.max_simulations_per_start`` simulations. ``stop_reason``: converged (L-BFGS-B's
+        tolerances met), budget (simulations or iterations used up), line search (no descent found
+        along its direction: in practice a gradient that is noise), or abnormal. ``trace(simulations,
+        objective)`` is called after every simulation with the best objective so far. ``improvements``
+        in the result: [simulations, seconds, objective, height] at each new best (the start's
+        time-to-height curve).
+        """
         t = time.perf_counter()
         n0 = self.nsim
-        budget = self.cfg.baseline.max_simulations_per_start
+        b = self.cfg.baseline
+        budget = b.max_simulations_per_start
         cache: dict = {}
         best = [np.inf, np.asarray(z0, float), None]
+        exact = b.gradient == "exact"
+
+        improvements = []
+
+        def record(z, tr):
+            if tr.objective < best[0]:
+                best[0], best[1], best[2] = tr.objective, np.array(z, float), tr
+                improvements.append([self.nsim - n0, time.perf_counter() - t, tr.objective, tr.height])
+            if trace is not None:
+                trace(self.nsim - n0, best[0])
 
         def f(z):
             key = np.asarray(z).tobytes()
             if key not in cache:
                 if self.nsim - n0 >= budget:       # finite-difference calls count too
                     raise _OutOfBudget
-                cache[key] = self.trial(z)
-                if cache[key].objective < best[0]:
-                    best[0], best[1], best[2] = cache[key].objective, np.array(z, float), cache[key]
-            return cache[key].objective
+                if exact:
+                    if self.should_stop is not None and self.should_stop():
+                        raise KeyboardInterrupt
+                    before = self.exact.evaluations
+                    e = self.exact.evaluate(z)
+                    self.nsim += self.exact.evaluations - before     # a differences fallback counts its runs
+                    cache[key] = (Trial(e.objective, e.status, e.height, e.beta_deg, e.toe_clearance), e.gradient)
+                else:
+                    cache[key] = (self.trial(z), None)
+                record(z, cache[key][0])
+            tr, g = cache[key]
+            return (tr.objective, g) if exact else tr.objective
         bounds = [(-self.tau_max, self.tau_max)] * self.dimension
+        opts = {"maxiter": max_iterations or b.max_iterations, "maxfun": budget + 1}
+        if exact:
+            opts.update(gtol=b.gradient_tolerance, ftol=b.objective_tolerance)
+        else:
+            opts["eps"] = b.fd_step
         try:
-            r = minimize(f, np.asarray(z0, float), method="L-BFGS-B", bounds=bounds,
-                         options={"maxiter": max_iterations or self.cfg.baseline.max_iterations, "eps": 1e-2})
+            r = minimize(f, np.asarray(z0, float), method="L-BFGS-B", jac=exact, bounds=bounds, options=opts)
             nit, msg = int(r.nit), str(r.message)
+            stop = stop_reason(r)
         except _OutOfBudget:
-            nit, msg = -1, f"simulation budget ({budget}) used up"
+            nit, msg, stop = -1, f"simulation budget ({budget}) used up", "budget"
         # the best trial simulated (L-BFGS-B's own x was evaluated too): no simulation past the budget
         z_best, final = best[1], best[2]
         if final is None:
@@ -147,7 +199,20 @@ class ShootingProblem:
         return {"z": np.asarray(z_best).tolist(), "objective": final.objective, "status": final.status,
                 "jump_height_m": final.height, "inclination_deg": final.beta_deg,
                 "toe_clearance_m": final.toe_clearance, "iterations": nit,
-                "simulations": self.nsim - n0, "wall_time_s": time.perf_counter() - t, "optimizer_message": msg}
+                "simulations": self.nsim - n0, "wall_time_s": time.perf_counter() - t, "stop_reason": stop,
+                "optimizer_message": msg, "improvements": improvements}
+
+
+def stop_reason(r) -> str:
+    """Why L-BFGS-B stopped, in the words of ``starts.csv``: converged, budget, line search, abnormal."""
+    msg = str(r.message).upper()
+    if "CONVERGENCE" in msg:
+        return "converged"
+    if "LIMIT" in msg or "EXCEED" in msg or r.status == 1:
+        return "budget"
+    if "LNSRCH" in msg or "LINE SEARCH" in msg:
+        return "line search"
+    return "abnormal"
 
 
 def sobol_starts(dim: int, n: int, seed: int, bound: float) -> np.ndarray:

@@ -15,10 +15,19 @@ A :class:`Phase` describes a semi-explicit DAE
 
 on a free or fixed duration, with simple bounds on x, u, z and boundary constraints on the phase's
 end points. How it is discretised is the transcription's business (:mod:`.transcription`).
+
+Time and static parameters. Any of these functions may also take the time ``t`` (the point's time
+from the problem's start, a scalar) and the problem's static parameters ``p`` (the column of every
+:meth:`~jumpopt.collocation.MultiPhaseProblem.add_parameter`, in the order declared): a
+``casadi.Function`` whose inputs are *named* ``x``, ``u``, ``z``, ``t``, ``p`` (any subset, any
+order) gets them by name; a Python callable whose signature names ``t`` or ``p`` gets them as
+keywords. Functions without those names are autonomous and parameter-free, as before. Boundary,
+linkage and objective callables see the parameters as ``Ends.p``.
 """
 
 from __future__ import annotations
 
+import inspect
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -38,6 +47,7 @@ class Ends:
     zf: ca.SX
     t0: ca.SX
     T: ca.SX
+    p: ca.SX | None = None       # the problem's static parameters (physical units)
 
     @property
     def tf(self):
@@ -78,9 +88,43 @@ def _bounds(n, lb, ub):
     return lb, ub
 
 
+ARGUMENTS = ("x", "u", "z", "t", "p")
+
+
+def takes(fn) -> set:
+    """Which of ``t`` and ``p`` a phase function takes (by input name or keyword; see the module docstring)."""
+    if isinstance(fn, ca.Function):
+        return {"t", "p"} & set(fn.name_in())
+    try:
+        return {"t", "p"} & set(inspect.signature(fn).parameters)
+    except (TypeError, ValueError):
+        return set()
+
+
+def call(fn, x, u, z, t=None, p=None):
+    """Evaluate a phase function on a point's (x, u, z) and, where it takes them, its time and parameters."""
+    extra = takes(fn)
+    if isinstance(fn, ca.Function):
+        if not extra:
+            return fn(x, u, z)
+        vals = {"x": x, "u": u, "z": z, "t": t, "p": p}
+        unknown = [n for n in fn.name_in() if n not in vals]
+        if unknown:
+            raise ValueError(f"{fn.name()}: inputs {unknown}: expected names among {', '.join(ARGUMENTS)}")
+        return fn(*[vals[n] for n in fn.name_in()])
+    return fn(x, u, z, **{k: v for k, v in (("t", t), ("p", p)) if k in extra})
+
+
+def _size_in(fn: ca.Function, name: str, position: int) -> int:
+    names = fn.name_in()
+    if takes(fn):
+        return fn.size1_in(names.index(name)) if name in names else 0
+    return fn.size1_in(position) if position < fn.n_in() else 0
+
+
 def _with_z(fn: ca.Function, what: str) -> ca.Function:
     """A Function of (x, u) (a problem without algebraic variables) as one of (x, u, z) with z empty."""
-    if fn.n_in() == 3:
+    if fn.n_in() == 3 or takes(fn):
         return fn
     if fn.n_in() != 2:
         raise ValueError(f"{what}: expected a casadi.Function of (x, u) or (x, u, z), got {fn.n_in()} inputs")
@@ -137,9 +181,11 @@ class Phase:
         self.dynamics = _with_z(self.dynamics, "dynamics")
         if self.running_cost is not None:
             self.running_cost = _with_z(self.running_cost, "running_cost")
-        self.nx = self.dynamics.size1_in(0)
-        self.nu = self.dynamics.size1_in(1)
-        self.nz = self.dynamics.size1_in(2)
+        self.nx = _size_in(self.dynamics, "x", 0)
+        self.nu = _size_in(self.dynamics, "u", 1)
+        self.nz = _size_in(self.dynamics, "z", 2)
+        if self.algebraic is not None and not self.nz:
+            self.nz = _size_in(self.algebraic, "z", 2)
         if self.dynamics.size1_out(0) != self.nx:
             raise ValueError(f"phase {self.name}: dynamics returns {self.dynamics.size1_out(0)} rows, "
                              f"expected nx = {self.nx}")
@@ -224,6 +270,9 @@ class Phase:
             raise ValueError(f"phase {self.name}: path constraint {name!r}: where = {where!r}, expected one of "
                              f"{', '.join(WHERE)}")
         if where in ("everywhere", "between"):
+            if takes(fn):
+                raise ValueError(f"phase {self.name}: path constraint {name!r} held between the points cannot take "
+                                 "t or p (its control points have no time of their own)")
             x, u, z = ca.SX.sym("x", self.nx), ca.SX.sym("u", self.nu), ca.SX.sym("z", self.nz)
             if not ca.is_linear(ca.vec(fn(x, u, z)), ca.vertcat(x, u, z)):
                 raise ValueError(f"phase {self.name}: path constraint {name!r} held between the points must be "

@@ -12,6 +12,8 @@ Decision vector ``w`` (in this order)::
     for p in phases:
         T_p                                  (duration; fixed durations have lb = ub)
         for j in 0..P_p-1:  x_j (nx), u_j (nu), z_j (nz)
+    p                                        (the static parameters, in the order declared by
+                                              add_parameter: one block of n_p entries for all phases)
 
 Each entry of ``w`` is the variable divided by its phase's scale (``x_scale``, ``u_scale``,
 ``z_scale``); bounds, guesses and solutions are in physical units and converted here.
@@ -40,7 +42,12 @@ Constraint vector ``g`` (in this order)::
 arrays ``T`` (1), ``x`` (P, nx), ``u`` (P, nu), ``z`` (P, nz), ``g_algebraic`` (P, na), ``g_path``
 (P, rows), ``g_invariant`` (list per point), ``g_defect`` (N, s nd [+ (s - 1) nu]), ``g_between`` (N, rows),
 ``g_control_tie`` (Radau), ``g_integral``, ``g_boundary``;
-``layout.g_linkage`` lists one array per linkage.
+``layout.g_linkage`` lists one array per linkage; ``layout.p`` the static parameters' entries and
+``layout.parameters[name]`` each one's.
+
+Time and static parameters: phase p starts at t0_p = T_0 + ... + T_{p-1}; a point's time is
+t0_p + tau_j T_p, passed to the phase functions that take ``t`` (see :mod:`.phase`), and the
+parameters (w's last block times their scale) to those that take ``p``.
 """
 
 from __future__ import annotations
@@ -52,7 +59,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from .phase import Ends, Phase
+from .phase import Ends, Phase, call
 from .solution import PhaseSolution, Solution
 from .transcription import Radau, point_times, scheme
 
@@ -79,6 +86,20 @@ class Layout:
     n_g: int
     phases: list = field(default_factory=list)
     g_linkage: list = field(default_factory=list)
+    p: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+    parameters: dict = field(default_factory=dict)
+
+
+@dataclass
+class Parameter:
+    """A static parameter: a decision variable (or, with lb = ub, a value) shared by all phases."""
+    name: str
+    size: int
+    lb: np.ndarray
+    ub: np.ndarray
+    guess: np.ndarray
+    scale: np.ndarray
+    index: slice            # its rows in the parameter column p
 
 
 class SolverAborted(RuntimeError):
@@ -125,6 +146,7 @@ class MultiPhaseProblem:
         self.sym = getattr(ca, symbolic)
         self.phases: list[Phase] = []
         self.linkages: list = []
+        self.parameters: list[Parameter] = []
         self.objective_fn = None
         self._nlp = None
         self._solver = None
@@ -142,6 +164,27 @@ class MultiPhaseProblem:
         self.phases.append(phase)
         self._nlp = None
         return len(self.phases) - 1
+
+    @property
+    def n_p(self) -> int:
+        return sum(pa.size for pa in self.parameters)
+
+    def add_parameter(self, name: str, size: int = 1, lb=None, ub=None, guess=0.0, scale=1.0) -> slice:
+        """A static parameter of ``size`` entries, constant over all phases, free within [lb, ub]
+        (lb = ub fixes it). Returns its rows in the parameter column ``p`` that phase functions and
+        ``Ends.p`` receive. ``guess``: the starting value (a :class:`Solution` guess carries its own);
+        ``scale``: its typical magnitude (the NLP works with value / scale)."""
+        if any(pa.name == name for pa in self.parameters):
+            raise ValueError(f"parameter {name!r} is declared twice")
+        n = int(size)
+        lo = np.broadcast_to(np.asarray(-np.inf if lb is None else lb, float), (n,)).copy()
+        hi = np.broadcast_to(np.asarray(np.inf if ub is None else ub, float), (n,)).copy()
+        g = np.clip(np.broadcast_to(np.asarray(guess, float), (n,)).copy(), lo, hi)
+        sc = np.broadcast_to(np.asarray(scale, float), (n,)).copy()
+        index = slice(self.n_p, self.n_p + n)
+        self.parameters.append(Parameter(name, n, lo, hi, g, sc, index))
+        self._nlp = None
+        return index
 
     def link(self, i: int, j: int, fn, lb, ub, name: str = ""):
         """``fn(ends_i, ends_j)`` -> SX column within [lb, ub] (e.g. a guard at the switch)."""
@@ -171,30 +214,32 @@ class MultiPhaseProblem:
         """
         nx, nu, nz = ph.nx, ph.nu, ph.nz
         v = ca.SX.sym("v", nx + nu + nz)
+        t, p = ca.SX.sym("t"), ca.SX.sym("p", self.n_p)
         x = ca.DM(ph.x_scale) * v[:nx]
         u = ca.DM(ph.u_scale) * v[nx:nx + nu]
         z = ca.DM(ph.z_scale) * v[nx + nu:]
         # every row once, with where it applies: (expression, (kind, n, lb, ub), variants)
         pieces = []
         if ph.algebraic is not None:
-            pieces.append((ca.vec(ph.algebraic(x, u, z)), "algebraic", 0.0, 0.0, {"first", "mid", "last"}))
+            pieces.append((ca.vec(call(ph.algebraic, x, u, z, t, p)), "algebraic", 0.0, 0.0, {"first", "mid", "last"}))
         if ph.invariant is not None:
             at = {"first", "mid", "last"} if ph.invariant_at_start else {"mid", "last"}
-            pieces.append((ca.vec(ph.invariant(x, u, z)), "invariant", 0.0, 0.0, at))
+            pieces.append((ca.vec(call(ph.invariant, x, u, z, t, p)), "invariant", 0.0, 0.0, at))
         for c in (c for c in ph.path if c.at_points):
-            pieces.append((ca.vec(c.fn(x, u, z)), "path", c.lb, c.ub,
+            pieces.append((ca.vec(call(c.fn, x, u, z, t, p)), "path", c.lb, c.ub,
                            {"first", "mid", "last"} if c.at_end else {"first", "mid"}))
         out = {}
         for variant in ("first", "mid", "last"):
             used = [p for p in pieces if variant in p[4]]
             g = ca.vertcat(*[p[0] for p in used]) if used else ca.SX(0, 1)
             rows = [(kind, e.shape[0], lb, ub) for e, kind, lb, ub, _ in used]
-            out[variant] = (ca.Function(f"points_{ph.name}_{variant}", [v], [g], ["v"], ["g"]), rows)
+            out[variant] = (ca.Function(f"points_{ph.name}_{variant}", [v, t, p], [g], ["v", "t", "p"], ["g"]),
+                            rows)
         return out
 
-    @staticmethod
-    def _syms(ph: Phase):
-        return ca.SX.sym("x", ph.nx), ca.SX.sym("u", ph.nu), ca.SX.sym("z", ph.nz)
+    def _syms(self, ph: Phase):
+        return ca.SX.sym("x", ph.nx), ca.SX.sym("u", ph.nu), ca.SX.sym("z", ph.nz), ca.SX.sym("t"), \
+            ca.SX.sym("p", self.n_p)
 
     def _interval_function(self, ph: Phase, sch):
         """Defects (differential states only) and running-cost quadrature of one interval, on the
@@ -202,16 +247,17 @@ class MultiPhaseProblem:
         nx, nu = ph.nx, ph.nu
         s = sch.points_per_interval
         vs = [ca.SX.sym(f"v{i}", nx + nu + ph.nz) for i in range(s + 1)]
-        h = ca.SX.sym("h")
+        h, tk, p = ca.SX.sym("h"), ca.SX.sym("t_k"), ca.SX.sym("p", self.n_p)
+        tp = [tk + c * h for c in (0.0, *sch.inner_fractions, 1.0)]       # the points' times
         X = [ca.DM(ph.x_scale) * v[:nx] for v in vs]
         U = [ca.DM(ph.u_scale) * v[nx:nx + nu] for v in vs]
         Z = [ca.DM(ph.z_scale) * v[nx + nu:] for v in vs]
-        F = [ph.dynamics(X[i], U[i], Z[i]) for i in range(s + 1)]
+        F = [call(ph.dynamics, X[i], U[i], Z[i], tp[i], p) for i in range(s + 1)]
         d = ca.vertcat(*[e[ph.differential.tolist()] for e in sch.defects(X, F, h)])
         cost = ca.SX(0)
         if ph.running_cost is not None:
             for wi, i in zip(sch.quadrature(h), range(s + 1)):
-                cost += wi * ph.running_cost(X[i], U[i], Z[i])
+                cost += wi * call(ph.running_cost, X[i], U[i], Z[i], tp[i], p)
         # path constraints held between the points: on the interpolant's inner control points
         between, lb, ub = [], [], []
         for c in ph.path:
@@ -233,10 +279,11 @@ class MultiPhaseProblem:
             cost += ph.control_rate_weight * sum(ca.sumsqr(U[i + 1] - U[i]) / ((fr[i + 1] - fr[i]) * h)
                                                  for i in range(s))
         d = ca.vertcat(d, *lin)
-        integ = [sum(wi * ca.vec(c.fn(X[i], U[i], Z[i])) for wi, i in zip(sch.quadrature(h), range(s + 1)))
+        integ = [sum(wi * ca.vec(call(c.fn, X[i], U[i], Z[i], tp[i], p)) for wi, i in zip(sch.quadrature(h),
+                                                                                        range(s + 1)))
                  for c in ph.integrals]
         q = ca.vertcat(*integ) if integ else ca.SX(0, 1)
-        return ca.Function(f"interval_{ph.name}", vs + [h], [d, cost, b, q]), bounds
+        return ca.Function(f"interval_{ph.name}", vs + [h, tk, p], [d, cost, b, q]), bounds
 
     def build(self):
         """Transcribe into one NLP; sets :attr:`layout` and bounds. Returns the build time [s].
@@ -253,6 +300,9 @@ class MultiPhaseProblem:
         ends_all = []
         cost = 0
         t0 = self.sym(0)
+        n_p = self.n_p
+        Pw = self.sym.sym("p", n_p)                      # scaled static parameters (w's last block)
+        p_phys = ca.DM(np.concatenate([pa.scale for pa in self.parameters]) if n_p else np.zeros(0)) * Pw
 
         def add_g(expr, rows_meta, count):
             """Append mapped point rows: expr has the rows of one point stacked ``count`` times."""
@@ -299,14 +349,16 @@ class MultiPhaseProblem:
                 lbw += [lo["x"] / ph.x_scale, lo["u"] / ph.u_scale, lo["z"] / ph.z_scale]
                 ubw += [hi["x"] / ph.x_scale, hi["u"] / ph.u_scale, hi["z"] / ph.z_scale]
             fns = self._point_functions(ph)
-            pts = add_g(fns["first"][0](V[:, 0]), fns["first"][1], 1)
+            tau = point_times(sch, ph.intervals, ph.fractions)
+            tpts = t0 + T * ca.DM(tau).T                   # 1 x P times of the points
+            pts = add_g(fns["first"][0](V[:, 0], tpts[0], p_phys), fns["first"][1], 1)
             if P > 2:
-                pts += add_g(fns["mid"][0].map(P - 2)(V[:, 1:P - 1]), fns["mid"][1], P - 2)
-            pts += add_g(fns["last"][0](V[:, P - 1]), fns["last"][1], 1)
+                pts += add_g(fns["mid"][0].map(P - 2)(V[:, 1:P - 1], tpts[1:P - 1], p_phys), fns["mid"][1], P - 2)
+            pts += add_g(fns["last"][0](V[:, P - 1], tpts[P - 1], p_phys), fns["last"][1], 1)
             h = T * ca.DM(ph.fractions).T          # 1 x N interval lengths
             ivf, (blb, bub) = self._interval_function(ph, sch)
             cols = [V[:, i:P - 1:s] if i < s else V[:, s::s] for i in range(s + 1)]
-            d, c, b, qi = ivf.map(ph.intervals)(*cols, h)
+            d, c, b, qi = ivf.map(ph.intervals)(*cols, h, tpts[0:P - 1:s], p_phys)
             nd, nb = d.shape[0], b.shape[0]
             g_parts.append(ca.vec(d))
             lbg.append(np.zeros(nd * ph.intervals))
@@ -324,7 +376,7 @@ class MultiPhaseProblem:
             first, last = V[:, 0], V[:, P - 1]
             ends = Ends(x0=sc["x"] * first[sl["x"]], xf=sc["x"] * last[sl["x"]],
                         u0=sc["u"] * first[sl["u"]], uf=sc["u"] * last[sl["u"]],
-                        z0=sc["z"] * first[sl["z"]], zf=sc["z"] * last[sl["z"]], t0=t0, T=T)
+                        z0=sc["z"] * first[sl["z"]], zf=sc["z"] * last[sl["z"]], t0=t0, T=T, p=p_phys)
             ends_all.append(ends)
             # Radau collocates at the points 1..d of each interval: the phase's first control would enter
             # no equation (arbitrary, and a bound on u(0) would mean nothing), so it is tied to the line
@@ -340,10 +392,11 @@ class MultiPhaseProblem:
                     g_tie = add_rows(V[sl["u"], 0] - V[sl["u"], 1], 0.0, 0.0)
             g_int = np.zeros(0, int)
             if ph.integrals:          # each integral: its intervals' quadratures summed
-                g_int = add_rows(ca.sum2(qi), np.concatenate([np.broadcast_to(np.asarray(c_.lb, float), (
-                    c_.fn(*self._syms(ph)).shape[0],)) for c_ in ph.integrals]), np.concatenate(
-                    [np.broadcast_to(np.asarray(c_.ub, float), (c_.fn(*self._syms(ph)).shape[0],))
-                     for c_ in ph.integrals]))
+                rows = [ca.vec(call(c_.fn, *self._syms(ph))).shape[0] for c_ in ph.integrals]
+                g_int = add_rows(ca.sum2(qi), np.concatenate([np.broadcast_to(np.asarray(c_.lb, float), (n,))
+                                                              for c_, n in zip(ph.integrals, rows)]),
+                                 np.concatenate([np.broadcast_to(np.asarray(c_.ub, float), (n,))
+                                                 for c_, n in zip(ph.integrals, rows)]))
             g_bnd = [add_rows(c_.fn(ends), c_.lb, c_.ub) for c_ in ph.boundary]
             layout.phases.append(PhaseLayout(
                 T=iT, x=ix, u=iu, z=iz,
@@ -354,6 +407,12 @@ class MultiPhaseProblem:
             t0 = t0 + T
         for (i, j, fn, lb, ub, _name) in self.linkages:
             layout.g_linkage.append(add_rows(fn(ends_all[i], ends_all[j]), lb, ub))
+        w_parts.append(Pw)
+        layout.p = wc.take(n_p)
+        for pa in self.parameters:
+            layout.parameters[pa.name] = layout.p[pa.index]
+            lbw.append(pa.lb / pa.scale)
+            ubw.append(pa.ub / pa.scale)
         if self.objective_fn is not None:
             cost = cost + self.objective_fn(ends_all)
         w = ca.vertcat(*w_parts)
@@ -391,11 +450,21 @@ class MultiPhaseProblem:
     # ------------------------------------------------------------------------------------------
     # guesses
     # ------------------------------------------------------------------------------------------
-    def guess_vector(self, guesses) -> np.ndarray:
-        """Assemble ``w0`` from a list of :class:`Guess` (one per phase) or a :class:`Solution`."""
+    def guess_vector(self, guesses, parameters: dict | None = None) -> np.ndarray:
+        """Assemble ``w0`` from a list of :class:`Guess` (one per phase) or a :class:`Solution`.
+
+        Static parameters start at ``parameters[name]`` if given, else at a :class:`Solution` guess's
+        own values (where it has the same parameter), else at their declared guess."""
         if self._stale():
             self.build()
         w0 = np.zeros(self.layout.n_w)
+        known = dict(guesses.parameters) if isinstance(guesses, Solution) else {}
+        known.update(parameters or {})
+        for pa in self.parameters:
+            val = np.asarray(known.get(pa.name, pa.guess), float).ravel()
+            if val.size != pa.size:
+                raise ValueError(f"parameter {pa.name!r}: a guess of {val.size} entries, expected {pa.size}")
+            w0[self.layout.parameters[pa.name]] = val / pa.scale
         if isinstance(guesses, Solution):
             sol = guesses
             for p, (ph, lay) in enumerate(zip(self.phases, self.layout.phases)):
@@ -425,8 +494,10 @@ class MultiPhaseProblem:
     # ------------------------------------------------------------------------------------------
     # solving
     # ------------------------------------------------------------------------------------------
-    def solve(self, guess, ipopt_options: dict | None = None, multipliers: Solution | None = None) -> Solution:
-        """Solve from ``guess`` (list of :class:`Guess`, a :class:`Solution`, or a w0 vector).
+    def solve(self, guess, ipopt_options: dict | None = None, multipliers: Solution | None = None,
+              parameters: dict | None = None) -> Solution:
+        """Solve from ``guess`` (list of :class:`Guess`, a :class:`Solution`, or a w0 vector);
+        ``parameters``: starting values of static parameters by name (see :meth:`guess_vector`).
 
         A guess outside the bounds is moved onto them; ``Solution.info["guess_clipped"]`` counts the
         entries, and a warning says how many moved further than round-off (not for a warm start
@@ -438,7 +509,7 @@ class MultiPhaseProblem:
         if self._stale():
             self.build()
         solver = self._get_solver(dict(ipopt_options or {}))
-        w0 = guess if isinstance(guess, np.ndarray) else self.guess_vector(guess)
+        w0 = guess if isinstance(guess, np.ndarray) else self.guess_vector(guess, parameters)
         clipped = np.clip(w0, self.lbw, self.ubw)
         n_clipped = int(np.count_nonzero(clipped != w0))
         # round-off (a warm start resampled onto its own bounds) is not worth a warning
@@ -474,11 +545,13 @@ class MultiPhaseProblem:
     def solution_from_vector(self, w, objective, stats, wall) -> Solution:
         phases = []
         t0 = 0.0
+        pv = self.parameter_vector(w)
         for ph, lay in zip(self.phases, self.layout.phases):
             T = float(w[lay.T][0])
             x, u, z = w[lay.x] * ph.x_scale, w[lay.u] * ph.u_scale, w[lay.z] * ph.z_scale
-            f = np.array([np.asarray(ph.dynamics(x[j], u[j], z[j])).ravel() for j in range(len(x))])
             tau = point_times(scheme(ph.scheme), ph.intervals, ph.fractions)
+            f = np.array([np.asarray(call(ph.dynamics, x[j], u[j], z[j], t0 + tau[j] * T, pv)).ravel()
+                          for j in range(len(x))])
             phases.append(PhaseSolution(name=ph.name, scheme=ph.scheme, intervals=ph.intervals, t0=t0, T=T,
                                         fractions=ph.fractions,
                                         t=t0 + tau * T, x=x, u=u, z=z, xdot=f,
@@ -488,4 +561,11 @@ class MultiPhaseProblem:
         return Solution(phases=phases, objective=objective, status=stats.get("return_status", "?"),
                         success=bool(stats.get("success", False)), iterations=int(stats.get("iter_count", -1)),
                         solve_time=wall, build_time=getattr(self, "build_time", 0.0),
-                        n_variables=self.layout.n_w, n_constraints=self.layout.n_g, w=w)
+                        n_variables=self.layout.n_w, n_constraints=self.layout.n_g, w=w,
+                        parameters={pa.name: pv[pa.index].copy() for pa in self.parameters}, p=pv)
+
+    def parameter_vector(self, w) -> np.ndarray:
+        """The static parameters (physical units, declaration order) held in a decision vector ``w``."""
+        if not self.parameters:
+            return np.zeros(0)
+        return np.asarray(w)[self.layout.p] * np.concatenate([pa.scale for pa in self.parameters])

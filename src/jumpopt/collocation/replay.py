@@ -23,7 +23,7 @@ import casadi as ca
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .phase import Ends
+from .phase import Ends, call
 
 
 @dataclass
@@ -62,11 +62,12 @@ class Replay:
                            for p in self.phases]}
 
 
-def _z_solver(ph):
+def _z_solver(ph, n_p):
     if not ph.nz:
         return None
     x, u, z = ca.SX.sym("x", ph.nx), ca.SX.sym("u", ph.nu), ca.SX.sym("z", ph.nz)
-    G = ca.Function("G", [z, ca.vertcat(x, u)], [ph.algebraic(x, u, z)])
+    t, p = ca.SX.sym("t"), ca.SX.sym("p", n_p)
+    G = ca.Function("G", [z, ca.vertcat(x, u, t, p)], [call(ph.algebraic, x, u, z, t, p)])
     return ca.rootfinder("z_of_xu", "newton", G, {"abstol": 1e-13, "max_iter": 50})
 
 
@@ -74,16 +75,18 @@ def replay(problem, sol, rtol: float = 1e-11, atol: float = 1e-12) -> Replay:
     """Integrate ``sol``'s controls through ``problem``'s phases (see the module docstring)."""
     from .transcription import scheme
     phases, ends = [], []
+    pv = np.asarray(sol.p, float)
     for ph, ps in zip(problem.phases, sol.phases):
-        zsolve = _z_solver(ph)
+        zsolve = _z_solver(ph, len(pv))
         L = ph.running_cost
 
         def rhs(t, y, ph=ph, ps=ps, zsolve=zsolve, L=L):
             x = y[:ph.nx]
             _, u, z_guess = ps.sample(t)
-            z = np.zeros(0) if zsolve is None else np.array(zsolve(z_guess, np.concatenate([x, u]))).ravel()
-            xdot = np.array(ph.dynamics(x, u, z)).ravel()
-            cost = float(L(x, u, z)) if L is not None else 0.0
+            z = np.zeros(0) if zsolve is None else np.array(
+                zsolve(z_guess, np.concatenate([x, u, [t], pv]))).ravel()
+            xdot = np.array(call(ph.dynamics, x, u, z, t, pv)).ravel()
+            cost = float(call(L, x, u, z, t, pv)) if L is not None else 0.0
             return np.append(xdot, cost)
         y = np.append(ps.x[0], 0.0)
         t = ps.t
@@ -96,7 +99,7 @@ def replay(problem, sol, rtol: float = 1e-11, atol: float = 1e-12) -> Replay:
         if L is not None:
             for k in range(ph.intervals):
                 for w, j in zip(sch.quadrature(ps.h[k]), range(s * k, s * k + s + 1)):
-                    lag += w * float(L(ps.x[j], ps.u[j], ps.z[j]))
+                    lag += w * float(call(L, ps.x[j], ps.u[j], ps.z[j], ps.t[j], pv))
         phases.append(PhaseReplay(ph.name, y[:ph.nx], ps.x[-1].copy(), float(y[-1]), lag))
         ends.append((ps, y[:ph.nx]))
 
@@ -104,7 +107,8 @@ def replay(problem, sol, rtol: float = 1e-11, atol: float = 1e-12) -> Replay:
         if problem.objective_fn is None:
             return 0.0
         es = [Ends(x0=ca.DM(ps.x[0]), xf=ca.DM(xr if replayed else ps.x[-1]), u0=ca.DM(ps.u[0]), uf=ca.DM(ps.u[-1]),
-                   z0=ca.DM(ps.z[0]), zf=ca.DM(ps.z[-1]), t0=ca.DM(ps.t0), T=ca.DM(ps.T)) for ps, xr in ends]
+                   z0=ca.DM(ps.z[0]), zf=ca.DM(ps.z[-1]), t0=ca.DM(ps.t0), T=ca.DM(ps.T), p=ca.DM(pv))
+              for ps, xr in ends]
         return float(problem.objective_fn(es))
     # terms of the reported objective that are not of the continuous problem (midpoint and rate
     # penalties of the transcription) are kept as reported

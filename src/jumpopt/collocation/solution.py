@@ -70,6 +70,9 @@ class Solution:
     #: None for a solution not from one NLP
     lam_g: np.ndarray | None = None
     lam_x: np.ndarray | None = None
+    #: the static parameters by name (physical units), and all of them as one column in declaration order
+    parameters: dict = field(default_factory=dict)
+    p: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def t_end(self) -> float:

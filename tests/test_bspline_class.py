@@ -1,0 +1,190 @@
+"""The paper's B-spline control class solved exactly (collocation, issue 14 §1) and the shooting
+baseline's exact gradient (§2)."""
+
+import dataclasses
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from jumpopt.bspline import ControlPoints, basis_matrix, symbolic_basis
+from jumpopt.bspline_jump import PARAMETER, BSplineJumpProblem
+from jumpopt.config import ConfigError
+from jumpopt.jump import JumpProblem
+from jumpopt.motor import control_point_bound, saturate, smooth_saturate, stall_joint_torque
+from jumpopt.shooting import ShootingProblem, sobol_starts, stop_reason
+from jumpopt.verify import verify
+
+from .conftest import COARSE
+
+
+@pytest.mark.parametrize("N", [13, 25])
+def test_symbolic_basis_is_eq36_as_the_numeric_one(N):
+    s = ca.SX.sym("s")
+    f = ca.Function("B", [s], [symbolic_basis(3, N, s)])
+    ss = np.concatenate([np.linspace(-0.2, 1.2, 701), [0.0, 1.0, 1 - 1e-9]])
+    sym = np.array([np.array(f(x)).ravel() for x in ss])
+    np.testing.assert_allclose(sym, basis_matrix(3, N, ss), atol=1e-14)
+
+
+def test_control_points_numeric_symbolic_and_fit(cfg_a):
+    hold = np.array([-0.4, 0.3])
+    cp = ControlPoints(cfg_a.baseline, hold)
+    assert cp.n_free == 8 and cp.dimension == 16
+    z = np.arange(16.0)
+    P = cp.matrix(z)
+    assert np.all(P[:, :3] == hold[:, None]) and np.all(P[:, -3:] == 0)
+    zs = ca.SX.sym("z", 16)
+    Ps = ca.Function("P", [zs], [cp.matrix(zs)])(z)
+    np.testing.assert_array_equal(np.array(Ps), P)
+    # a spline's own samples are fitted back to its points
+    t = np.linspace(0, 0.6, 200)
+    tau = basis_matrix(3, 13, t / 0.6) @ P.T
+    np.testing.assert_allclose(cp.fit(t, tau, 3, 0.6), z, atol=1e-8)
+
+
+def test_control_point_bound_is_the_papers_rule(cfg_a):
+    """§IV-C: 80 % of the stalling torque K_T e / R (at the joint: times gamma); above the flat top."""
+    m = cfg_a.robot.motor
+    assert control_point_bound(cfg_a) == pytest.approx(0.8 * m.gear_ratio * m.torque_constant * m.supply_voltage
+                                                       / m.resistance)
+    assert stall_joint_torque(m) > m.max_joint_torque
+    cfg = dataclasses.replace(cfg_a, baseline=dataclasses.replace(cfg_a.baseline, point_bound=2.0))
+    assert control_point_bound(cfg) == 2.0
+
+
+def test_smooth_saturation_is_the_actuators_clip_within_its_width(cfg_a):
+    m = cfg_a.robot.motor
+    tau, w = ca.SX.sym("tau"), ca.SX.sym("w")
+    f = ca.Function("sat", [tau, w], [smooth_saturate(m, tau, w, 0.005)])
+    for t_cmd in (-4.0, -1.0, 0.0, 2.0, 3.0, 5.0):
+        for speed in (-30.0, -5.0, 0.0, 10.0, 40.0):
+            exact = float(saturate(m, np.array([t_cmd]), np.array([speed]))[0])
+            assert float(f(t_cmd, speed)) == pytest.approx(exact, abs=0.005 * np.log(3) + 1e-12)
+
+
+def test_radau_is_refused_for_spline_torques(cfg_a):
+    cfg = dataclasses.replace(cfg_a, problem=dataclasses.replace(cfg_a.problem, scheme="radau-3"))
+    with pytest.raises(ConfigError, match="problem.scheme"):
+        BSplineJumpProblem(cfg)
+
+
+@pytest.fixture(scope="module")
+def spline_a(cfg_a):
+    jp = BSplineJumpProblem(cfg_a, **COARSE)
+    return jp, jp.solve("deep")
+
+
+@pytest.mark.parametrize("model", ["a", "b"])
+def test_the_spline_class_solves_verifies_and_is_a_subset_of_free_torques(model, cfg_a, cfg_b, coarse_a, spline_a):
+    """Both models from the default guess (coarse mesh, deep squat): verified like the jump, the
+    torques the spline of its solved control points, and no higher than free torques."""
+    cfg = cfg_a if model == "a" else cfg_b
+    if model == "a":
+        jp, js = spline_a
+        free = coarse_a[1]
+    else:
+        jp = BSplineJumpProblem(cfg, **COARSE)
+        js = jp.solve("deep")
+        free = JumpProblem(cfg, **COARSE).solve("deep")
+    assert js.success and free.success
+    v = verify(js.trajectory, cfg.verification, config=cfg)
+    assert v.passed, v.failed_checks
+    P = jp.spline_points(js)
+    assert np.all(np.abs(P) <= control_point_bound(cfg) + 1e-9)
+    assert np.all(P[:, :3] == P[:, :1]) and np.all(P[:, -3:] == 0.0)       # the fixed points
+    # the controls are the (saturated) spline: within the smoothing width of the clip
+    t = js.times()
+    tau = np.column_stack([js.control("tau1"), js.control("tau2")])
+    spline = basis_matrix(3, 13, t / cfg.baseline.control_time) @ P.T
+    rates = np.column_stack([js.state("dtheta1"), js.state("dtheta2")])
+    clipped = np.array([saturate(cfg.robot.motor, s, w) for s, w in zip(spline, rates)])
+    assert np.max(np.abs(tau - clipped)) < 0.005 * np.log(3) + 1e-6
+    assert js.apex_height_m <= free.apex_height_m * (1 + 1e-6)
+
+
+def test_exact_shooting_gradient_matches_central_differences(cfg_a, spline_a):
+    """The exact gradient (CVODES sensitivities, implicit switching times) against central
+    differences of the same evaluator: at a jump (the collocation optimum's control points, moved
+    inside the bounds; its open-loop flight enters a joint stop, so its gradient is the documented
+    differences fallback) and at starts whose apex leaves the toe too low (scored by their apex,
+    exact). The failures scored at a fixed time (slip, fall) have an approximate slope, documented,
+    not tested."""
+    prob = ShootingProblem(cfg_a)
+    ex = prob.exact
+    z_jump = 0.98 * np.asarray(spline_a[1].collocation.parameters[PARAMETER])
+    Z = [z_jump, *sobol_starts(prob.dimension, 12, 0, prob.tau_max)]
+    rng = np.random.default_rng(0)
+    checked = {"apex": 0, "no clearance": 0}
+    kinds = set()
+    for z in Z:
+        e = ex.evaluate(z)
+        if e.status not in checked or checked[e.status] >= 1:
+            continue
+        checked[e.status] += 1
+        d = rng.standard_normal(len(z)) * 1e-5
+        fd = (ex.evaluate(z + d, gradient=False).objective - ex.evaluate(z - d, gradient=False).objective) / 2
+        assert e.gradient @ d == pytest.approx(fd, rel=0.02, abs=1e-11), (e.status, e.gradient_kind)
+        kinds.add(e.gradient_kind)
+    assert checked["apex"] >= 1 and checked["no clearance"] >= 1
+    assert "exact" in kinds
+
+
+def test_the_event_driven_simulator_agrees_with_the_exact_evaluator(cfg_a, spline_a):
+    """The collocation optimum's control points, shot by both: the same trial."""
+    jp, js = spline_a
+    prob = ShootingProblem(cfg_a)
+    z = np.asarray(js.collocation.parameters[PARAMETER])
+    e = prob.exact.evaluate(z)
+    tr = prob.trajectory(z)
+    assert e.status in ("apex", "no clearance")
+    assert tr.sample(tr.t_end)["q"][0, 1] == pytest.approx(e.height if e.height else tr.sample(tr.t_end)["q"][0, 1],
+                                                             abs=1e-4)
+
+
+def test_stop_reasons():
+    class R:
+        def __init__(self, msg, status=0):
+            self.message, self.status = msg, status
+    assert stop_reason(R("CONVERGENCE: NORM OF PROJECTED GRADIENT <= PGTOL")) == "converged"
+    assert stop_reason(R("STOP: TOTAL NO. OF F,G EVALUATIONS EXCEEDS LIMIT", 1)) == "budget"
+    assert stop_reason(R("ABNORMAL_TERMINATION_IN_LNSRCH", 2)) == "line search"
+
+
+def test_baseline_command_solves_the_class_by_collocation(tmp_path):
+    """``jumpopt baseline CONFIG --method collocation``: a verified B-spline optimum, its control
+    points in the summary, exit 0; a bad baseline.method is one line and exit 2."""
+    import json
+    import subprocess
+    import sys
+
+    from .helpers import quick_config
+    cfg = quick_config(tmp_path, problem={**COARSE, "guesses": ["deep"]})
+    out = tmp_path / "out"
+    r = subprocess.run([sys.executable, "-m", "jumpopt", "baseline", str(cfg), "--method", "collocation", "--out",
+                        str(out)], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    s = json.loads((out / "summary.json").read_text())
+    assert s["method"] == "bspline-collocation" and s["verified"] is True
+    assert np.array(s["control_points_Nm"]).shape == (2, 14)
+    assert (out / "trajectory.csv").exists() and (out / "resolved_config.yaml").exists()
+    bad = quick_config(tmp_path, name="bad", baseline={"method": "simplex"})
+    r = subprocess.run([sys.executable, "-m", "jumpopt", "baseline", str(bad)], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 2 and "baseline.method" in r.stderr and "Traceback" not in r.stderr
+
+
+@pytest.mark.slow
+def test_shooting_and_collocation_of_the_class_meet(cfg_a, spline_a):
+    """The shooting's best start (exact gradient, a short budget) as the guess of the B-spline
+    collocation: it converges, verified, to the collocation's optimum or a better local one."""
+    cfg = dataclasses.replace(cfg_a, baseline=dataclasses.replace(cfg_a.baseline, max_simulations_per_start=80))
+    prob = ShootingProblem(cfg)
+    r = prob.local_solve(sobol_starts(prob.dimension, 1, 0, prob.tau_max)[0])
+    assert r["status"] == "apex"
+    jp, js_default = spline_a
+    guesses, params = jp.guess_from_trajectory(r["z"], prob.trajectory(r["z"]))
+    js = jp.solve(guesses, parameters=params)
+    assert js.success
+    assert verify(js.trajectory, cfg.verification, config=cfg).passed
+    assert js.objective <= js_default.objective + 2e-3

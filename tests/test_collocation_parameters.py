@@ -1,0 +1,103 @@
+"""Time and static parameters in the collocation layer, through its public API, on problems whose
+optimum is known in closed form."""
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from jumpopt.collocation import Guess, MultiPhaseProblem, Phase
+
+SCHEMES = ["trapezoidal", "hermite-simpson", "radau-3"]
+IPOPT = {"tol": 1e-10, "print_level": 0}
+X1, X2, U1 = ca.SX.sym("x", 1), ca.SX.sym("x", 2), ca.SX.sym("u", 1)
+T_SYM = ca.SX.sym("t")
+P1 = ca.SX.sym("p", 1)
+
+
+def _guess(T, nx):
+    return Guess(T, np.array([0.0, 1.0]), np.zeros((2, nx)), np.zeros((2, 1)))
+
+
+@pytest.mark.parametrize("sch", SCHEMES)
+def test_a_free_static_parameter_takes_its_parametric_optimum(sch):
+    """x'' = u, rest to rest over a free distance d on [0, 1]: min int u^2 + c (d - 1)^2. The energy
+    of a rest-to-rest move is 12 d^2, so d* = c / (12 + c) and J* = 12 c / (12 + c)."""
+    c = 12.0
+    di = ca.Function("di", [X2, U1], [ca.vertcat(X2[1], U1)])
+    ph = Phase("move", di, 20, 1.0, scheme=sch,
+               running_cost=ca.Function("L", [X2, U1], [U1 ** 2]))
+    prob = MultiPhaseProblem()
+    k = prob.add_parameter("d", lb=-5, ub=5, guess=0.0)
+    ph.add_boundary(lambda e: ca.vertcat(e.x0, e.xf - ca.vertcat(e.p[k], 0)), 0.0, 0.0)
+    prob.add_phase(ph)
+    prob.set_objective(lambda ends: c * (ends[0].p[k] - 1) ** 2)
+    sol = prob.solve([_guess(1.0, 2)], IPOPT)
+    assert sol.success
+    d = float(sol.parameters["d"][0])
+    tol = 1e-8 if sch != "trapezoidal" else 5e-3       # trapezoidal is second order in the energy
+    assert d == pytest.approx(c / (12 + c), abs=tol)
+    assert sol.objective == pytest.approx(12 * c / (12 + c), abs=10 * tol)
+    assert sol.w[prob.layout.parameters["d"]][0] == pytest.approx(d)      # w's last block
+    assert prob.layout.parameters["d"][0] == prob.layout.n_w - 1
+
+
+@pytest.mark.parametrize("sch", SCHEMES)
+def test_time_in_the_dynamics_is_the_problems_time_across_phases(sch):
+    """x' = u + t from x(0) = 0 to x(1) = 1, min int u^2: int u dt = 1/2, so u = 1/2 and J* = 1/4.
+    Split in two phases of 0.5 s each, the second phase sees t from 0.5: a phase-local time would
+    give the wrong drift and another optimum."""
+    f = ca.Function("f", [X1, U1, T_SYM], [U1 + T_SYM], ["x", "u", "t"], ["xdot"])
+    L = ca.Function("L", [X1, U1], [U1 ** 2])
+    prob = MultiPhaseProblem()
+    phases = [prob.add_phase(Phase(name, f, 10, 0.5, scheme=sch, running_cost=L)) for name in ("a", "b")]
+    prob.phases[0].add_boundary(lambda e: e.x0, 0.0, 0.0)
+    prob.phases[1].add_boundary(lambda e: e.xf, 1.0, 1.0)
+    prob.link_states(*phases)
+    sol = prob.solve([_guess(0.5, 1), _guess(0.5, 1)], IPOPT)
+    assert sol.success
+    assert sol.objective == pytest.approx(0.25, abs=1e-8)
+    np.testing.assert_allclose(np.concatenate([p.u[:, 0] for p in sol.phases]), 0.5, atol=1e-6)
+    # the replay integrates the same non-autonomous ODE and lands where the solution says
+    rep = prob.replay(sol)
+    assert rep.end_state_error < 1e-8 and rep.objective_error < 1e-8
+
+
+def test_a_path_constraint_of_time_and_parameters_makes_a_parametrised_control():
+    """Controls u(t) = a + b t held by a path constraint of (u, t, p): x'' = u from rest to x = 1 at
+    rest in T = 1 with min int u^2 is solved by a linear u = 6 - 12 t, so the parameters are found
+    exactly (a = 6, b = -12), and a fixed parameter (lb = ub) stays where it is put."""
+    di = ca.Function("di", [X2, U1], [ca.vertcat(X2[1], U1)])
+    ph = Phase("move", di, 8, 1.0, scheme="hermite-simpson",
+               running_cost=ca.Function("L", [X2, U1], [U1 ** 2]))
+    prob = MultiPhaseProblem()
+    ka = prob.add_parameter("a", guess=1.0, scale=10.0)
+    kb = prob.add_parameter("b", guess=0.0, scale=10.0)
+    kg = prob.add_parameter("gain", lb=1.0, ub=1.0)
+    ph.add_path(lambda x, u, z, t, p: u - p[kg] * (p[ka] + p[kb] * t), 0.0, 0.0, name="u = a + b t")
+    ph.add_boundary(lambda e: ca.vertcat(e.x0, e.xf - ca.vertcat(1, 0)), 0.0, 0.0)
+    prob.add_phase(ph)
+    sol = prob.solve([_guess(1.0, 2)], IPOPT)
+    assert sol.success
+    assert sol.parameters["a"][0] == pytest.approx(6.0, abs=1e-6)
+    assert sol.parameters["b"][0] == pytest.approx(-12.0, abs=1e-6)
+    assert sol.parameters["gain"][0] == 1.0
+    np.testing.assert_allclose(sol.p, [6.0, -12.0, 1.0], atol=1e-6)
+    # a warm start from the solution carries its parameters; an explicit value overrides them
+    w0 = prob.guess_vector(sol)
+    assert w0[prob.layout.parameters["a"]][0] * 10 == pytest.approx(6.0, abs=1e-6)
+    w1 = prob.guess_vector(sol, parameters={"a": 2.0})
+    assert w1[prob.layout.parameters["a"]][0] * 10 == pytest.approx(2.0)
+
+
+def test_parameter_declarations_are_checked():
+    prob = MultiPhaseProblem()
+    prob.add_parameter("k", size=2)
+    with pytest.raises(ValueError, match="declared twice"):
+        prob.add_parameter("k")
+    di = ca.Function("di", [X2, U1], [ca.vertcat(X2[1], U1)])
+    ph = Phase("p", di, 4, 1.0)
+    prob.add_phase(ph)
+    with pytest.raises(ValueError, match="2"):
+        prob.guess_vector([_guess(1.0, 2)], parameters={"k": [1.0, 2.0, 3.0]})
+    with pytest.raises(ValueError, match="cannot take t or p"):
+        ph.add_path(lambda x, u, z, p: u - p[0], 0.0, 0.0, where="everywhere")
