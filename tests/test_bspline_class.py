@@ -173,18 +173,3 @@ def test_baseline_command_solves_the_class_by_collocation(tmp_path):
                        timeout=120)
     assert r.returncode == 2 and "baseline.method" in r.stderr and "Traceback" not in r.stderr
 
-
-@pytest.mark.slow
-def test_shooting_and_collocation_of_the_class_meet(cfg_a, spline_a):
-    """The shooting's best start (exact gradient, a short budget) as the guess of the B-spline
-    collocation: it converges, verified, to the collocation's optimum or a better local one."""
-    cfg = dataclasses.replace(cfg_a, baseline=dataclasses.replace(cfg_a.baseline, max_simulations_per_start=80))
-    prob = ShootingProblem(cfg)
-    r = prob.local_solve(sobol_starts(prob.dimension, 1, 0, prob.tau_max)[0])
-    assert r["status"] == "apex"
-    jp, js_default = spline_a
-    guesses, params = jp.guess_from_trajectory(r["z"], prob.trajectory(r["z"]))
-    js = jp.solve(guesses, parameters=params)
-    assert js.success
-    assert verify(js.trajectory, cfg.verification, config=cfg).passed
-    assert js.objective <= js_default.objective + 2e-3

@@ -155,5 +155,7 @@ def table_guess(robot, data: dict) -> list[Guess]:
                       for xi, ui in zip(x, u)])
         t0 = t[0] if ph == "flight" else 0.0
         T = float(t[-1] - t0)
+        if not T > 0:
+            raise ValueError(f"the {ph} phase of this trajectory lasts {T:g} s: not a jump to start a solve from")
         guesses.append(Guess(T, (t - t0) / T, x, u, z))
     return guesses
