@@ -274,9 +274,17 @@ def baseline_into(folder: Path, cfg: Config, starts=None, workers=None, seed=Non
                "workers": workers, "seed": seed, "scheduler": scheduler, "interrupted": interrupted,
                "success_rule": f"reaches an apex with the toe >= {b.min_toe_clearance * 1e3:g} mm above the "
                                f"ground, no slip while f_z >= {b.slip_force_min:g} N"}
-    if ok:
-        best = min(ok, key=lambda r: r["objective"])
-        traj = prob.trajectory(best["z"])
+    # the best start whose replay is a jump too (the optimiser's own trial may sit on an edge the replay
+    # falls off); the starts whose replay did not jump are named
+    best, traj, not_replayed = None, None, []
+    for r in sorted(ok, key=lambda r: r["objective"]):
+        traj, jump = prob.replay(r["z"])
+        if jump:
+            best = r
+            break
+        not_replayed.append(r["start"])
+    summary["best_starts_whose_replay_did_not_jump"] = not_replayed
+    if best is not None:
         summary.update({"status": "interrupted" if interrupted else "ok", "success": True, "best_start": best["start"]})
         summary.update(jump_metrics(traj, cfg))
         summary["control_points_Nm"] = prob.control_points(best["z"]).tolist()
@@ -285,7 +293,8 @@ def baseline_into(folder: Path, cfg: Config, starts=None, workers=None, seed=Non
         save_figure(fig, folder / "jump.png")
         plt.close(fig)
     else:
-        summary.update({"status": "interrupted" if interrupted else "no successful start", "success": False})
+        status = "no successful start" if not ok else "no start's replay jumped"
+        summary.update({"status": "interrupted" if interrupted else status, "success": False})
     write_csv(folder / "starts.csv", STARTS_COLUMNS, [[r.get(k) for k in STARTS_COLUMNS] for r in results])
     write_json(folder / "summary.json", summary)
     write_config(folder, cfg)

@@ -113,17 +113,25 @@ class ShootingProblem:
         beta = float(np.rad2deg(self.robot.inclination(res.q[-1])))
         return Trial(objective_value(ob, h, beta), res.status, h, beta, clearance)
 
-    def trajectory(self, z) -> JumpTrajectory:
-        """The trial replayed without the rhs budget, as a trajectory view (for the exact gradient: by
-        the event-driven simulator at rtol = atol = 1e-9, an independent check of CVODES's trial)."""
+    def replay(self, z) -> tuple[JumpTrajectory, bool]:
+        """The trial replayed without the rhs budget, as a trajectory view, and whether the replay is a
+        jump (an apex with the toe clearance). For the exact gradient the replay is the event-driven
+        simulator at rtol = atol = 1e-9, an independent check of CVODES's trial: a trial on the edge
+        of slipping or riding a joint stop may not jump there."""
         if self.cfg.baseline.gradient == "exact":
             sim = Simulator(self.robot, rtol=1e-9, atol=1e-9, method="DOP853", saturating=True,
                             slip_force_min=self.cfg.baseline.slip_force_min)
             tau = self.spline(z)
             res = sim.run(tau, self.q0, t_max=self.cfg.baseline.max_time, max_rhs=None)
-            return JumpTrajectory.from_simulation(res, tau, sim)
-        res, tau = self.simulate(z, budgeted=False)
-        return JumpTrajectory.from_simulation(res, tau, self.sim)
+        else:
+            (res, tau), sim = self.simulate(z, budgeted=False), self.sim
+        jump = res.status == "apex" and \
+            float(self.robot.positions(res.q[-1])["toe"][1]) >= self.cfg.baseline.min_toe_clearance
+        return JumpTrajectory.from_simulation(res, tau, sim), jump
+
+    def trajectory(self, z) -> JumpTrajectory:
+        """:meth:`replay`'s trajectory."""
+        return self.replay(z)[0]
 
     @property
     def exact(self):
