@@ -98,12 +98,8 @@ class ControlPoints:
 
     def matrix(self, z):
         """The control points (joints, N + 1) for free points z (numbers, or a CasADi column)."""
-        try:
-            import casadi as ca
-            symbolic = isinstance(z, (ca.SX, ca.MX))
-        except ImportError:          # pragma: no cover - casadi is a dependency
-            symbolic = False
-        if not symbolic:
+        import casadi as ca
+        if not isinstance(z, (ca.SX, ca.MX)):
             P = self.fixed.copy()
             P[:, self.free] = np.asarray(z, float).reshape(len(self.hold), self.n_free)
             return P

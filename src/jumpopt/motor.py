@@ -23,11 +23,18 @@ def motor_speeds(m: Motor) -> tuple[float, float]:
     return omega_s, omega_n
 
 
+def back_emf_lines(m: Motor, dtheta):
+    """The back-EMF lines of eqs (41) and (40) at the joint [Nm] (lower, upper) for joint speed(s)
+    dtheta [rad/s]: plain arithmetic, for numbers or CasADi expressions."""
+    g = m.gear_ratio
+    w = g * dtheta
+    return (-g * m.torque_constant * (m.supply_voltage + m.back_emf_constant * w) / m.resistance,
+            g * m.torque_constant * (m.supply_voltage - m.back_emf_constant * w) / m.resistance)
+
+
 def joint_torque_limits(m: Motor, dtheta):
     """(tau_ll, tau_ul) at the joint [Nm] for joint speed(s) dtheta [rad/s], eqs (39)-(41)."""
-    w = m.gear_ratio * np.asarray(dtheta, float)
-    line = m.torque_constant * (m.supply_voltage - m.back_emf_constant * w) / m.resistance   # eq. (40)
-    line_neg = -m.torque_constant * (m.supply_voltage + m.back_emf_constant * w) / m.resistance  # eq. (41)
+    line_neg, line = (v / m.gear_ratio for v in back_emf_lines(m, np.asarray(dtheta, float)))
     tau_ul = np.minimum(m.max_motor_torque, line)
     tau_ll = np.maximum(-m.max_motor_torque, line_neg)
     return m.gear_ratio * tau_ll, m.gear_ratio * tau_ul
@@ -66,10 +73,7 @@ def smooth_saturate(m: Motor, tau, dtheta, width: float):
     """:func:`saturate` for CasADi: clip(tau, tau_ll, tau_ul) with the min and max of eqs (40)-(41)'s
     lines smoothed by log-sum-exp of ``width`` [Nm] (within width * ln 3 of the exact clip)."""
     import casadi as ca
-    g = m.gear_ratio
-    w = g * dtheta
-    hi = g * m.torque_constant * (m.supply_voltage - m.back_emf_constant * w) / m.resistance
-    lo = -g * m.torque_constant * (m.supply_voltage + m.back_emf_constant * w) / m.resistance
+    lo, hi = back_emf_lines(m, dtheta)
     top = m.max_joint_torque
     up = width * ca.logsumexp(ca.vertcat(tau, -top, lo) / width)              # smooth max(tau, tau_ll)
     return -width * ca.logsumexp(ca.vertcat(-up, -top, -hi) / width)         # smooth min(., tau_ul)

@@ -43,6 +43,7 @@ import numpy as np
 
 from .bspline import symbolic_basis
 from .layout import FORCE_NAMES, X
+from .motor import back_emf_lines
 from .objective import failed_trial_objective, objective_function
 
 FX, FZ = (FORCE_NAMES["stance"].index(n) for n in ("f_x", "f_z"))    #: in the stance forces of f_forward
@@ -62,12 +63,9 @@ class ShootingDAE:
         x = self.x
         t = self.t0 + self.s * self.T
         cmd = prob.points.matrix(self.z) @ symbolic_basis(b.degree, b.last_index, t / b.control_time)
-        g = m.gear_ratio
-        w = g * x[X.joint_rates]
-        hi = g * ca.fmin(m.max_motor_torque, m.torque_constant * (m.supply_voltage - m.back_emf_constant * w)
-                         / m.resistance)
-        lo = g * ca.fmax(-m.max_motor_torque, -m.torque_constant * (m.supply_voltage + m.back_emf_constant * w)
-                         / m.resistance)
+        lo_line, hi_line = back_emf_lines(m, x[X.joint_rates])
+        hi = ca.fmin(m.max_joint_torque, hi_line)
+        lo = ca.fmax(-m.max_joint_torque, lo_line)
         self.tau = ca.fmin(ca.fmax(cmd, lo), ca.fmax(hi, lo))           # jumpopt.motor.saturate
         self.dae, self.ddq, self.f = {}, {}, {}
         for ph in ("stance", "flight"):
