@@ -173,3 +173,62 @@ def test_baseline_command_solves_the_class_by_collocation(tmp_path):
                        timeout=120)
     assert r.returncode == 2 and "baseline.method" in r.stderr and "Traceback" not in r.stderr
 
+
+
+def test_inverse_dynamics_recovers_the_torques(cfg_a):
+    """Forward dynamics of a torque, then inverse dynamics of its accelerations: the same torque."""
+    from jumpopt.model import Robot
+    r = Robot(cfg_a.robot)
+    q = r.initial_q(cfg_a.initial_posture)
+    rng = np.random.default_rng(1)
+    for _ in range(3):
+        dq = rng.standard_normal(5) * 0.3
+        tau = rng.uniform(-2, 2, 2)
+        ddq, _ = r.forward_dynamics(q, dq, tau, "stance")
+        assert r.inverse_dynamics(q, dq, ddq, "stance") == pytest.approx(tau, abs=1e-9)
+
+
+def test_guess_starts_come_first_and_jump(cfg_a):
+    """With baseline.guess_starts the first starts are the config's guesses as torques (inverse
+    dynamics of the guess's stance, fitted to the spline), within the bounds, and each is a jump."""
+    prob = ShootingProblem(cfg_a)
+    Z, origins = prob.starts(5, 0)
+    assert origins == [f"guess {k}" for k in cfg_a.problem.guesses] + ["sobol"] * (5 - len(cfg_a.problem.guesses))
+    assert Z.shape == (5, prob.dimension) and np.all(np.abs(Z) <= prob.tau_max)
+    assert np.allclose(Z[len(cfg_a.problem.guesses):], sobol_starts(prob.dimension, 5 - len(cfg_a.problem.guesses),
+                                                                     0, prob.tau_max))
+    for z in Z[:len(cfg_a.problem.guesses)]:
+        assert prob.exact.evaluate(z, gradient=False).status == "apex"
+    off = dataclasses.replace(cfg_a, baseline=dataclasses.replace(cfg_a.baseline, guess_starts=False))
+    Z2, origins2 = ShootingProblem(off).starts(3, 0)
+    assert origins2 == ["sobol"] * 3 and np.allclose(Z2, sobol_starts(prob.dimension, 3, 0, prob.tau_max))
+
+
+def test_joint_range_penalty_is_the_excursion_integral_and_its_gradient(cfg_a):
+    """baseline.joint_range_penalty_per_rad2_s: the objective grows by w times the integral of the
+    squared excursion beyond the jump's ranges (CVODES's quadrature, against the trapezoid of the
+    event-driven replay); the quadrature's sensitivities over stance at fixed switching times match
+    central differences. The jump's ranges are narrowed by a 20 deg margin so the trial leaves them
+    in stance, where no stop acts (its flight runs into a stop, as every jump of the class sampled
+    here does: there the sensitivities miss the kink, and the evaluator falls back on differences)."""
+    from jumpopt.shooting import range_excursion
+    narrow = dataclasses.replace(cfg_a, problem=dataclasses.replace(cfg_a.problem, joint_limit_margin=np.deg2rad(20)))
+    w = 50.0
+    pen = dataclasses.replace(narrow, baseline=dataclasses.replace(narrow.baseline, range_penalty=w))
+    plain, prob = ShootingProblem(narrow), ShootingProblem(pen)
+    z = 0.8 * prob.guess_start("medium")
+    e0, e1, e = plain.exact.evaluate(z, gradient=False), prob.exact.evaluate(z, gradient=False), prob.exact.evaluate(z)
+    assert e.status == e0.status == "apex" and e.range_excursion > 1e-3
+    assert e1.range_excursion == pytest.approx(e.range_excursion, rel=1e-9)
+    assert e1.objective == pytest.approx(e0.objective + w * e1.range_excursion, rel=1e-9)
+    from jumpopt.simulate import Simulator
+    sim = Simulator(prob.robot, rtol=1e-9, atol=1e-9, method="DOP853", saturating=True,
+                    slip_force_min=pen.baseline.slip_force_min)
+    res = sim.run(prob.spline(z), prob.q0, t_max=pen.baseline.max_time, max_rhs=None)
+    assert range_excursion(res, prob.robot, pen) == pytest.approx(e.range_excursion, rel=0.01)
+    d = np.random.default_rng(2).standard_normal(len(z)) * 1e-3
+    T1, T2 = e.takeoff_time, 1e-4       # stance (no stop touched) and the first 0.1 ms of flight
+    _, J, _ = prob.exact._dG(z, T1, T2)
+    G = prob.exact._G
+    fd_P = (float(G(z + d, T1, T2)[4]) - float(G(z - d, T1, T2)[4])) / 2
+    assert (np.array(J)[4, :len(z)] @ d) == pytest.approx(fd_P, rel=0.02)

@@ -19,7 +19,8 @@ def test_compare_writes_tables_figures_and_gif(tmp_path):
     b = quick_config(tmp_path, "model_b.yaml", name="Model B", **QUICK)
     out = tmp_path / "cmp"
     r = subprocess.run([sys.executable, "-m", "jumpopt", "compare", str(a), str(b), "--out", str(out),
-                        "--baseline-starts", "1", "--track-trials", "3"], capture_output=True, text=True)
+                        "--baseline-starts", "1", "--track-trials", "3", "--paper-class"], capture_output=True,
+                       text=True)
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
     res = json.loads((out / "comparison.json").read_text())
     ma, mb = res["models"]
@@ -46,3 +47,34 @@ def test_compare_writes_tables_figures_and_gif(tmp_path):
     for f in ("model_a/tracking/tracking.json", "model_b/tracking/trials.csv", "model_a/body_band/summary.json"):
         assert (out / f).stat().st_size > 0, f
     assert "tracked by eq. (26)" in md and "body held within ±30°" in md
+    # the decomposition: the paper's class by collocation (a subset of free torques) and by shooting
+    for m in (ma, mb):
+        bc = m["bspline_collocation"]
+        assert bc["success"] and bc["jump_height_m"] <= m["jump_height_m"] * (1 + 1e-6)
+        assert m["baseline"]["starts"] == 1 and m["baseline"]["budget"] == 4
+    assert "decomposed" in md and "B-spline class, collocation" in md and "B-spline class, shooting (1 starts" in md
+    assert f"{ma['bspline_collocation']['jump_height_m'] / mb['bspline_collocation']['jump_height_m']:.3f}" in md
+    assert (out / "model_b/bspline_collocation/summary.json").stat().st_size > 0
+
+
+def test_decomposition_table_from_a_comparison():
+    """The decomposition's cells come from each method's summary: heights, the ratio to the first
+    model per method, a dash where a method did not run or failed; no table without a B-spline run."""
+    from jumpopt.compare import decomposition_lines
+
+    def figures(h, beta=1.0, hip=1.0, knee=2.0, spring=0.0, ok=True):
+        return {"success": ok, "verified": ok, "jump_height_m": h, "inclination_deg": beta, "peak_hip_torque_Nm": hip,
+                "peak_knee_torque_Nm": knee, "peak_spring_energy_J": spring, "takeoff_time_s": 0.2,
+                "max_joint_range_excursion_deg": 0.0}
+    a = {"name": "Model A", **figures(0.6, spring=3.2), "bspline_collocation": figures(0.32, spring=3.0)}
+    b = {"name": "Model B", **figures(0.5), "bspline_collocation": figures(0.30, ok=False)}
+    assert decomposition_lines({"models": [{"name": "Model A", **figures(0.6)}]}) == []
+    lines = decomposition_lines({"models": [a, b]})
+    text = "\n".join(lines)
+    assert "B-spline class, shooting" not in text          # not run: no column
+    ratio = next(x for x in lines if x.startswith("| height ratio"))
+    assert ratio.split(" | ")[1:] == ["1.30", "–", "1.200 |"]     # paper 584/450; B's class failed; free
+    heights = next(x for x in lines if x.startswith("| Model A: CoG apex"))
+    assert heights.split(" | ")[1:] == ["584", "320.0", "600.0 |"]
+    assert "| Model A: peak spring energy [J] | – | 3.000 | 3.200 |" in lines
+    assert not any(x.startswith("| Model B: peak spring energy") for x in lines)

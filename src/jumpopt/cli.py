@@ -123,13 +123,18 @@ def cmd_mujoco(args, stop) -> int:
 
 def cmd_compare(args, stop) -> int:
     _count("baseline-starts", args.baseline_starts)
+    _count("baseline-budget", args.baseline_budget)
     cfgs = [load_config(p) for p in args.configs]
+    if args.baseline_budget:
+        cfgs = [dataclasses.replace(c, baseline=dataclasses.replace(
+            c.baseline, max_simulations_per_start=args.baseline_budget)) for c in cfgs]
     out = Path(args.out) if args.out else Path("results") / "compare"
     _count("track-trials", args.track_trials, lo=0)
     if args.body_band_deg is not None and not 0 <= args.body_band_deg <= 180:
         raise UsageError(f"--body-band-deg = {args.body_band_deg}: expected a number in 0 ... 180")
     result = compare(cfgs, args.configs, out, force=args.force, baseline_starts=args.baseline_starts,
-                     track_trials=args.track_trials, body_band_deg=args.body_band_deg, should_stop=stop)
+                     track_trials=args.track_trials, body_band_deg=args.body_band_deg, should_stop=stop,
+                     paper_class=args.paper_class)
     if result["ok"]:
         return EXIT["ok"]
     worst = max(m["exit_status"] for m in result["models"])
@@ -202,7 +207,12 @@ def build_parser() -> argparse.ArgumentParser:
     s = command("compare", "Model A against Model B (or any configs), solved, verified, side by side", cmd_compare)
     s.add_argument("configs", nargs="+", metavar="CONFIG", help="YAML configs (distinct names)")
     out_force(s, "results/compare")
-    s.add_argument("--baseline-starts", type=int, metavar="N", help="also run the shooting baseline with N starts")
+    s.add_argument("--baseline-starts", type=int, metavar="N",
+                   help="also run the shooting baseline (the paper's class) with N starts")
+    s.add_argument("--baseline-budget", type=int, metavar="N",
+                   help="simulations per shooting start (default: baseline.max_simulations_per_start)")
+    s.add_argument("--paper-class", action="store_true",
+                   help="also solve the paper's B-spline class by collocation (the decomposition table)")
     s.add_argument("--track-trials", type=int, metavar="N",
                    help="mismatched tracking trials per model (default: tracking.trials; 0: nominal only)")
     s.add_argument("--body-band-deg", type=float, default=30.0, metavar="DEG",

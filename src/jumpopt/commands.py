@@ -239,7 +239,7 @@ def print_summary(s: dict) -> None:
 # jumpopt baseline
 # --------------------------------------------------------------------------------------------------
 
-STARTS_COLUMNS = ["start", "status", "objective", "jump_height_m", "inclination_deg", "toe_clearance_m",
+STARTS_COLUMNS = ["start", "origin", "status", "objective", "jump_height_m", "inclination_deg", "toe_clearance_m",
                   "iterations", "simulations", "wall_time_s", "stop_reason", "cluster", "optimizer_message"]
 
 

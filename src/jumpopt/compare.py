@@ -104,9 +104,7 @@ def comparison_markdown(result: dict) -> str:
          else ("solve failed" if not m.get("success") else "not run")))
     row("IPOPT time, all guesses [s] (winner's iterations)",
         lambda m: f"{m['solve_time_s']:.1f} ({m['iterations']})")
-    if any("baseline" in m for m in models):
-        row("shooting baseline height [mm] (starts)", lambda m: "–" if "baseline" not in m else
-            f"{_fmt(m['baseline'].get('jump_height_m'), 1e3)} ({m['baseline']['starts']})")
+    lines += decomposition_lines(result)
     prov = result.get("provenance")
     if prov:
         lines.append("")
@@ -122,6 +120,69 @@ def comparison_markdown(result: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+#: the methods of the decomposition table, in its column order: (key in a model's entry, heading);
+#: "" is the model's own (free-torque) optimum
+DECOMPOSITION = (("baseline", "B-spline class, shooting"), ("bspline_collocation", "B-spline class, collocation"),
+                 ("", "free torques, collocation"))
+
+#: the figures of merit the decomposition shows per model, from each method's summary
+METHOD_FIGURES = ("success", "verified", "jump_height_m", "inclination_deg", "peak_hip_torque_Nm",
+                  "peak_knee_torque_Nm", "peak_spring_energy_J", "takeoff_time_s", "max_joint_range_excursion_deg")
+
+
+def decomposition_lines(result: dict) -> list[str]:
+    """The gap to the paper decomposed (issue 14): per model the paper's Table 3, the paper's B-spline
+    class by shooting (``--baseline-starts``) and by collocation (``--paper-class``), and free torques
+    by collocation; heights, the height ratio to the first model, beta at the apex, peak torques, peak
+    spring energy, takeoff time and how far the joints left the jump's ranges. Empty when neither
+    B-spline run was made."""
+    models = result["models"]
+    cols = [k for k, _ in DECOMPOSITION if not k or any(k in m for m in models)]
+    if len(cols) == 1:
+        return []
+    heads = ["paper, Table 3"]
+    for k, h in DECOMPOSITION:
+        if k in cols:
+            b = models[0].get("baseline") if k == "baseline" else None
+            heads.append(h + (f" ({b['starts']} starts, {b['budget']} simulations each)" if b else ""))
+    lines = ["", "The gap to the paper, decomposed: the paper's control class (16 B-spline coefficients) solved "
+             "two ways, against free torques.", "", "| | " + " | ".join(heads) + " |", "|---|" + "---|" * len(heads)]
+
+    def run(m, k):
+        d = m if not k else m.get(k)
+        return d if d and d.get("success", True) and d.get("jump_height_m") is not None else None
+
+    def row(label, m, paper, fmt):
+        cells = [paper] + ["–" if run(m, k) is None else fmt(run(m, k)) for k in cols]
+        lines.append(f"| {m['name']}: {label} | " + " | ".join(cells) + " |")
+
+    def height(d):
+        return _fmt(d["jump_height_m"], 1e3) + ("" if d.get("verified") in (True, None) else " (not verified)")
+    for m in models:
+        row("CoG apex [mm]", m, _fmt(PAPER.get(m["name"], {}).get("jump_height_m"), 1e3, 0), height)
+    first = models[0]
+    for m in models[1:]:
+        pa, pb = (PAPER.get(x["name"], {}).get("jump_height_m") for x in (first, m))
+        cells = ["–" if not pa or not pb else f"{pa / pb:.2f}"]
+        for k in cols:
+            a, b = run(first, k), run(m, k)
+            cells.append("–" if a is None or b is None else f"{a['jump_height_m'] / b['jump_height_m']:.3f}")
+        lines.append(f"| height ratio {first['name']} / {m['name']} | " + " | ".join(cells) + " |")
+    for m in models:
+        row("β at apex [deg]", m, _fmt(PAPER.get(m["name"], {}).get("inclination_deg"), 1, 2),
+            lambda d: _fmt(d["inclination_deg"], 1, 2))
+    for m in models:
+        row("peak hip / knee torque [Nm]", m, "–",
+            lambda d: f"{d['peak_hip_torque_Nm']:.2f} / {d['peak_knee_torque_Nm']:.2f}")
+    for m in models:
+        if m.get("peak_spring_energy_J"):
+            row("peak spring energy [J]", m, "–", lambda d: f"{d['peak_spring_energy_J']:.3f}")
+    for m in models:
+        row("takeoff [s] / joints beyond the jump's ranges [deg]", m, "–",
+            lambda d: f"{d['takeoff_time_s']:.3f} / {d.get('max_joint_range_excursion_deg', 0.0):.1f}")
+    return lines
+
+
 def _commit_id() -> str:
     here = Path(__file__).resolve().parent
     try:
@@ -134,15 +195,23 @@ def _commit_id() -> str:
         return "unknown"
 
 
+def with_method(cfg: Config, method: str) -> Config:
+    """``cfg`` with ``baseline.method`` set (how the paper's class is solved)."""
+    return dataclasses.replace(cfg, baseline=dataclasses.replace(cfg.baseline, method=method))
+
+
 def compare(cfgs: list[Config], paths: list, out, force: bool = False, baseline_starts=None,
             progress: bool = True, gif: bool = True, track_trials: int | None = None,
-            body_band_deg: float = 30.0, should_stop=None) -> dict:
+            body_band_deg: float = 30.0, should_stop=None, paper_class: bool = False) -> dict:
     """``jumpopt compare``: each config solved and verified into ``out/<name>``, its optimum tracked by
     the controller of eq. (26) (nominal and ``track_trials`` mismatched trials, default the config's
     ``tracking.trials``; 0: no tracking) into ``out/<name>/tracking``, and re-solved with the body
     angle held within +-``body_band_deg`` (0: not) into ``out/<name>/body_band``, and tracked in MuJoCo
-    where the ``mujoco`` package is installed (``out/<name>/mujoco``); then the table, the
-    figures and the GIF. The whole folder is written at once (nothing on Ctrl-C).
+    where the ``mujoco`` package is installed (``out/<name>/mujoco``); with ``paper_class`` the paper's
+    B-spline class solved by collocation (``out/<name>/bspline_collocation``) and with
+    ``baseline_starts`` by the shooting multistart (``out/<name>/baseline``), for the decomposition
+    table (:func:`decomposition_lines`); then the tables, the figures and the GIF. The whole folder
+    is written at once (nothing on Ctrl-C).
 
     ``result["ok"]`` is True only when every model solved and passed its verification."""
     slugs = [slug(c.name) for c in cfgs]
@@ -152,14 +221,15 @@ def compare(cfgs: list[Config], paths: list, out, force: bool = False, baseline_
         raise ConfigError(f"{paths[slugs.index(dup)]}: name = {names[-1]!r}: expected a name distinct from the "
                           f"other configs' (two would share the folder {dup}/)")
     result = write_result(out, force, lambda folder: _compare_into(folder, cfgs, paths, baseline_starts, progress, gif,
-                                                                   track_trials, body_band_deg, should_stop))
+                                                                   track_trials, body_band_deg, should_stop,
+                                                                   paper_class))
     if progress:
         print(f"-> {out}/comparison.json, comparison.md, motion_strips.png, fig11_comparison.png, jumps.gif")
     return result
 
 
 def _compare_into(root: Path, cfgs, paths, baseline_starts, progress, gif, track_trials=None, body_band_deg=30.0,
-                  should_stop=None) -> dict:
+                  should_stop=None, paper_class=False) -> dict:
     models, trajs = [], []
     for cfg, path in zip(cfgs, paths):
         sub = root / slug(cfg.name)
@@ -196,11 +266,19 @@ def _compare_into(root: Path, cfgs, paths, baseline_starts, progress, gif, track
                                   "verified": bb.summary.get("verified"),
                                   "jump_height_m": bb.summary["jump_height_m"],
                                   "inclination_deg": bb.summary["inclination_deg"]}
+        if paper_class:
+            (sub / "bspline_collocation").mkdir()
+            t0 = time.perf_counter()
+            bc = baseline_into(sub / "bspline_collocation", with_method(cfg, "collocation"), progress=progress)
+            entry["bspline_collocation"] = {**{k: bc.get(k) for k in METHOD_FIGURES},
+                                            "wall_time_s": time.perf_counter() - t0}
         if baseline_starts:
             (sub / "baseline").mkdir()
-            b = baseline_into(sub / "baseline", cfg, starts=baseline_starts, progress=progress)
-            entry["baseline"] = {k: b.get(k) for k in ("success", "jump_height_m", "inclination_deg", "starts",
-                                                      "successful_starts", "distinct_optima", "wall_time_s")}
+            b = baseline_into(sub / "baseline", with_method(cfg, "shooting"), starts=baseline_starts,
+                              progress=progress, should_stop=should_stop)
+            entry["baseline"] = {**{k: b.get(k) for k in METHOD_FIGURES + (
+                "starts", "successful_starts", "distinct_optima", "stop_reasons", "simulations", "wall_time_s",
+                "gradient")}, "budget": cfg.baseline.max_simulations_per_start}
         models.append(entry)
         trajs.append(run.trajectory)
     h0 = models[0]["jump_height_m"]

@@ -334,6 +334,12 @@ class Baseline:
     starts: int = _f("starts", check="starts", default=64, doc="multistart: number of starts")
     workers: int = _f("workers", check="positive_int", default=2, doc="parallel processes")
     seed: int = _f("seed", check="nonnegative", default=0, doc="seed of the scrambled Sobol starts")
+    # Inferred (ours; the paper draws its starts at random): random control points all hop at once
+    # (takeoff 0.12-0.16 s in 512 samples, docs/shooting.md), never squat; true makes the first starts
+    # the config's structured guesses (problem.guesses) as torques: the inverse dynamics of each
+    # guess's stance, fitted to the spline
+    guess_starts: bool = _f("guess_starts", default=True,
+                            doc="the first starts are problem.guesses' motions as torques (inverse dynamics)")
     # fmincon's defaults (MaxIterations 1000, MaxFunctionEvaluations 3000 for its interior point)
     max_iterations: int = _f("max_iterations", check="positive_int", default=1000,
                              doc="L-BFGS-B iterations per start")
@@ -370,6 +376,12 @@ class Baseline:
     # supply voltage e); the spline may exceed the flat top tau_M,max and is saturated there
     point_bound: float | None = _f("control_point_bound_Nm", 1.0, "positive", default=None,
                                    doc="|p| bound of the control points at the joint (null: 80 % of stall, §IV-C)")
+    # Inferred (ours; the paper's shooting lets the stops of eq. (31) act): 0 leaves the joint ranges to
+    # the stops, as the paper; > 0 adds this x integral of the squared excursion beyond the jump's
+    # ranges (the joint range less problem.joint_limit_margin_deg) to eq. (46), so the shooting solves
+    # the collocation's class
+    range_penalty: float = _f("joint_range_penalty_per_rad2_s", 1.0, "nonnegative", default=0.0,
+                              doc="weight of the squared excursions beyond the jump's ranges, integrated (0: stops)")
     # how `jumpopt baseline` solves the class: the paper's single shooting, or collocation (ours)
     method: str = _f("method", default="shooting", doc="shooting or collocation")
     # B-spline collocation: the spline saturated at the motor's envelope like the shooting's actuator

@@ -23,6 +23,13 @@ def friction_cone(mu: float):
     return fn
 
 
+def joint_ranges(robot, problem) -> tuple:
+    """The jump's joint ranges (lo, hi) [rad] of (theta1, theta2): the mechanical range of §II-C less
+    ``problem.joint_limit_margin_deg`` on each side (the collocation's bounds, the shooting's penalty)."""
+    m = problem.joint_limit_margin
+    return robot.joint_min + m, robot.joint_max - m
+
+
 def motor_envelope(motor: Motor):
     """Eqs (39)-(41) on (tau_i, dtheta_i) of both joints: per joint the two parallel back-EMF lines
     as one two-sided row (:func:`jumpopt.motor.envelope_line`).

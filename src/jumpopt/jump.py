@@ -34,14 +34,14 @@ import numpy as np
 from . import constraints as C
 from .collocation import Guess, MultiPhaseProblem, Phase, Solution
 from .collocation.transcription import graded_mesh
-from .config import Config, ConfigError
+from .config import Config
+from .guesses import structured_guess
 from .layout import CONTROL_NAMES, DIFFERENTIAL, PHASES, STATE_NAMES, U, X, Z
 from .model import Robot
 from .motor import motor_speeds
 from .objective import inclination_deg_sym, objective_function
 from .trajectory import JumpTrajectory
 
-GUESS_SQUAT_KNEE_DEG = {"shallow": 95.0, "medium": 110.0, "deep": 124.0}   # inferred: spread over the range
 #: typical magnitudes of each variable (inferred from solutions; the NLP works with value / scale)
 X_SCALE = {"x_G": 0.1, "z_G": 0.3, "phi": 1, "theta1": 1, "theta2": 1,                 # m, rad
            "dx_G": 1, "dz_G": 3, "dphi": 10, "dtheta1": 10, "dtheta2": 10}             # m/s, rad/s
@@ -196,7 +196,7 @@ class JumpProblem:
                    running_cost=reg if w_reg > 0 else None,
                    invariant_at_start=(name == "stance"), state_names=list(STATE_NAMES),
                    control_names=list(CONTROL_NAMES), algebraic_names=list(Z[name]))
-        lo, hi = r.joint_min + pr.joint_limit_margin, r.joint_max - pr.joint_limit_margin
+        lo, hi = C.joint_ranges(r, pr)
         ph.bound_states(lo, hi, index=X.joints)                              # joint ranges: bounds
         if pr.joint_ranges_between_points:          # and on the interpolant between the points
             ph.add_path(lambda x, u, z: x[X.joints], lo, hi, name="joint ranges", where="between")
@@ -271,58 +271,9 @@ class JumpProblem:
 
     # ------------------------------------------------------------------------------------------
     def structured_guess(self, kind: str) -> list[Guess]:
-        """Squat to a knee angle (shallow/medium/deep), then extend to takeoff; then a ballistic flight."""
-        r = self.robot
-        d0 = self.g0[0] - self.g0[2]
-        post = self.cfg.initial_posture
-        kmin = self.cfg.robot.joints.knee.min
-        squat = np.deg2rad(GUESS_SQUAT_KNEE_DEG[kind])
-        T_st = 0.3
-        n = 41
-        tau = np.linspace(0, 1, n)
-        # knee: 85 deg -> squat (at 55 % of stance, at rest) -> extending at full speed at takeoff
-        k_to = kmin + np.deg2rad(12.0)
-        s1 = 0.55
-        knee = np.where(tau < s1, post.knee + (squat - post.knee) * (1 - np.cos(np.pi * tau / s1)) / 2,
-                        squat + (k_to - squat) * (1 - np.cos(0.5 * np.pi * (tau - s1) / (1 - s1))))
-        # hip keeps the toe roughly under the hip: theta1 follows theta2 as in the initial posture
-        hip = post.hip + 0.5 * (knee - post.knee)
-        try:
-            qs = np.array([r.posture_with_toe_at(d0, k, hip=h, bracket=(-1.2, 1.2)) for h, k in zip(hip, knee)])
-        except ValueError:        # no body angle puts the toe back under the start: not a posture to squat from
-            angles = np.rad2deg([post.body_angle, post.hip, post.knee]).round(3).tolist()
-            raise ConfigError(f"{self.cfg.source}: initial_posture = {angles} deg: expected a posture from which "
-                              f"the structured guess can squat to {GUESS_SQUAT_KNEE_DEG[kind]} deg with the toe "
-                              "in place") from None
-        vs = np.gradient(qs, tau * T_st, axis=0)
-        vs[0] = 0
-        acc = np.gradient(vs, tau * T_st, axis=0)
-        Mg = r.total_mass * r.g
-        zs = Z["stance"]
-        z_st = np.zeros((n, len(zs)))
-        z_st[:, zs.ddq] = acc
-        # unloading towards takeoff, within the NLP's bounds: >= the contact margin until just before
-        # takeoff (a guess point at 1 - 1e-9), 0 at takeoff
-        z_st[:, zs["f_z"]] = np.maximum(Mg * (1 - tau ** 4), self.cfg.problem.min_normal_force)
-        z_st = np.vstack([z_st, z_st[-1]])
-        z_st[-1, zs["f_z"]] = 0.0
-        tau0, _ = r.holding_torques(self.q0)
-        u = np.tile(tau0, (n, 1))
-        x_st = np.column_stack([qs, vs])
-        # flight: joints frozen at the takeoff posture, CoG ballistic up to its apex
-        vz = max(x_st[-1, X["dz_G"]], 0.5)
-        T_fl = vz / r.g
-        tf = np.linspace(0, 1, 21) * T_fl
-        x_fl = np.tile(x_st[-1], (len(tf), 1))
-        x_fl[:, X["z_G"]] = x_st[-1, X["z_G"]] + vz * tf - 0.5 * r.g * tf ** 2
-        x_fl[:, X.dq] = 0
-        x_fl[:, X["dz_G"]] = vz - r.g * tf
-        z_fl = np.zeros((len(tf), len(Z["flight"])))
-        z_fl[:, Z["flight"]["ddz_G"]] = -r.g
-        u_fl = np.zeros((len(tf), len(U)))
-        tau_st = np.append(tau[:-1], [1 - 1e-9, 1.0])
-        x_st, u = np.vstack([x_st, x_st[-1]]), np.vstack([u, u[-1]])
-        return [Guess(T_st, tau_st, x_st, u, z_st), Guess(T_fl, tf / T_fl, x_fl, u_fl, z_fl)]
+        """Squat to a knee angle (shallow/medium/deep), then extend to takeoff; then a ballistic flight
+        (:func:`jumpopt.guesses.structured_guess`)."""
+        return structured_guess(self.cfg, self.robot, kind)
 
     def smooth_flight(self, sol: Solution, ipopt_options: dict | None = None) -> Solution:
         """Stage two of a solve: the flight of ``sol`` re-solved by :meth:`flight_problem` from its

@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from .config import Config
+from .constraints import joint_ranges
 from .layout import Q, U
 from .objective import objective_value
 from .trajectory import JumpTrajectory
@@ -39,6 +40,7 @@ def jump_metrics(traj: JumpTrajectory, cfg: Config, n_stance: int = 400, n_fligh
     knee, hip = U["tau2"], U["tau1"]
     knee_total = s["tau"][:, knee] + spring_joint_torques(traj, s["q"])[:, knee]
     height = float(q_end[Q["z_G"]])
+    lo, hi = joint_ranges(r, cfg.problem)      # the jump's ranges: how far a trial left them (shooting)
     return {
         "jump_height_m": height,
         "height_definition": HEIGHT_DEFINITION,
@@ -55,6 +57,8 @@ def jump_metrics(traj: JumpTrajectory, cfg: Config, n_stance: int = 400, n_fligh
         "peak_knee_total_torque_Nm": float(np.abs(knee_total).max()),
         "initial_spring_energy_J": float(r.spring_energy(q0)),
         "peak_spring_energy_J": float(max(r.spring_energy(qi) for qi in s["q"])),
+        "max_joint_range_excursion_deg": float(np.rad2deg(max(
+            0.0, (s["q"][:, Q.joints] - hi).max(), (lo - s["q"][:, Q.joints]).max()))),
         "max_spring_extension_m": float(ext.max()),
         "takeoff_speed_m_per_s": float(traj.sample([traj.t_takeoff])["dq"][0, Q["z_G"]]),
         **smoothness(traj),

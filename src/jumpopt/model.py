@@ -300,6 +300,15 @@ class Robot:
                                        np.asarray(tau, float))
         return np.array(ddq).ravel(), np.array(f).ravel()
 
+    def inverse_dynamics(self, q, dq, ddq, phase: str = "stance") -> np.ndarray:
+        """The actuator torques [tau1, tau2] whose :meth:`forward_dynamics` come closest (least squares)
+        to the accelerations ``ddq``: exact when ``ddq`` is a motion the phase's constraints allow. ddq
+        is affine in tau, so two evaluations of the forward dynamics give the map."""
+        a0 = self.forward_dynamics(q, dq, np.zeros(len(JOINTS)), phase)[0]
+        B = np.column_stack([self.forward_dynamics(q, dq, e, phase)[0] - a0 for e in np.eye(len(JOINTS))])
+        tau, *_ = np.linalg.lstsq(B, np.asarray(ddq, float) - a0, rcond=None)
+        return tau
+
     # ------------------------------------------------------------------------------------------
     # postures
     # ------------------------------------------------------------------------------------------

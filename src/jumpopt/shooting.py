@@ -8,9 +8,12 @@ rest) and the ``fixed_end_points`` last ones at zero (or the holding torque); th
 between are design variables per joint, bounded by ``baseline.control_point_bound_Nm`` (default the
 paper's 80 % of the stalling torque, :func:`jumpopt.motor.control_point_bound`). A trial runs the
 event-driven simulation (takeoff at f_z < 0, slip while f_z >= 5 N, fall) up to the apex and
-scores eq. (46). A trial is a jump only if it reaches an apex with the toe at least
-``baseline.min_toe_clearance_mm`` above the ground (a slip or a toe that barely lifts is not a
-jump). Any other trial (slip, fall, timeout, no clearance) is a failed trial, scored by
+scores eq. (46) (plus, with ``baseline.joint_range_penalty_per_rad2_s`` > 0, that weight times the
+integral of the squared excursion beyond the jump's joint ranges: :func:`range_excursion`; by
+default the stops of eq. (31) alone hold the joints, as in the paper). A trial is a jump only if
+it reaches an apex with the toe at least ``baseline.min_toe_clearance_mm`` above the ground (a
+slip or a toe that barely lifts is not a jump). Any other trial (slip, fall, timeout, no
+clearance) is a failed trial, scored by
 :func:`~jumpopt.objective.failed_trial_objective` of its highest CoG (of its apex, for no
 clearance): above every possible jump whatever the objective kind, and falling as its CoG got
 higher, so the optimiser still sees a slope.
@@ -43,7 +46,9 @@ from scipy.stats import qmc
 
 from .bspline import ControlPoints, TorqueSpline
 from .config import Config, dump_config
-from .layout import Q
+from .constraints import joint_ranges
+from .guesses import structured_guess
+from .layout import Q, X, Z
 from .model import Robot
 from .motor import control_point_bound
 from .objective import failed_trial_objective, objective_value
@@ -111,7 +116,10 @@ class ShootingProblem:
             return Trial(failed_trial_objective(ob, res.apex_height), "no clearance", None, None, clearance)
         h = res.apex_height
         beta = float(np.rad2deg(self.robot.inclination(res.q[-1])))
-        return Trial(objective_value(ob, h, beta), res.status, h, beta, clearance)
+        F = objective_value(ob, h, beta)
+        if self.cfg.baseline.range_penalty > 0:
+            F += self.cfg.baseline.range_penalty * range_excursion(res, self.robot, self.cfg)
+        return Trial(F, res.status, h, beta, clearance)
 
     def replay(self, z) -> tuple[JumpTrajectory, bool]:
         """The trial replayed without the rhs budget, as a trajectory view, and whether the replay is a
@@ -132,6 +140,30 @@ class ShootingProblem:
     def trajectory(self, z) -> JumpTrajectory:
         """:meth:`replay`'s trajectory."""
         return self.replay(z)[0]
+
+    def guess_start(self, kind: str) -> np.ndarray:
+        """Free control points of a structured guess (``"medium"``, ``"deep"``, ...,
+        :func:`jumpopt.guesses.structured_guess`) of the collocation: the actuator torques of its
+        stance motion by inverse dynamics (:meth:`~jumpopt.model.Robot.inverse_dynamics`), fitted to
+        the spline by least squares and clipped to the points' bounds. A start from the same motion
+        the collocation starts from."""
+        g = structured_guess(self.cfg, self.robot, kind)[0]
+        ddq = Z["stance"].ddq
+        tau = np.array([self.robot.inverse_dynamics(x[X.q], x[X.dq], z[ddq]) for x, z in zip(g.x, g.z)])
+        b = self.cfg.baseline
+        z = self.points.fit(g.tau * g.T, tau, b.degree, b.control_time)
+        return np.clip(z, -self.tau_max, self.tau_max)
+
+    def starts(self, n: int, seed: int) -> tuple[np.ndarray, list[str]]:
+        """The multistart's n starts and their origins: with ``baseline.guess_starts`` first the
+        config's guesses (:meth:`guess_start`, "guess <kind>"), then scrambled Sobol points ("sobol")."""
+        kinds = [k for k in self.cfg.problem.guesses if k != "auto"] if self.cfg.baseline.guess_starts else []
+        kinds = kinds[:n]
+        Z = [self.guess_start(k) for k in kinds]
+        rest = n - len(Z)
+        if rest:
+            Z.extend(sobol_starts(self.dimension, rest, seed, self.tau_max))
+        return np.array(Z), [f"guess {k}" for k in kinds] + ["sobol"] * rest
 
     @property
     def exact(self):
@@ -211,6 +243,16 @@ class ShootingProblem:
                 "optimizer_message": msg, "improvements": improvements}
 
 
+def range_excursion(res, robot, cfg) -> float:
+    """The integral [rad^2 s] of the squared excursion of the joints beyond the jump's ranges
+    (:func:`jumpopt.constraints.joint_ranges`) over a simulated trial (trapezoid on its samples): the
+    term that ``baseline.joint_range_penalty_per_rad2_s`` weighs."""
+    lo, hi = joint_ranges(robot, cfg.problem)
+    th = res.q[:, Q.joints]
+    e = (np.maximum(th - hi, 0.0) ** 2 + np.maximum(lo - th, 0.0) ** 2).sum(axis=1)
+    return float(np.sum(0.5 * (e[1:] + e[:-1]) * np.diff(res.t)))
+
+
 def stop_reason(r) -> str:
     """Why L-BFGS-B stopped, in the words of ``starts.csv``: converged, budget, line search, abnormal."""
     msg = str(r.message).upper()
@@ -245,11 +287,12 @@ def shooting_problem(cfg: Config) -> ShootingProblem:
     return _CACHE[key]
 
 
-def run_start(cfg: Config, index: int, z0) -> dict:
+def run_start(cfg: Config, index: int, z0, origin: str = "sobol") -> dict:
     """Run start ``index`` from ``z0`` (picklable entry point for process pools and Dask)."""
     prob = shooting_problem(cfg)
     out = prob.local_solve(z0)
     out["start"] = index
+    out["origin"] = origin
     out["z0"] = list(map(float, z0))
     return out
 
@@ -285,11 +328,11 @@ def multistart(cfg: Config, starts: int, workers: int, seed: int, scheduler: str
     cannot raise there; the caller's handler can set what it returns).
     """
     prob = shooting_problem(cfg)
-    Z0 = sobol_starts(prob.dimension, starts, seed, prob.tau_max)
+    Z0, origins = prob.starts(starts, seed)
     prob.should_stop = should_stop
     try:
         results, interrupted = run_tasks(
-            run_start, [(cfg, i, Z0[i]) for i in range(starts)], workers=workers, scheduler=scheduler,
+            run_start, [(cfg, i, Z0[i], origins[i]) for i in range(starts)], workers=workers, scheduler=scheduler,
             progress=f"{cfg.name}: shooting starts" if progress else None, unit="start", on_result=on_result,
             postfix=lambda rs: {"best": f"{min(x['objective'] for x in rs):.4f}"}, should_stop=should_stop)
     finally:

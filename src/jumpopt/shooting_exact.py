@@ -18,6 +18,12 @@ evaluation of the free control points z gives the objective and its exact gradie
    sensitivities; with dT/dz = -c_T^-1 c_z (implicit function theorem),
    dF/dz = F_z + F_T dT/dz for F of eq. (46).
 
+**Joint ranges.** With ``baseline.joint_range_penalty_per_rad2_s`` w > 0 the objective is
+F + w P, P the integral over both phases of the squared excursion of the joints beyond the jump's
+ranges (:func:`jumpopt.constraints.joint_ranges`), integrated by CVODES as a quadrature so that its
+sensitivities come with the states': the shooting then solves the collocation's class, where the
+joints stay in their ranges (w = 0, the default, leaves them to the stops, as the paper does).
+
 **Joint stops.** Where a joint enters a stop of eq. (31) (seen on the grid), the stop's damping
 switches on at once: the right-hand side jumps, and the sensitivities miss the flow's kink there
 (an apex-beta derivative off by a factor of 5 was measured). Such a trial's gradient is taken by
@@ -42,6 +48,7 @@ import casadi as ca
 import numpy as np
 
 from .bspline import symbolic_basis
+from .constraints import joint_ranges
 from .layout import FORCE_NAMES, X
 from .motor import back_emf_lines
 from .objective import failed_trial_objective, objective_function
@@ -67,12 +74,20 @@ class ShootingDAE:
         hi = ca.fmin(m.max_joint_torque, hi_line)
         lo = ca.fmax(-m.max_joint_torque, lo_line)
         self.tau = ca.fmin(ca.fmax(cmd, lo), ca.fmax(hi, lo))           # jumpopt.motor.saturate
+        # baseline.joint_range_penalty_per_rad2_s > 0: the squared excursion beyond the jump's joint
+        # ranges, integrated as a quadrature (its sensitivities come with the states')
+        self.range_penalty = b.range_penalty
+        lo_r, hi_r = joint_ranges(robot, prob.cfg.problem)
+        th = x[X.joints]
+        excursion = ca.sumsqr(ca.fmax(th - ca.DM(hi_r), 0)) + ca.sumsqr(ca.fmax(ca.DM(lo_r) - th, 0))
         self.dae, self.ddq, self.f = {}, {}, {}
         for ph in ("stance", "flight"):
             ddq, f = robot.f_forward[ph](x[X.q], x[X.dq], self.tau)
             self.ddq[ph], self.f[ph] = ddq, f
             self.dae[ph] = {"x": x, "p": ca.vertcat(self.z, self.t0, self.T), "t": self.s,
                             "ode": self.T * ca.vertcat(x[X.dq], ddq)}
+            if self.range_penalty > 0:
+                self.dae[ph]["quad"] = self.T * excursion
 
 
 @dataclass
@@ -86,6 +101,7 @@ class Evaluation:
     takeoff_time: float | None = None
     apex_time: float | None = None
     gradient_kind: str = "exact"         # or "differences" (a joint entered a stop)
+    range_excursion: float = 0.0         # integral of the squared excursion beyond the jump's ranges [rad^2 s]
 
 
 class ExactShooting:
@@ -139,12 +155,18 @@ class ExactShooting:
         Z, T1, T2 = ca.MX.sym("z", nz), ca.MX.sym("T1"), ca.MX.sym("T2")
         x0 = ca.DM(np.concatenate([prob.q0, np.zeros(len(prob.q0))]))
         self.x0 = np.array(x0).ravel()
-        x_to = self._int["stance"](x0=x0, p=ca.vertcat(Z, 0, T1))["xf"]
-        x_ap = self._int["flight"](x0=x_to, p=ca.vertcat(Z, T1, T2))["xf"]
+        st = self._int["stance"](x0=x0, p=ca.vertcat(Z, 0, T1))
+        x_to = st["xf"]
+        fl = self._int["flight"](x0=x_to, p=ca.vertcat(Z, T1, T2))
+        x_ap = fl["xf"]
+        # the range penalty's integral over both phases (0 when off)
+        penalty = st["qf"] + fl["qf"] if sd.range_penalty > 0 else ca.MX(0)
         out = ca.vertcat(self._fz(x_to, Z, 0, T1, 1), x_ap[X["dz_G"]], x_ap[X["z_G"]],
-                         robot.f_inclination(x_ap[X.q]) * 180 / np.pi)
+                         robot.f_inclination(x_ap[X.q]) * 180 / np.pi, penalty)
         W = ca.vertcat(Z, T1, T2)
+        self.range_penalty = sd.range_penalty
         self._dG = ca.Function("dG", [Z, T1, T2], [out, ca.jacobian(out, W), x_ap])
+        self._G = ca.Function("G", [Z, T1, T2], [out])
         # the CoG height at a fixed time (failed trials): in stance, or in flight after T1
         Tf = ca.MX.sym("Tf")
         h_st = self._int["stance"](x0=x0, p=ca.vertcat(Z, 0, Tf))["xf"][X["z_G"]]
@@ -273,8 +295,9 @@ class ExactShooting:
             if clearance < self.min_clearance:
                 return Evaluation(failed_trial_objective(ob, h), np.zeros(self.nz), "no clearance", None, None,
                                   clearance, T1, T1 + T2)
-            return Evaluation(float(self.objective(h, beta)), np.zeros(self.nz), "apex", h, beta, clearance, T1,
-                              T1 + T2)
+            P = float(np.array(self._G(z, T1, T2)).ravel()[4]) if self.range_penalty > 0 else 0.0
+            return Evaluation(float(self.objective(h, beta)) + self.range_penalty * P, np.zeros(self.nz), "apex",
+                              h, beta, clearance, T1, T1 + T2, range_excursion=P)
         out, J, x_ap = self._dG(z, T1, T2)
         out, J, x_ap = np.array(out).ravel(), np.array(J), np.array(x_ap).ravel()
         # implicit function theorem: dT/dz = -c_T^-1 c_z (T2 = 0 held when the apex is the takeoff)
@@ -291,7 +314,12 @@ class ExactShooting:
             return Evaluation(f, self._failed_slope(ob, h) * dh, "no clearance", None, None, clearance, T1, T1 + T2)
         F = float(self.objective(h, beta))
         gF = np.array(self._objective_gradient(h, beta)).ravel()
-        return Evaluation(F, gF[0] * dh + gF[1] * dbeta, "apex", h, beta, clearance, T1, T1 + T2)
+        g = gF[0] * dh + gF[1] * dbeta
+        P = float(out[4])
+        if self.range_penalty > 0:
+            F += self.range_penalty * P
+            g = g + self.range_penalty * (J[4, :self.nz] + J[4, self.nz:] @ dT)
+        return Evaluation(F, g, "apex", h, beta, clearance, T1, T1 + T2, range_excursion=P)
 
     @staticmethod
     def _failed_slope(ob, h):
