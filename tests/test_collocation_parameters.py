@@ -101,3 +101,52 @@ def test_parameter_declarations_are_checked():
         prob.guess_vector([_guess(1.0, 2)], parameters={"k": [1.0, 2.0, 3.0]})
     with pytest.raises(ValueError, match="cannot take t or p"):
         ph.add_path(lambda x, u, z, p: u - p[0], 0.0, 0.0, where="everywhere")
+
+
+@pytest.mark.parametrize("sch", SCHEMES)
+def test_a_free_start_time_takes_its_optimum(sch):
+    """x' = t over a phase of fixed duration 1 from a free start t0 in [0, 5], x(t0) = 0:
+    x(t0 + 1) = t0 + 1/2, so min (x_f - 1)^2 has t0* = 1/2 (every scheme integrates t exactly).
+    The solution's times start there, and the replay agrees."""
+    f = ca.Function("f", [X1, U1, ca.SX.sym("z", 0), T_SYM], [T_SYM], ["x", "u", "z", "t"], ["xdot"])
+    ph = Phase("ramp", f, 10, 1.0, scheme=sch)
+    ph.add_boundary(lambda e: e.x0, 0.0, 0.0)
+    prob = MultiPhaseProblem()
+    prob.add_phase(ph)
+    prob.set_start_time(0.0, 5.0, guess=3.0)
+    prob.set_objective(lambda ends: (ends[0].xf - 1) ** 2)
+    sol = prob.solve([_guess(1.0, 1)], IPOPT)
+    assert sol.success
+    assert sol.phases[0].t0 == pytest.approx(0.5, abs=1e-7)
+    assert sol.phases[0].t[0] == pytest.approx(0.5, abs=1e-7) and sol.phases[0].tf == pytest.approx(1.5, abs=1e-7)
+    assert sol.w[prob.layout.t_start][0] == pytest.approx(0.5, abs=1e-7)
+    assert prob.replay(sol).end_state_error < 1e-7
+    # warm start from the solution carries its start time
+    assert prob.guess_vector(sol)[prob.layout.t_start][0] == pytest.approx(0.5, abs=1e-7)
+    with pytest.raises(ValueError, match="lb <= ub"):
+        prob.set_start_time(1.0, 0.0)
+
+
+@pytest.mark.parametrize("sch", SCHEMES)
+def test_a_boundary_constraint_over_three_phases(sch):
+    """Three unit phases of x' = u, x continuous, x(0) = 0, min sum int u^2, and one constraint on
+    the ends of all three: x(1) + x(2) + x(3) = 6. Constant controls per phase are optimal, cost
+    a^2 + (b - a)^2 + (c - b)^2 under a + b + c = 6: (a, b, c) = (9, 15, 18) / 7, J* = 18 / 7."""
+    f = ca.Function("f", [X1, U1], [U1])
+    L = ca.Function("L", [X1, U1], [U1 ** 2])
+    prob = MultiPhaseProblem()
+    for i in range(3):
+        ph = Phase(f"p{i}", f, 6, 1.0, scheme=sch, running_cost=L)
+        if i == 0:
+            ph.add_boundary(lambda e: e.x0, 0.0, 0.0)
+        prob.add_phase(ph)
+    prob.link_states(0, 1)
+    prob.link_states(1, 2)
+    prob.add_boundary([2, 0, 1], lambda e: e[0].xf + e[1].xf + e[2].xf, 6.0, 6.0, name="sum of ends")
+    prob.set_objective(lambda ends: 0)
+    sol = prob.solve([_guess(1.0, 1)] * 3, IPOPT)
+    assert sol.success
+    ends = [sol.phases[i].x[-1, 0] for i in range(3)]
+    assert ends == pytest.approx([9 / 7, 15 / 7, 18 / 7], abs=1e-7)
+    assert sol.objective == pytest.approx(18 / 7, abs=1e-7)
+    assert len(prob.layout.g_multiphase) == 1 and prob.layout.g_multiphase[0].size == 1

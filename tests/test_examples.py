@@ -86,3 +86,17 @@ def test_tracking_under_mismatch_example(tmp_path):
     assert m["success_rate"] > d["success_rate"]
     assert m["plan_height_m"] < d["plan_height_m"]
     assert (tmp_path / "tracking_heights_10N.png").exists()
+
+
+def test_classic_problems_example(tmp_path):
+    """Bryson-Denham and the minimum-time double integrator against their closed forms; the state
+    constraint holds, the control is bang-bang with its switch at t = 1, and the replay lands within
+    the scheme's error (the switch falls inside an interval at N = 20)."""
+    r = _load("classic_problems").main(quick=True, out=tmp_path)
+    bd, mt = r["bryson_denham"], r["minimum_time"]
+    assert bd["success"] and mt["success"]
+    assert bd["error"] < 1e-3 and bd["x_max"] <= 1 / 9 + 1e-8 and bd["replay_end_state_error"] < 1e-8
+    assert mt["error"] < 1e-6 and mt["replay_end_state_error"] < 2e-3
+    t, u = mt["t"], mt["u"]
+    assert np.all(u[t < 0.9] > 1 - 1e-6) and np.all(u[t > 1.1] < -1 + 1e-6)
+    assert (tmp_path / "classic_problems.png").exists()

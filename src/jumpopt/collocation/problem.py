@@ -14,6 +14,7 @@ Decision vector ``w`` (in this order)::
         for j in 0..P_p-1:  x_j (nx), u_j (nu), z_j (nz)
     p                                        (the static parameters, in the order declared by
                                               add_parameter: one block of n_p entries for all phases)
+    t_start                                  (only with set_start_time: the first phase's start)
 
 Each entry of ``w`` is the variable divided by its phase's scale (``x_scale``, ``u_scale``,
 ``z_scale``); bounds, guesses and solutions are in physical units and converted here.
@@ -37,15 +38,18 @@ Constraint vector ``g`` (in this order)::
         integral constraints of p (rows of each, in the order added: the intervals' quadratures summed)
         boundary constraints of p, in the order added
     linkage constraints, in the order added
+    boundary constraints over several phases (add_boundary), in the order added
 
 :attr:`MultiPhaseProblem.layout` holds the explicit index maps: ``layout.phases[p]`` has integer
 arrays ``T`` (1), ``x`` (P, nx), ``u`` (P, nu), ``z`` (P, nz), ``g_algebraic`` (P, na), ``g_path``
 (P, rows), ``g_invariant`` (list per point), ``g_defect`` (N, s nd [+ (s - 1) nu]), ``g_between`` (N, rows),
 ``g_control_tie`` (Radau), ``g_integral``, ``g_boundary``;
-``layout.g_linkage`` lists one array per linkage; ``layout.p`` the static parameters' entries and
-``layout.parameters[name]`` each one's.
+``layout.g_linkage`` lists one array per linkage, ``layout.g_multiphase`` one per boundary constraint
+over several phases; ``layout.p`` the static parameters' entries, ``layout.parameters[name]`` each
+one's, and ``layout.t_start`` the free start time's (empty when the problem starts at t = 0).
 
-Time and static parameters: phase p starts at t0_p = T_0 + ... + T_{p-1}; a point's time is
+Time and static parameters: phase p starts at t0_p = t_start + T_0 + ... + T_{p-1} (t_start = 0
+unless :meth:`MultiPhaseProblem.set_start_time` frees it); a point's time is
 t0_p + tau_j T_p, passed to the phase functions that take ``t`` (see :mod:`.phase`), and the
 parameters (w's last block times their scale) to those that take ``p``.
 """
@@ -86,7 +90,9 @@ class Layout:
     n_g: int
     phases: list = field(default_factory=list)
     g_linkage: list = field(default_factory=list)
+    g_multiphase: list = field(default_factory=list)
     p: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+    t_start: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
     parameters: dict = field(default_factory=dict)
 
 
@@ -146,7 +152,9 @@ class MultiPhaseProblem:
         self.sym = getattr(ca, symbolic)
         self.phases: list[Phase] = []
         self.linkages: list = []
+        self.multiphase_boundaries: list = []
         self.parameters: list[Parameter] = []
+        self.start_time = None        # (lb, ub, guess) of a free start time, or None (t0 = 0)
         self.objective_fn = None
         self._nlp = None
         self._solver = None
@@ -189,6 +197,24 @@ class MultiPhaseProblem:
     def link(self, i: int, j: int, fn, lb, ub, name: str = ""):
         """``fn(ends_i, ends_j)`` -> SX column within [lb, ub] (e.g. a guard at the switch)."""
         self.linkages.append((i, j, fn, lb, ub, name))
+        self._nlp = None
+
+    def add_boundary(self, phases, fn, lb, ub, name: str = ""):
+        """A boundary constraint over the ends of any number of phases: ``fn(ends)`` -> SX column
+        within [lb, ub], ``ends`` the :class:`Ends` of ``phases`` (indices) in the order given."""
+        self.multiphase_boundaries.append((list(phases), fn, lb, ub, name))
+        self._nlp = None
+
+    def set_start_time(self, lb: float, ub: float, guess: float | None = None):
+        """Make the first phase's start time a decision variable within [lb, ub] (by default the
+        problem starts at t = 0); ``guess`` defaults to the middle of a finite range, else to the
+        finite bound, else 0."""
+        if not lb <= ub:
+            raise ValueError(f"start time bounds [{lb}, {ub}]: expected lb <= ub")
+        if guess is None:
+            fin = [b for b in (lb, ub) if np.isfinite(b)]
+            guess = 0.5 * (lb + ub) if len(fin) == 2 else (fin[0] if fin else 0.0)
+        self.start_time = (float(lb), float(ub), float(np.clip(guess, lb, ub)))
         self._nlp = None
 
     def link_states(self, i: int, j: int, index=None):
@@ -299,7 +325,8 @@ class MultiPhaseProblem:
         layout = Layout(0, 0)
         ends_all = []
         cost = 0
-        t0 = self.sym(0)
+        t_begin = self.sym.sym("t_start") if self.start_time is not None else None
+        t0 = t_begin if t_begin is not None else self.sym(0)
         n_p = self.n_p
         Pw = self.sym.sym("p", n_p)                      # scaled static parameters (w's last block)
         p_phys = ca.DM(np.concatenate([pa.scale for pa in self.parameters]) if n_p else np.zeros(0)) * Pw
@@ -407,12 +434,19 @@ class MultiPhaseProblem:
             t0 = t0 + T
         for (i, j, fn, lb, ub, _name) in self.linkages:
             layout.g_linkage.append(add_rows(fn(ends_all[i], ends_all[j]), lb, ub))
+        for (idx, fn, lb, ub, _name) in self.multiphase_boundaries:
+            layout.g_multiphase.append(add_rows(fn([ends_all[i] for i in idx]), lb, ub))
         w_parts.append(Pw)
         layout.p = wc.take(n_p)
         for pa in self.parameters:
             layout.parameters[pa.name] = layout.p[pa.index]
             lbw.append(pa.lb / pa.scale)
             ubw.append(pa.ub / pa.scale)
+        if t_begin is not None:
+            w_parts.append(t_begin)
+            layout.t_start = wc.take(1)
+            lbw.append([self.start_time[0]])
+            ubw.append([self.start_time[1]])
         if self.objective_fn is not None:
             cost = cost + self.objective_fn(ends_all)
         w = ca.vertcat(*w_parts)
@@ -465,6 +499,8 @@ class MultiPhaseProblem:
             if val.size != pa.size:
                 raise ValueError(f"parameter {pa.name!r}: a guess of {val.size} entries, expected {pa.size}")
             w0[self.layout.parameters[pa.name]] = val / pa.scale
+        if self.start_time is not None:
+            w0[self.layout.t_start] = guesses.phases[0].t0 if isinstance(guesses, Solution) else self.start_time[2]
         if isinstance(guesses, Solution):
             sol = guesses
             for p, (ph, lay) in enumerate(zip(self.phases, self.layout.phases)):
@@ -544,7 +580,7 @@ class MultiPhaseProblem:
 
     def solution_from_vector(self, w, objective, stats, wall) -> Solution:
         phases = []
-        t0 = 0.0
+        t0 = float(w[self.layout.t_start][0]) if self.layout.t_start.size else 0.0
         pv = self.parameter_vector(w)
         for ph, lay in zip(self.phases, self.layout.phases):
             T = float(w[lay.T][0])

@@ -1,0 +1,83 @@
+"""The collocation layer on two classic optimal-control problems with closed-form optima.
+
+Shows: ``jumpopt.collocation`` (no leg in sight) finds (1) the Bryson-Denham problem's optimum,
+J* = 4 / (9 l) = 4 with the state constraint x <= l = 1/9 active on the middle third of the
+horizon, and (2) the minimum-time rest-to-rest double integrator with |u| <= 1, T* = 2 with a
+bang-bang control switching at t = 1; and that replaying each solution's controls through the
+ODE (``MultiPhaseProblem.replay``) lands within the scheme's error of the reported end state.
+``python examples/classic_problems.py [--quick]`` prints errors against the closed forms and writes
+``classic_problems.png``.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import casadi as ca
+import matplotlib.pyplot as plt
+import numpy as np
+
+from jumpopt.collocation import Guess, MultiPhaseProblem, Phase
+
+ROOT = Path(__file__).resolve().parents[1]
+X, U = ca.SX.sym("x", 2), ca.SX.sym("u", 1)
+DOUBLE_INTEGRATOR = ca.Function("f", [X, U], [ca.vertcat(X[1], U)])
+
+
+def bryson_denham(intervals: int, limit: float = 1.0 / 9.0):
+    """x'' = u on [0, 1], x(0) = x(1) = 0, v(0) = 1, v(1) = -1, x <= l, min int u^2 / 2;
+    for l <= 1/6: J* = 4 / (9 l)."""
+    ph = Phase("arc", DOUBLE_INTEGRATOR, intervals, 1.0, scheme="hermite-simpson",
+               running_cost=ca.Function("L", [X, U], [0.5 * U ** 2]))
+    ph.add_path(lambda x, u, z: x[0], -np.inf, limit, where="everywhere")
+    ph.add_boundary(lambda e: ca.vertcat(e.x0 - ca.DM([0, 1]), e.xf - ca.DM([0, -1])), 0.0, 0.0)
+    prob = MultiPhaseProblem()
+    prob.add_phase(ph)
+    prob.set_objective(lambda ends: 0)
+    sol = prob.solve([Guess(1.0, np.array([0.0, 1.0]), np.zeros((2, 2)))], {"tol": 1e-10})
+    return prob, sol, 4.0 / (9.0 * limit)
+
+
+def minimum_time(intervals: int):
+    """x'' = u, |u| <= 1, from rest at 0 to rest at 1 in minimum time: T* = 2, u = +1 then -1."""
+    ph = Phase("move", DOUBLE_INTEGRATOR, intervals, (0.1, 10.0), scheme="hermite-simpson")
+    ph.bound_controls(-1.0, 1.0)
+    ph.add_boundary(lambda e: ca.vertcat(e.x0, e.xf - ca.DM([1, 0])), 0.0, 0.0)
+    prob = MultiPhaseProblem()
+    prob.add_phase(ph)
+    prob.set_objective(lambda ends: ends[0].T)
+    sol = prob.solve([Guess(3.0, np.array([0.0, 1.0]), np.array([[0.0, 0.0], [1.0, 0.0]]))], {"tol": 1e-10})
+    return prob, sol, 2.0
+
+
+def main(quick: bool = False, out: Path = ROOT / "results" / "examples") -> dict:
+    out.mkdir(parents=True, exist_ok=True)
+    n = 20 if quick else 60
+    result = {}
+    fig, axs = plt.subplots(1, 2, figsize=(10, 3.6))
+    for ax, (name, fn) in zip(axs, (("bryson_denham", bryson_denham), ("minimum_time", minimum_time))):
+        prob, sol, exact = fn(n)
+        value = sol.objective if name == "bryson_denham" else sol.phases[0].T
+        rep = prob.replay(sol)
+        ph = sol.phases[0]
+        result[name] = {"success": sol.success, "value": float(value), "exact": exact,
+                        "error": float(abs(value - exact)), "replay_end_state_error": float(rep.end_state_error),
+                        "x_max": float(ph.x[:, 0].max()), "u": ph.u[:, 0].copy(), "t": ph.t.copy()}
+        print(f"{name}: {'J' if name == 'bryson_denham' else 'T'} = {value:.6f} (exact {exact:g}, error "
+              f"{abs(value - exact):.1e}), replayed end state off by {rep.end_state_error:.1e}, {sol.iterations} "
+              "iterations")
+        ax.plot(ph.t, ph.x[:, 0], label="x")
+        ax.plot(ph.t, ph.u[:, 0], ".-", label="u")
+        ax.set_title(name.replace("_", " ") + f" (N = {n})")
+        ax.set_xlabel("t")
+        ax.legend()
+    axs[0].axhline(1 / 9, color="k", ls=":", lw=0.8)
+    fig.tight_layout()
+    fig.savefig(out / "classic_problems.png", dpi=100)
+    plt.close(fig)
+    return result
+
+
+if __name__ == "__main__":
+    main(quick="--quick" in sys.argv)
