@@ -371,3 +371,37 @@ def test_solver_options_pass_through_and_graded_mesh():
     bad.set_objective(lambda ends: ends[0].T)
     with pytest.raises(RuntimeError, match="no_such_nlpsol_option"):
         bad.solve([Guess(1.0, np.array([0.0, 1.0]), np.array([[0, 0], [1, 0.0]]))], IPOPT)
+
+
+def _goddard(scheme_name: str, linear: bool, intervals: int = 50):
+    """The Goddard rocket of the COPS set (Dolan, More & Munson 2004), maximum final altitude with a
+    singular thrust arc: h' = v, v' = (T - D) / m - g, m' = -T / c, T in [0, 3.5], m(tf) = 0.6."""
+    h0, m0, g0, hc, vc, mc = 1.0, 1.0, 1.0, 500.0, 620.0, 0.6
+    c, dc, tmax = 0.5 * np.sqrt(g0 * h0), 0.5 * vc * m0 / g0, 3.5 * g0 * m0
+    x, u = ca.SX.sym("x", 3), ca.SX.sym("u", 1)
+    drag = dc * x[1] ** 2 * ca.exp(-hc * (x[0] - h0) / h0)
+    f = ca.Function("f", [x, u], [ca.vertcat(x[1], (u - drag) / x[2] - g0 * (h0 / x[0]) ** 2, -u / c)])
+    ph = Phase("burn", f, intervals, (0.01, 1.0), scheme=scheme_name, linear_controls=linear)
+    ph.bound_controls(0.0, tmax)
+    ph.bound_states([h0, 0.0, mc * m0], [np.inf, np.inf, m0])
+    ph.add_boundary(lambda e: ca.vertcat(e.x0 - ca.DM([h0, 0.0, m0]), e.xf[2] - mc * m0), 0.0, 0.0)
+    prob = MultiPhaseProblem()
+    prob.add_phase(ph)
+    prob.set_objective(lambda ends: -ends[0].xf[0])
+    tau = np.linspace(0, 1, 3)
+    gx = np.column_stack([1 + 0.01 * tau, tau * (1 - tau), 1 - 0.4 * tau])
+    sol = prob.solve([Guess(0.2, tau, gx, np.full((3, 1), tmax / 2))], {"tol": 1e-10, "max_iter": 3000})
+    return sol, prob.replay(sol)
+
+
+@pytest.mark.parametrize("scheme_name", ["hermite-simpson", "radau-3"])
+def test_singular_arc_linear_controls_replay_what_they_report(scheme_name):
+    """On the Goddard rocket's singular arc, linear inner controls give an answer whose controls,
+    replayed through the ODE, reproduce the reported objective within 1e-6 (COPS: h_f = 1.01283);
+    free inner controls ring and report an objective they miss by more than 1e-4 (documented on
+    Phase: why the jump weights its midpoints and the layer's user should replay)."""
+    sol, rep = _goddard(scheme_name, linear=True)
+    assert sol.success and -sol.objective == pytest.approx(1.01283, abs=2e-5)
+    assert rep.objective_error < 1e-6 and rep.end_state_error < 1e-6
+    free, rep_free = _goddard(scheme_name, linear=False)
+    assert rep_free.objective_error > 1e-4

@@ -144,12 +144,19 @@ class Phase:
     (x, u, z) -> residual. ``running_cost``: optional Function (x, u, z) -> scalar, integrated over
     the phase by the scheme's own quadrature. ``duration``: a number (fixed) or (lb, ub) (free).
     ``linear_controls``: for schemes with inner points (Hermite-Simpson, Radau), hold each inner
-    control on the straight line between the interval's end controls (controls linear over each
-    interval; by default the inner values are free and the controls linear between consecutive
-    points). On arcs where the objective barely depends on the controls free inner controls can ring
-    (node/midpoint alternation); the linear variant cannot. ``midpoint_control_weight`` w: a softer
-    remedy, adding w h |u_inner - line|^2 per interval to the cost. ``control_rate_weight`` w: adds
-    w sum |u_i+1 - u_i|^2 / (t_i+1 - t_i) over consecutive collocation points (the integral of
+    control on the straight line between the interval's end controls, so the controls are linear
+    over each interval, the interpolant the replay and ``Solution.sample`` use (by default the inner
+    values are free and the controls linear between consecutive points, which keeps Radau's order
+    on smooth problems). Free inner controls ring on arcs where the objective barely depends on them
+    (node/midpoint alternation on a singular arc), and the solution then reports an objective its
+    sampled controls do not produce: on the Goddard rocket (COPS, singular thrust arc) at 50
+    intervals, Hermite-Simpson with free inner controls reports h_f 1.01284, above the true maximum,
+    and its controls replayed through the ODE miss it by 1.4e-3; with linear controls it replays
+    within 2e-8 (Radau-3: 3e-3 against 1e-9; ``tests/test_collocation.py``). Check with
+    :meth:`MultiPhaseProblem.replay`. ``midpoint_control_weight`` w: a softer remedy for free inner
+    controls (the jump's choice), adding w h |u_inner - line|^2 per interval to the cost.
+    ``control_rate_weight`` w: adds w sum |u_i+1 - u_i|^2 / (t_i+1 - t_i) over consecutive
+    collocation points (the integral of
     w |du/dt|^2 for controls linear between the points): a cost on the control's rate, which leaves
     a constant control free.
     """
