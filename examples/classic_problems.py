@@ -3,8 +3,9 @@
 Shows: ``jumpopt.collocation`` (no leg in sight) finds (1) the Bryson-Denham problem's optimum,
 J* = 4 / (9 l) = 4 with the state constraint x <= l = 1/9 active on the middle third of the
 horizon, and (2) the minimum-time rest-to-rest double integrator with |u| <= 1, T* = 2 with a
-bang-bang control switching at t = 1; and that replaying each solution's controls through the
-ODE (``MultiPhaseProblem.replay``) lands within the scheme's error of the reported end state.
+bang-bang control switching at t = 1 (Hermite-Simpson's default linear controls ramp the switch
+over one interval: T = 2.0033 at 20 intervals, 2.0004 at 60); and that each solution's controls,
+replayed through the ODE (``MultiPhaseProblem.replay``), land on the end state it reports.
 ``python examples/classic_problems.py [--quick]`` prints errors against the closed forms and writes
 ``classic_problems.png``.
 """

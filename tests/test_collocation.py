@@ -23,10 +23,11 @@ def _rest_guess(T, x0, x1):
     return Guess(T, np.array([0.0, 1.0]), np.array([x0, x1], float), np.zeros((2, 1)), np.zeros((2, 0)))
 
 
-def _min_time_rest_to_rest(N, sch="hermite-simpson", symbolic="SX", T_guess=1.0, setup=None, codegen_dir=None):
+def _min_time_rest_to_rest(N, sch="hermite-simpson", symbolic="SX", T_guess=1.0, setup=None, codegen_dir=None,
+                           linear_controls=None):
     """x'' = u, |u| <= 1, rest at 0 to rest at 1 in minimum time; ``setup(phase)`` adds constraints.
     Returns (problem, solution)."""
-    ph = Phase("p", DOUBLE_INTEGRATOR, N, (0.1, 10.0), scheme=sch)
+    ph = Phase("p", DOUBLE_INTEGRATOR, N, (0.1, 10.0), scheme=sch, linear_controls=linear_controls)
     ph.bound_controls(-1.0, 1.0)
     if setup is not None:
         setup(ph)
@@ -123,10 +124,11 @@ def test_observed_order_of_convergence(sch, order, ratio):
 
 
 def test_mx_transcription_matches_sx():
-    """The MX build (phase functions kept as call nodes) solves to the same optimum as the SX one."""
+    """The MX build (phase functions kept as call nodes) solves to the same optimum as the SX one
+    (free inner controls: the switch falls on a midpoint at N = 20, T* = 2 exactly)."""
     out = []
     for sym in ("SX", "MX"):
-        _, sol = _min_time_rest_to_rest(20, symbolic=sym)
+        _, sol = _min_time_rest_to_rest(20, symbolic=sym, linear_controls=False)
         assert sol.success
         out.append(sol.phases[0].T)
     assert out[0] == pytest.approx(2.0, abs=1e-6) and out[1] == pytest.approx(out[0], abs=1e-8)
@@ -149,7 +151,8 @@ def test_layout_index_maps_cover_vectors():
                                             p.g_between.ravel(), p.g_boundary]) for p in lay.phases] + lay.g_linkage)
     assert sorted(g_idx) == list(range(lay.n_g))
     assert lay.phases[0].x.shape == (11, 2) and lay.phases[1].x.shape == (4, 2)
-    assert lay.phases[0].g_defect.shape == (5, 4) and len(lay.phases[0].g_path) == 11
+    # HS defects: 2 nd rows per interval, and (the default linear controls) nu = 1 row tying the midpoint
+    assert lay.phases[0].g_defect.shape == (5, 5) and len(lay.phases[0].g_path) == 11
     assert lay.phases[0].g_between.shape == (5, 4) and lay.phases[1].g_between.shape == (3, 0)
 
 
@@ -223,12 +226,13 @@ def _tracking_problem(**phase_options):
 
 def test_midpoint_controls_free_linear_and_weighted():
     h = 0.1
-    sol, off = _tracking_problem()
+    sol, off = _tracking_problem(linear_controls=False)
     assert off == pytest.approx(-h ** 2 / 4, abs=1e-9) and sol.objective == pytest.approx(0.0, abs=1e-12)
-    sol, off = _tracking_problem(linear_controls=True)
-    assert np.abs(off).max() < 1e-10 and sol.objective > 1e-7
+    for opts in ({"linear_controls": True}, {}):            # Hermite-Simpson's default: linear controls
+        sol, off = _tracking_problem(**opts)
+        assert np.abs(off).max() < 1e-10 and sol.objective > 1e-7
     # the weight w adds w h off^2 per interval: the offset shrinks but stays (a cost, not a constraint)
-    sol, off = _tracking_problem(midpoint_control_weight=0.1)
+    sol, off = _tracking_problem(midpoint_control_weight=0.1, linear_controls=False)
     assert np.all(off < -1e-4) and np.all(off > -h ** 2 / 4 + 1e-5)
     assert sol.objective >= 0.1 * h * np.sum(off ** 2) - 1e-12
 
@@ -358,7 +362,7 @@ def test_solver_options_pass_through_and_graded_mesh():
     w = graded_mesh(9, 4.0, two_sided=True)
     assert w[0] == w[-1] == 1.0 and w[4] == pytest.approx(4.0) and np.all(np.diff(w[:5]) > 0)
     assert graded_mesh(5, 3.0)[-1] == pytest.approx(3.0)
-    ph = Phase("p", ca.Function("di2", [X2, U1], [ca.vertcat(X2[1], U1)]), 10, (0.1, 10.0))
+    ph = Phase("p", ca.Function("di2", [X2, U1], [ca.vertcat(X2[1], U1)]), 10, (0.1, 10.0), linear_controls=False)
     ph.bound_controls(-1.0, 1.0)
     ph.add_boundary(lambda e: ca.vertcat(e.x0, e.xf - ca.vertcat(1, 0)), 0.0, 0.0)
     prob = MultiPhaseProblem(symbolic="MX", solver_options={"expand": True})
@@ -373,7 +377,7 @@ def test_solver_options_pass_through_and_graded_mesh():
         bad.solve([Guess(1.0, np.array([0.0, 1.0]), np.array([[0, 0], [1, 0.0]]))], IPOPT)
 
 
-def _goddard(scheme_name: str, linear: bool, intervals: int = 50):
+def _goddard(scheme_name: str, linear: bool | None, intervals: int = 50):
     """The Goddard rocket of the COPS set (Dolan, More & Munson 2004), maximum final altitude with a
     singular thrust arc: h' = v, v' = (T - D) / m - g, m' = -T / c, T in [0, 3.5], m(tf) = 0.6."""
     h0, m0, g0, hc, vc, mc = 1.0, 1.0, 1.0, 500.0, 620.0, 0.6
@@ -398,10 +402,12 @@ def _goddard(scheme_name: str, linear: bool, intervals: int = 50):
 def test_singular_arc_linear_controls_replay_what_they_report(scheme_name):
     """On the Goddard rocket's singular arc, linear inner controls give an answer whose controls,
     replayed through the ODE, reproduce the reported objective within 1e-6 (COPS: h_f = 1.01283);
-    free inner controls ring and report an objective they miss by more than 1e-4 (documented on
-    Phase: why the jump weights its midpoints and the layer's user should replay)."""
-    sol, rep = _goddard(scheme_name, linear=True)
-    assert sol.success and -sol.objective == pytest.approx(1.01283, abs=2e-5)
-    assert rep.objective_error < 1e-6 and rep.end_state_error < 1e-6
+    so does Hermite-Simpson's default (linear controls). Free inner controls ring and report an
+    objective they miss by more than 1e-4 (documented on Phase: why Radau's free default, and the
+    jump's weighted midpoints, are to be replayed)."""
+    for linear in ([True, None] if scheme_name == "hermite-simpson" else [True]):
+        sol, rep = _goddard(scheme_name, linear=linear)
+        assert sol.success and -sol.objective == pytest.approx(1.01283, abs=2e-5)
+        assert rep.objective_error < 1e-6 and rep.end_state_error < 1e-6
     free, rep_free = _goddard(scheme_name, linear=False)
     assert rep_free.objective_error > 1e-4

@@ -67,7 +67,8 @@ def test_a_path_constraint_of_time_and_parameters_makes_a_parametrised_control()
     rest in T = 1 with min int u^2 is solved by a linear u = 6 - 12 t, so the parameters are found
     exactly (a = 6, b = -12), and a fixed parameter (lb = ub) stays where it is put."""
     di = ca.Function("di", [X2, U1], [ca.vertcat(X2[1], U1)])
-    ph = Phase("move", di, 8, 1.0, scheme="hermite-simpson",
+    # free inner controls: with linear ones the row at each midpoint would repeat the line's (redundant)
+    ph = Phase("move", di, 8, 1.0, scheme="hermite-simpson", linear_controls=False,
                running_cost=ca.Function("L", [X2, U1], [U1 ** 2]))
     prob = MultiPhaseProblem()
     ka = prob.add_parameter("a", guess=1.0, scale=10.0)

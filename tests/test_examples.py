@@ -90,13 +90,14 @@ def test_tracking_under_mismatch_example(tmp_path):
 
 def test_classic_problems_example(tmp_path):
     """Bryson-Denham and the minimum-time double integrator against their closed forms; the state
-    constraint holds, the control is bang-bang with its switch at t = 1, and the replay lands within
-    the scheme's error (the switch falls inside an interval at N = 20)."""
+    constraint holds, the control is bang-bang with its switch near t = 1 (with Hermite-Simpson's
+    linear controls the switch is a ramp over one interval, T within 5e-3 at N = 20), and each
+    solution's controls replay onto the end state it reports."""
     r = _load("classic_problems").main(quick=True, out=tmp_path)
     bd, mt = r["bryson_denham"], r["minimum_time"]
     assert bd["success"] and mt["success"]
     assert bd["error"] < 1e-3 and bd["x_max"] <= 1 / 9 + 1e-8 and bd["replay_end_state_error"] < 1e-8
-    assert mt["error"] < 1e-6 and mt["replay_end_state_error"] < 2e-3
+    assert mt["error"] < 5e-3 and mt["replay_end_state_error"] < 1e-8
     t, u = mt["t"], mt["u"]
-    assert np.all(u[t < 0.9] > 1 - 1e-6) and np.all(u[t > 1.1] < -1 + 1e-6)
+    assert np.all(u[t < 0.9] > 1 - 1e-6) and np.all(u[t > 1.15] < -1 + 1e-6)
     assert (tmp_path / "classic_problems.png").exists()

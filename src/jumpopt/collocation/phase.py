@@ -145,15 +145,18 @@ class Phase:
     the phase by the scheme's own quadrature. ``duration``: a number (fixed) or (lb, ub) (free).
     ``linear_controls``: for schemes with inner points (Hermite-Simpson, Radau), hold each inner
     control on the straight line between the interval's end controls, so the controls are linear
-    over each interval, the interpolant the replay and ``Solution.sample`` use (by default the inner
-    values are free and the controls linear between consecutive points, which keeps Radau's order
-    on smooth problems). Free inner controls ring on arcs where the objective barely depends on them
+    over each interval, the interpolant the replay and ``Solution.sample`` use. The default (None)
+    is True for Hermite-Simpson and False for Radau, whose free inner values keep its order on
+    smooth problems (the controls then linear between consecutive points). Free inner controls ring
+    on arcs where the objective barely depends on them
     (node/midpoint alternation on a singular arc), and the solution then reports an objective its
     sampled controls do not produce: on the Goddard rocket (COPS, singular thrust arc) at 50
     intervals, Hermite-Simpson with free inner controls reports h_f 1.01284, above the true maximum,
     and its controls replayed through the ODE miss it by 1.4e-3; with linear controls it replays
-    within 2e-8 (Radau-3: 3e-3 against 1e-9; ``tests/test_collocation.py``). Check with
-    :meth:`MultiPhaseProblem.replay`. ``midpoint_control_weight`` w: a softer remedy for free inner
+    within 2e-8 (Radau-3: 3e-3 against 1e-9; ``tests/test_collocation.py``). The price: a
+    bang-bang switch inside an interval becomes a ramp (minimum time 2.0033 instead of 2 at 20
+    intervals, replayed exactly). Check with :meth:`MultiPhaseProblem.replay`.
+    ``midpoint_control_weight`` w: a softer remedy for free inner
     controls (the jump's choice), adding w h |u_inner - line|^2 per interval to the cost.
     ``control_rate_weight`` w: adds w sum |u_i+1 - u_i|^2 / (t_i+1 - t_i) over consecutive
     collocation points (the integral of
@@ -171,7 +174,7 @@ class Phase:
     differential: object = None      # indices of the states with defect equations (default: all)
     running_cost: ca.Function | None = None
     mesh: object = None          # interval weights (N, normalised): None is a uniform mesh
-    linear_controls: bool = False
+    linear_controls: bool | None = None      # None: True for Hermite-Simpson, False for Radau
     midpoint_control_weight: float = 0.0
     control_rate_weight: float = 0.0
     x_scale: object = None       # typical magnitudes: the NLP works with x / x_scale (etc.)
@@ -185,6 +188,8 @@ class Phase:
     integrals: list = field(default_factory=list)
 
     def __post_init__(self):
+        if self.linear_controls is None:
+            self.linear_controls = self.scheme == "hermite-simpson"
         self.dynamics = _with_z(self.dynamics, "dynamics")
         if self.running_cost is not None:
             self.running_cost = _with_z(self.running_cost, "running_cost")
