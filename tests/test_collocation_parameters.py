@@ -151,3 +151,52 @@ def test_a_boundary_constraint_over_three_phases(sch):
     assert ends == pytest.approx([9 / 7, 15 / 7, 18 / 7], abs=1e-7)
     assert sol.objective == pytest.approx(18 / 7, abs=1e-7)
     assert len(prob.layout.g_multiphase) == 1 and prob.layout.g_multiphase[0].size == 1
+
+
+def test_fixed_parameters_change_between_solves_without_a_rebuild():
+    """A fixed parameter is CasADi's NLP parameter: x'' = u, rest to rest over a distance d (fixed)
+    in T = 1, min int u^2 + (a - d)^2 with a free parameter a declared first: J* = 12 d^2, a* = d,
+    for each d, with one NLP and one solver (no rebuild, no new solver)."""
+    di = ca.Function("di", [X2, U1], [ca.vertcat(X2[1], U1)])
+    ph = Phase("move", di, 10, 1.0, running_cost=ca.Function("L", [X2, U1], [U1 ** 2]))
+    prob = MultiPhaseProblem()
+    ka = prob.add_parameter("a", guess=0.0)
+    kd = prob.add_parameter("d", guess=1.0, fixed=True)
+    ph.add_boundary(lambda e: ca.vertcat(e.x0, e.xf - ca.vertcat(e.p[kd], 0)), 0.0, 0.0)
+    prob.add_phase(ph)
+    prob.set_objective(lambda ends: (ends[0].p[ka] - ends[0].p[kd]) ** 2)
+    solvers = set()
+    for d in (0.5, 1.0, 2.0):
+        sol = prob.solve([_guess(1.0, 2)], IPOPT, parameters={"d": d})
+        solvers.add(id(prob._solver))
+        assert sol.success and sol.objective == pytest.approx(12 * d ** 2, rel=1e-8)
+        assert sol.parameters["a"][0] == pytest.approx(d, abs=1e-8) and sol.parameters["d"][0] == d
+        assert sol.p == pytest.approx([d, d], abs=1e-8)               # the column p: declaration order
+        assert prob.replay(sol).end_state_error < 1e-8
+    assert len(solvers) == 1 and "p" in prob._nlp and prob._nlp["p"].shape[0] == 1
+    assert prob.layout.fixed_parameters["d"].tolist() == [0] and len(prob.layout.p) == 1
+    assert prob.solve([_guess(1.0, 2)], IPOPT).parameters["d"][0] == 1.0    # the declared value
+    with pytest.raises(ValueError, match="entries"):
+        prob.solve([_guess(1.0, 2)], IPOPT, parameters={"d": [1.0, 2.0]})
+
+
+def test_one_compiled_library_serves_every_value_of_a_fixed_parameter(tmp_path):
+    """With ``codegen`` (MX), the fixed parameter is an input of the compiled library: two values,
+    one compile, each optimum right (J* = 12 d^2)."""
+    import shutil
+    if shutil.which(__import__("os").environ.get("CC", "gcc")) is None:
+        pytest.skip("no C compiler")
+    di = ca.Function("di", [X2, U1], [ca.vertcat(X2[1], U1)])
+    ph = Phase("move", di, 10, 1.0, running_cost=ca.Function("L", [X2, U1], [U1 ** 2]))
+    prob = MultiPhaseProblem(symbolic="MX")
+    kd = prob.add_parameter("d", guess=1.0, fixed=True)
+    ph.add_boundary(lambda e: ca.vertcat(e.x0, e.xf - ca.vertcat(e.p[kd], 0)), 0.0, 0.0)
+    prob.add_phase(ph)
+    prob.set_objective(lambda ends: 0)
+    prob.codegen, prob.codegen_dir = True, tmp_path
+    libs = set()
+    for d in (0.5, 2.0):
+        sol = prob.solve([_guess(1.0, 2)], IPOPT, parameters={"d": d})
+        assert sol.success and sol.objective == pytest.approx(12 * d ** 2, rel=1e-8)
+        libs.add(prob.codegen_info["library"])
+    assert len(libs) == 1 and len(list(tmp_path.glob("*.so"))) == 1

@@ -38,7 +38,7 @@ def default_cache_dir() -> Path:
 
 
 def nlp_key(nlp: dict, compiler: str) -> str:
-    fn = ca.Function("nlp", [nlp["x"]], [nlp["f"], nlp["g"]])
+    fn = ca.Function("nlp", [nlp["x"], nlp["p"]] if "p" in nlp else [nlp["x"]], [nlp["f"], nlp["g"]])
     h = hashlib.sha256(fn.serialize().encode())
     h.update(f"{ca.__version__}|{compiler}|{' '.join(FLAGS)}".encode())
     return h.hexdigest()[:24]

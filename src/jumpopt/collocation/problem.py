@@ -12,8 +12,9 @@ Decision vector ``w`` (in this order)::
     for p in phases:
         T_p                                  (duration; fixed durations have lb = ub)
         for j in 0..P_p-1:  x_j (nx), u_j (nu), z_j (nz)
-    p                                        (the static parameters, in the order declared by
-                                              add_parameter: one block of n_p entries for all phases)
+    p                                        (the free static parameters, in the order declared by
+                                              add_parameter: one block for all phases; the fixed
+                                              ones are nlpsol's parameter p, not in w)
     t_start                                  (only with set_start_time: the first phase's start)
 
 Each entry of ``w`` is the variable divided by its phase's scale (``x_scale``, ``u_scale``,
@@ -45,8 +46,9 @@ arrays ``T`` (1), ``x`` (P, nx), ``u`` (P, nu), ``z`` (P, nz), ``g_algebraic`` (
 (P, rows), ``g_invariant`` (list per point), ``g_defect`` (N, s nd [+ (s - 1) nu]), ``g_between`` (N, rows),
 ``g_control_tie`` (Radau), ``g_integral``, ``g_boundary``;
 ``layout.g_linkage`` lists one array per linkage, ``layout.g_multiphase`` one per boundary constraint
-over several phases; ``layout.p`` the static parameters' entries, ``layout.parameters[name]`` each
-one's, and ``layout.t_start`` the free start time's (empty when the problem starts at t = 0).
+over several phases; ``layout.p`` the free static parameters' entries, ``layout.parameters[name]``
+each one's, ``layout.fixed_parameters[name]`` a fixed parameter's rows of the NLP parameter ``p``
+(nlpsol's input, not in w), and ``layout.t_start`` the free start time's (empty when the problem starts at t = 0).
 
 Time and static parameters: phase p starts at t0_p = t_start + T_0 + ... + T_{p-1} (t_start = 0
 unless :meth:`MultiPhaseProblem.set_start_time` frees it); a point's time is
@@ -94,11 +96,13 @@ class Layout:
     p: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
     t_start: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
     parameters: dict = field(default_factory=dict)
+    fixed_parameters: dict = field(default_factory=dict)
 
 
 @dataclass
 class Parameter:
-    """A static parameter: a decision variable (or, with lb = ub, a value) shared by all phases."""
+    """A static parameter: a decision variable (or, with lb = ub, a value) shared by all phases; or,
+    ``fixed``, a value of CasADi's NLP parameter that changes between solves without a rebuild."""
     name: str
     size: int
     lb: np.ndarray
@@ -106,6 +110,7 @@ class Parameter:
     guess: np.ndarray
     scale: np.ndarray
     index: slice            # its rows in the parameter column p
+    fixed: bool = False
 
 
 class SolverAborted(RuntimeError):
@@ -177,11 +182,16 @@ class MultiPhaseProblem:
     def n_p(self) -> int:
         return sum(pa.size for pa in self.parameters)
 
-    def add_parameter(self, name: str, size: int = 1, lb=None, ub=None, guess=0.0, scale=1.0) -> slice:
+    def add_parameter(self, name: str, size: int = 1, lb=None, ub=None, guess=0.0, scale=1.0,
+                      fixed: bool = False) -> slice:
         """A static parameter of ``size`` entries, constant over all phases, free within [lb, ub]
         (lb = ub fixes it). Returns its rows in the parameter column ``p`` that phase functions and
         ``Ends.p`` receive. ``guess``: the starting value (a :class:`Solution` guess carries its own);
-        ``scale``: its typical magnitude (the NLP works with value / scale)."""
+        ``scale``: its typical magnitude (the NLP works with value / scale).
+
+        ``fixed``: not a decision variable but an entry of CasADi's NLP parameter (``nlpsol``'s
+        ``p``), ``guess`` its default value: :meth:`solve`'s ``parameters`` changes it between solves
+        with neither a rebuild of the NLP nor a new solver (nor a recompiled library)."""
         if any(pa.name == name for pa in self.parameters):
             raise ValueError(f"parameter {name!r} is declared twice")
         n = int(size)
@@ -190,7 +200,7 @@ class MultiPhaseProblem:
         g = np.clip(np.broadcast_to(np.asarray(guess, float), (n,)).copy(), lo, hi)
         sc = np.broadcast_to(np.asarray(scale, float), (n,)).copy()
         index = slice(self.n_p, self.n_p + n)
-        self.parameters.append(Parameter(name, n, lo, hi, g, sc, index))
+        self.parameters.append(Parameter(name, n, lo, hi, g, sc, index, bool(fixed)))
         self._nlp = None
         return index
 
@@ -327,9 +337,20 @@ class MultiPhaseProblem:
         cost = 0
         t_begin = self.sym.sym("t_start") if self.start_time is not None else None
         t0 = t_begin if t_begin is not None else self.sym(0)
-        n_p = self.n_p
-        Pw = self.sym.sym("p", n_p)                      # scaled static parameters (w's last block)
-        p_phys = ca.DM(np.concatenate([pa.scale for pa in self.parameters]) if n_p else np.zeros(0)) * Pw
+        free = [pa for pa in self.parameters if not pa.fixed]
+        fixed = [pa for pa in self.parameters if pa.fixed]
+        n_free, n_fixed = sum(pa.size for pa in free), sum(pa.size for pa in fixed)
+        Pw = self.sym.sym("p", n_free)                   # scaled free parameters (w's last block)
+        Pf = self.sym.sym("p_fixed", n_fixed)            # the fixed ones: the NLP's parameter
+        pieces, kw, kf = [], 0, 0                        # the column p in declaration order
+        for pa in self.parameters:
+            if pa.fixed:
+                pieces.append(Pf[kf:kf + pa.size])
+                kf += pa.size
+            else:
+                pieces.append(ca.DM(pa.scale) * Pw[kw:kw + pa.size])
+                kw += pa.size
+        p_phys = ca.vertcat(*pieces) if pieces else self.sym(0, 1)
 
         def add_g(expr, rows_meta, count):
             """Append mapped point rows: expr has the rows of one point stacked ``count`` times."""
@@ -437,9 +458,15 @@ class MultiPhaseProblem:
         for (idx, fn, lb, ub, _name) in self.multiphase_boundaries:
             layout.g_multiphase.append(add_rows(fn([ends_all[i] for i in idx]), lb, ub))
         w_parts.append(Pw)
-        layout.p = wc.take(n_p)
+        layout.p = wc.take(n_free)
+        kw, kf = 0, 0
         for pa in self.parameters:
-            layout.parameters[pa.name] = layout.p[pa.index]
+            if pa.fixed:
+                layout.fixed_parameters[pa.name] = np.arange(kf, kf + pa.size)
+                kf += pa.size
+                continue
+            layout.parameters[pa.name] = layout.p[kw:kw + pa.size]
+            kw += pa.size
             lbw.append(pa.lb / pa.scale)
             ubw.append(pa.ub / pa.scale)
         if t_begin is not None:
@@ -454,6 +481,8 @@ class MultiPhaseProblem:
         layout.n_w, layout.n_g = w.shape[0], g.shape[0]
         self.layout = layout
         self._nlp = {"x": w, "f": cost, "g": g}
+        if n_fixed:
+            self._nlp["p"] = Pf
         self.lbw = np.concatenate([np.ravel(a) for a in lbw])
         self.ubw = np.concatenate([np.ravel(a) for a in ubw])
         self.lbg = np.concatenate(lbg) if lbg else np.zeros(0)
@@ -494,7 +523,7 @@ class MultiPhaseProblem:
         w0 = np.zeros(self.layout.n_w)
         known = dict(guesses.parameters) if isinstance(guesses, Solution) else {}
         known.update(parameters or {})
-        for pa in self.parameters:
+        for pa in (pa for pa in self.parameters if not pa.fixed):
             val = np.asarray(known.get(pa.name, pa.guess), float).ravel()
             if val.size != pa.size:
                 raise ValueError(f"parameter {pa.name!r}: a guess of {val.size} entries, expected {pa.size}")
@@ -553,8 +582,11 @@ class MultiPhaseProblem:
         if n_far and not isinstance(guess, Solution):   # a resampled optimum may graze its bounds
             warnings.warn(f"{n_far} of {len(w0)} guess entries lay outside their bounds and were moved onto them",
                           stacklevel=2)
+        self._fixed_values = self._fixed_vector(parameters)
         t = time.perf_counter()
         args = {"x0": clipped, "lbx": self.lbw, "ubx": self.ubw, "lbg": self.lbg, "ubg": self.ubg}
+        if self._fixed_values.size:
+            args["p"] = self._fixed_values
         if multipliers is not None:
             if multipliers.lam_g is None or len(multipliers.lam_g) != len(self.lbg):
                 raise ValueError("multipliers: expected a Solution of this problem's NLP layout (lam_g of "
@@ -600,8 +632,33 @@ class MultiPhaseProblem:
                         n_variables=self.layout.n_w, n_constraints=self.layout.n_g, w=w,
                         parameters={pa.name: pv[pa.index].copy() for pa in self.parameters}, p=pv)
 
-    def parameter_vector(self, w) -> np.ndarray:
-        """The static parameters (physical units, declaration order) held in a decision vector ``w``."""
+    def _fixed_vector(self, parameters: dict | None = None) -> np.ndarray:
+        """The fixed parameters' values (declaration order): ``parameters[name]`` or the declared value."""
+        vals = []
+        for pa in (pa for pa in self.parameters if pa.fixed):
+            v = np.asarray((parameters or {}).get(pa.name, pa.guess), float).ravel()
+            if v.size != pa.size:
+                raise ValueError(f"parameter {pa.name!r}: a value of {v.size} entries, expected {pa.size}")
+            vals.append(v)
+        return np.concatenate(vals) if vals else np.zeros(0)
+
+    def parameter_vector(self, w, fixed_values=None) -> np.ndarray:
+        """The static parameters (physical units, declaration order) of a decision vector ``w``: the free
+        ones from ``w``, the fixed ones from ``fixed_values`` (default: those of the last solve, else
+        the declared values)."""
         if not self.parameters:
             return np.zeros(0)
-        return np.asarray(w)[self.layout.p] * np.concatenate([pa.scale for pa in self.parameters])
+        if fixed_values is None:
+            fixed_values = getattr(self, "_fixed_values", None)
+            if fixed_values is None:
+                fixed_values = self._fixed_vector()
+        out, kw, kf = [], 0, 0
+        wp = np.asarray(w)[self.layout.p]
+        for pa in self.parameters:
+            if pa.fixed:
+                out.append(np.asarray(fixed_values[kf:kf + pa.size], float))
+                kf += pa.size
+            else:
+                out.append(wp[kw:kw + pa.size] * pa.scale)
+                kw += pa.size
+        return np.concatenate(out)
