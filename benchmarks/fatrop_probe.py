@@ -9,8 +9,9 @@ IPOPT, by FATROP with its structure given (``structure_detection: manual``: nx, 
 stage) and by FATROP left to detect it (``auto``); both FATROP runs reach J* = 12. Measured while
 writing it (CasADi 3.8.2): with each stage's gap after its collocation rows instead, ``manual``
 is refused ("specified structure of A does not correspond") and ``auto`` detects 3 N stages and
-is refused too: the order is the whole point. jumpopt's own transcription is point-ordered with the phase durations first and the
-parameters last (:mod:`jumpopt.collocation.problem`), so it is not yet in a form FATROP takes.
+is refused too: the order is the whole point. jumpopt's own transcription is point-ordered with
+the phase durations first and the parameters last (:mod:`jumpopt.collocation.problem`), so it is
+not yet in a form FATROP takes.
 
 Run: python benchmarks/fatrop_probe.py [--intervals 40]
 """
