@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .bound import height_bound, stroke_work
 from .config import Config
 from .constraints import joint_ranges
 from .layout import Q, U
@@ -27,6 +28,13 @@ def spring_joint_torques(traj: JumpTrajectory, q: np.ndarray) -> np.ndarray:
     """The spring's generalised forces on [hip, knee], -dU_s/dtheta (knee: negative extends)."""
     r = traj.robot
     return np.array([-np.asarray(r.f_spring_gradient(qi)).ravel()[Q.joints] for qi in q])
+
+def _bound(traj: JumpTrajectory, cfg: Config, height: float) -> dict:
+    """The physical bound (:mod:`jumpopt.bound`), this jump's share of it, and its assumption checked."""
+    b = height_bound(cfg, traj.robot)
+    return {"height_bound_m": b["height_bound_m"], "height_to_bound_ratio": height / b["height_bound_m"],
+            **stroke_work(traj, cfg)}
+
 
 def jump_metrics(traj: JumpTrajectory, cfg: Config, n_stance: int = 400, n_flight: int = 200) -> dict:
     r = traj.robot
@@ -57,6 +65,7 @@ def jump_metrics(traj: JumpTrajectory, cfg: Config, n_stance: int = 400, n_fligh
         "peak_knee_total_torque_Nm": float(np.abs(knee_total).max()),
         "initial_spring_energy_J": float(r.spring_energy(q0)),
         "peak_spring_energy_J": float(max(r.spring_energy(qi) for qi in s["q"])),
+        **_bound(traj, cfg, height),
         "max_joint_range_excursion_deg": float(np.rad2deg(max(
             0.0, (s["q"][:, Q.joints] - hi).max(), (lo - s["q"][:, Q.joints]).max()))),
         "max_spring_extension_m": float(ext.max()),
