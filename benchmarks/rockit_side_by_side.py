@@ -3,8 +3,11 @@
 Bryson-Denham (a state constraint), the minimum-time rest-to-rest double integrator (bang-bang,
 free final time) and the Goddard rocket (COPS; a singular arc, free final time), each at the same
 number of intervals: jumpopt with Radau-3 and Hermite-Simpson, rockit with its Radau-3 direct
-collocation. One run prints build (problem construction and solver creation) and solve (the
-nlpsol call) wall times, IPOPT's iterations, its own time per iteration and the objective.
+collocation. One run prints build (problem construction, transcription and solver creation;
+rockit does the last two inside its solve call, so its build is that call less the nlpsol's own
+time), the solve call's wall time, and the nlpsol's own wall time (``t_wall_total``: IPOPT and the
+NLP's function evaluations) with IPOPT's iterations and the time per iteration: the comparison of
+the solves themselves.
 
 rockit is an optional benchmark dependency: ``pip install rockit-meco``.
 Run: python benchmarks/rockit_side_by_side.py [--repeat 3] [--markdown FILE]
@@ -72,13 +75,11 @@ def jumpopt_problem(name: str, N: int, sch: str):
 def run_jumpopt(name, N, sch):
     t = time.perf_counter()
     prob, guess = jumpopt_problem(name, N, sch)
-    prob.build()
-    prob._get_solver(IPOPT)
-    build = time.perf_counter() - t
+    made = time.perf_counter() - t
     sol = prob.solve(guess, IPOPT)
     st = sol.info["ipopt_stats"]
     value = sol.phases[0].T if name == "minimum-time" else sol.objective
-    return {"build_s": build, "solve_s": sol.solve_time, "iterations": sol.iterations,
+    return {"build_s": made + sol.build_time, "solve_s": sol.solve_time, "iterations": sol.iterations,
             "ipopt_s": st.get("t_wall_total", np.nan), "value": float(value), "status": sol.status,
             "n_w": sol.n_variables}
 
@@ -137,14 +138,15 @@ def run_rockit(name, N):
     ocp.solver("ipopt", {**{"ipopt." + k: v for k, v in IPOPT.items()}, "print_time": False, "ipopt.sb": "yes",
                          "record_time": True})
     ocp.method(DirectCollocation(N=N, M=1, degree=3, scheme="radau"))
-    ocp._transcribe()
-    build = time.perf_counter() - t
+    made = time.perf_counter() - t
     t = time.perf_counter()
-    sol = ocp.solve_limited() if hasattr(ocp, "solve_limited") else ocp.solve()
-    solve = time.perf_counter() - t
+    sol = ocp.solve()                        # transcribes, creates the solver and solves
+    call = time.perf_counter() - t
     st = sol.stats
     value = sol.value(ocp.T) if name == "minimum-time" else sol.value(ocp.objective)
-    return {"build_s": build, "solve_s": solve, "iterations": st.get("iter_count"), "ipopt_s": st.get("t_wall_total"),
+    own = st.get("t_wall_total")
+    # build: construction, transcription and solver creation (the solve call less the nlpsol's own time)
+    return {"build_s": made + call - own, "solve_s": call, "iterations": st.get("iter_count"), "ipopt_s": own,
             "value": float(value), "status": st.get("return_status"), "n_w": None}
 
 

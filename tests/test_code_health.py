@@ -270,7 +270,7 @@ def _min_time_phase(N=20):
     from jumpopt.collocation import Ends, MultiPhaseProblem, Phase  # noqa: F401
     x, u, z = ca.SX.sym("x", 2), ca.SX.sym("u", 1), ca.SX.sym("z", 0)
     dyn = ca.Function("di", [x, u, z], [ca.vertcat(x[1], u)])
-    ph = Phase("p", dyn, N, (0.1, 10.0))
+    ph = Phase("p", dyn, N, (0.1, 10.0), linear_controls=False)     # free midpoints: the switch exact
     ph.bound_controls(-1, 1)
     ph.add_boundary(lambda e: ca.vertcat(e.x0, e.xf - ca.DM([1, 0])), 0, 0)
     prob = MultiPhaseProblem()
