@@ -41,8 +41,9 @@ def comparison_markdown(result: dict) -> str:
         lines.append(f"| {label} | " + " | ".join(fn(m) for m in models) + " |")
 
     row("jump height, CoG at apex [mm] (ours)", lambda m: _fmt(m["jump_height_m"], 1e3))
-    row("upper bound, any controller [mm] (the optimum's share)", lambda m: "–" if "height_bound_m" not in m else
-        f"{_fmt(m['height_bound_m'], 1e3)} ({100 * m['height_to_bound_ratio']:.0f} %)")
+    if any("height_bound_m" in m for m in models):
+        row("upper bound, any controller [mm] (the optimum's share)", lambda m: "–" if "height_bound_m" not in m
+            else f"{_fmt(m['height_bound_m'], 1e3)} ({100 * m['height_to_bound_ratio']:.0f} %)")
     row("jump height [mm] (paper Table 3, simulation)",
         lambda m: _fmt(PAPER.get(m["name"], {}).get("jump_height_m"), 1e3, 0))
     row("jump height [mm] (paper Table 4, experiment)",
