@@ -17,14 +17,15 @@ def test_the_bound_is_its_energy_budget_over_m_g(cfg_a, cfg_b):
     r = Robot(cfg_a.robot)
     a, b = height_bound(cfg_a), height_bound(cfg_b)
     lo, hi = joint_ranges(r, cfg_a.problem)
-    assert a["bound_stroke_work_J"] == pytest.approx(cfg_a.robot.motor.max_joint_torque * (hi - lo))
+    peak = cfg_a.robot.motor.gear_ratio * cfg_a.robot.motor.peak_torque      # the motor's own limit, no reserve
+    assert a["bound_stroke_work_J"] == pytest.approx(peak * (hi - lo))
     assert b["bound_initial_spring_energy_J"] == 0.0 and a["bound_initial_spring_energy_J"] == pytest.approx(0.1987,
                                                                                                             abs=1e-3)
     mg = r.total_mass * r.g
     assert a["height_bound_m"] - b["height_bound_m"] == pytest.approx(a["bound_initial_spring_energy_J"] / mg)
     strong = dataclasses.replace(cfg_a, robot=dataclasses.replace(
         cfg_a.robot, motor=dataclasses.replace(cfg_a.robot.motor, peak_torque=2 * cfg_a.robot.motor.peak_torque)))
-    extra = cfg_a.robot.motor.max_joint_torque * np.sum(hi - lo) / mg
+    extra = peak * np.sum(hi - lo) / mg
     assert height_bound(strong)["height_bound_m"] - a["height_bound_m"] == pytest.approx(extra)
 
 

@@ -13,8 +13,10 @@ terms U_s(apex), K(apex) and E_losses are never negative, so
 What remains is a bound on the actuator work. **Assumption (single stroke):** each joint delivers
 its positive work in one pass across its range, as a squat-and-extend does (a controller that pumps
 a joint back and forth, each time doing positive work, could do more; the jumps here do not, and
-:func:`stroke_work` checks it on a solved motion). Within the torque-speed envelope of eqs (39)-(41)
-|tau_i| <= tau_max (the flat top gamma tau_M,max, reached at low speed), so over the stroke
+:func:`stroke_work` checks it on a solved motion). Within the motor's torque-speed envelope (eqs 39-41)
+|tau_i| <= tau_max = gamma tau_peak, the motor's peak torque at the joint, reached at low speed (the
+plan's 20 % reserve of §IV-C is the plan's choice, not the motor's limit: the tracking controller
+may use the whole envelope), so over the stroke
 
     W_i <= tau_max,i (theta_i,max - theta_i,min),
 
@@ -43,7 +45,8 @@ def height_bound(cfg: Config, robot: Robot | None = None) -> dict:
     r = robot or Robot(cfg.robot)
     q0 = r.initial_q(cfg.initial_posture)
     lo, hi = joint_ranges(r, cfg.problem)
-    tau_max = cfg.robot.motor.max_joint_torque
+    m = cfg.robot.motor
+    tau_max = m.gear_ratio * m.peak_torque          # the whole envelope's top, without the plan's reserve
     work = tau_max * (hi - lo)
     mg = r.total_mass * r.g
     u0 = float(r.spring_energy(q0))
