@@ -55,14 +55,17 @@ def height_bound(cfg: Config, robot: Robot | None = None) -> dict:
             "bound_initial_spring_energy_J": u0, "bound_stroke_work_J": work.tolist()}
 
 
-def stroke_work(traj, cfg: Config, n: int = 2000) -> dict:
+def stroke_work(traj, cfg: Config, n: int = 2000, ceiling=None) -> dict:
     """The positive work [J] each actuator did over the stance of a solved motion (trapezoid on a
     fine resample; flight work cannot raise the CoG, which is ballistic), against the single-stroke
-    ceiling tau_max x range: whether the bound's assumption holds for this motion."""
+    ceiling tau_max x range (``ceiling``: :func:`height_bound`'s ``bound_stroke_work_J`` if already
+    computed): whether the bound's assumption holds for this motion."""
     t = np.linspace(0.0, traj.t_takeoff, n)
     s = traj.sample(t, phase="stance")
     power = s["tau"][:, [U["tau1"], U["tau2"]]] * s["dq"][:, Q.joints]
     pos = np.maximum(power, 0.0)
     w = np.sum(0.5 * (pos[1:] + pos[:-1]) * np.diff(t)[:, None], axis=0)
-    ceiling = np.asarray(height_bound(cfg, traj.robot)["bound_stroke_work_J"])
+    if ceiling is None:
+        ceiling = height_bound(cfg, traj.robot)["bound_stroke_work_J"]
+    ceiling = np.asarray(ceiling, float)
     return {"actuator_positive_work_J": w.tolist(), "bound_assumption_holds": bool(np.all(w <= ceiling))}

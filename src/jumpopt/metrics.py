@@ -33,7 +33,7 @@ def _bound(traj: JumpTrajectory, cfg: Config, height: float) -> dict:
     """The physical bound (:mod:`jumpopt.bound`), this jump's share of it, and its assumption checked."""
     b = height_bound(cfg, traj.robot)
     return {"height_bound_m": b["height_bound_m"], "height_to_bound_ratio": height / b["height_bound_m"],
-            **stroke_work(traj, cfg)}
+            **stroke_work(traj, cfg, ceiling=b["bound_stroke_work_J"])}
 
 
 def jump_metrics(traj: JumpTrajectory, cfg: Config, n_stance: int = 400, n_flight: int = 200) -> dict:
