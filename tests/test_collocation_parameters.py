@@ -183,8 +183,9 @@ def test_fixed_parameters_change_between_solves_without_a_rebuild():
 def test_one_compiled_library_serves_every_value_of_a_fixed_parameter(tmp_path):
     """With ``codegen`` (MX), the fixed parameter is an input of the compiled library: two values,
     one compile, each optimum right (J* = 12 d^2)."""
+    import os
     import shutil
-    if shutil.which(__import__("os").environ.get("CC", "gcc")) is None:
+    if shutil.which(os.environ.get("CC", "gcc")) is None:
         pytest.skip("no C compiler")
     di = ca.Function("di", [X2, U1], [ca.vertcat(X2[1], U1)])
     ph = Phase("move", di, 10, 1.0, running_cost=ca.Function("L", [X2, U1], [U1 ** 2]))
