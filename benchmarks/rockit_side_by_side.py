@@ -10,12 +10,14 @@ NLP's function evaluations) with IPOPT's iterations and the time per iteration: 
 the solves themselves.
 
 rockit is an optional benchmark dependency: ``pip install rockit-meco``.
-Run: python benchmarks/rockit_side_by_side.py [--repeat 3] [--markdown FILE]
+Run: python benchmarks/rockit_side_by_side.py --repeat 5 --markdown docs/rockit-side-by-side.md
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import sys
 import time
 
 import casadi as ca
@@ -35,13 +37,14 @@ def goddard_constants():
 # ---------------------------------------------------------------------------------------------
 # jumpopt
 # ---------------------------------------------------------------------------------------------
-def jumpopt_problem(name: str, N: int, sch: str):
+def jumpopt_problem(name: str, N: int, sch: str, symbolic: str = "SX"):
     x2, u = ca.SX.sym("x", 2), ca.SX.sym("u", 1)
     di = ca.Function("f", [x2, u], [ca.vertcat(x2[1], u)])
-    prob = MultiPhaseProblem(solver_options={"record_time": True})     # IPOPT's own wall time in the stats
+    # record_time: IPOPT's own wall time in the stats
+    prob = MultiPhaseProblem(symbolic=symbolic, solver_options={"record_time": True})
     if name == "bryson-denham":
         ph = Phase("p", di, N, 1.0, scheme=sch, running_cost=ca.Function("L", [x2, u], [0.5 * u ** 2]))
-        ph.add_path(lambda x, u, z: x[0], -np.inf, 1 / 9)
+        ph.bound_states(None, 1 / 9, index=0)         # a state bound is a variable bound, not a row
         ph.add_boundary(lambda e: ca.vertcat(e.x0 - ca.DM([0, 1]), e.xf - ca.DM([0, -1])), 0.0, 0.0)
         prob.add_phase(ph)
         prob.set_objective(lambda ends: 0)
@@ -59,7 +62,7 @@ def jumpopt_problem(name: str, N: int, sch: str):
         x = ca.SX.sym("x", 3)
         drag = dc * x[1] ** 2 * ca.exp(-g["hc"] * (x[0] - g["h0"]) / g["h0"])
         f = ca.Function("f", [x, u], [ca.vertcat(x[1], (u - drag) / x[2] - g["g0"] * (g["h0"] / x[0]) ** 2, -u / c)])
-        ph = Phase("p", f, N, (0.01, 1.0), scheme=sch, linear_controls=True)
+        ph = Phase("p", f, N, (0.01, 1.0), scheme=sch)          # the default: linear controls
         ph.bound_controls(0.0, tmax)
         ph.bound_states([g["h0"], 0.0, g["mc"] * g["m0"]], [np.inf, np.inf, g["m0"]])
         ph.add_boundary(lambda e: ca.vertcat(e.x0 - ca.DM([g["h0"], 0.0, g["m0"]]), e.xf[2] - g["mc"] * g["m0"]),
@@ -72,22 +75,27 @@ def jumpopt_problem(name: str, N: int, sch: str):
     return prob, guess
 
 
-def run_jumpopt(name, N, sch):
+def evaluations(stats: dict) -> float:
+    """Wall time of the NLP's function evaluations (objective, constraints, their derivatives) in a solve."""
+    return sum(v for k, v in stats.items() if k.startswith("t_wall_nlp_"))
+
+
+def run_jumpopt(name, N, sch, symbolic="SX"):
     t = time.perf_counter()
-    prob, guess = jumpopt_problem(name, N, sch)
+    prob, guess = jumpopt_problem(name, N, sch, symbolic)
     made = time.perf_counter() - t
     sol = prob.solve(guess, IPOPT)
     st = sol.info["ipopt_stats"]
     value = sol.phases[0].T if name == "minimum-time" else sol.objective
     return {"build_s": made + sol.build_time, "solve_s": sol.solve_time, "iterations": sol.iterations,
             "ipopt_s": st.get("t_wall_total", np.nan), "value": float(value), "status": sol.status,
-            "n_w": sol.n_variables}
+            "n_w": sol.n_variables, "n_g": prob.layout.n_g, "eval_s": evaluations(st)}
 
 
 # ---------------------------------------------------------------------------------------------
 # rockit
 # ---------------------------------------------------------------------------------------------
-def run_rockit(name, N):
+def run_rockit(name, N, expand=False):
     from rockit import DirectCollocation, FreeTime, Ocp
     t = time.perf_counter()
     if name == "bryson-denham":
@@ -136,7 +144,7 @@ def run_rockit(name, N):
         ocp.set_initial(u, tmax / 2)
         ocp.add_objective(-ocp.at_tf(h))
     ocp.solver("ipopt", {**{"ipopt." + k: v for k, v in IPOPT.items()}, "print_time": False, "ipopt.sb": "yes",
-                         "record_time": True})
+                         "record_time": True, "expand": expand})
     ocp.method(DirectCollocation(N=N, M=1, degree=3, scheme="radau"))
     made = time.perf_counter() - t
     t = time.perf_counter()
@@ -147,7 +155,9 @@ def run_rockit(name, N):
     own = st.get("t_wall_total")
     # build: construction, transcription and solver creation (the solve call less the nlpsol's own time)
     return {"build_s": made + call - own, "solve_s": call, "iterations": st.get("iter_count"), "ipopt_s": own,
-            "value": float(value), "status": st.get("return_status"), "n_w": None}
+            "value": float(value), "status": st.get("return_status"),
+            "n_w": getattr(getattr(ocp._method, "opti", None), "nx", None),      # rockit's Opti (private)
+            "n_g": getattr(getattr(ocp._method, "opti", None), "ng", None), "eval_s": evaluations(st)}
 
 
 def main(argv=None) -> None:
@@ -164,24 +174,58 @@ def main(argv=None) -> None:
     rows = []
     for name, N in (("bryson-denham", 40), ("minimum-time", 40), ("goddard", 50)):
         runs = [("jumpopt radau-3", run_jumpopt, (name, N, "radau-3")),
+                ("jumpopt radau-3, MX", run_jumpopt, (name, N, "radau-3", "MX")),
                 ("jumpopt hermite-simpson", run_jumpopt, (name, N, "hermite-simpson"))]
         if have_rockit:
             runs.append(("rockit radau-3", run_rockit, (name, N)))
+            runs.append(("rockit radau-3, expand", run_rockit, (name, N, True)))
         for tool, fn, args in runs:
             rs = [fn(*args) for _ in range(a.repeat)]
             best = min(rs, key=lambda r: r["ipopt_s"])
             rows.append((name, N, tool, best))
             print(name, N, tool, {k: v for k, v in best.items()}, flush=True)
-    L = ["| problem | N | tool | build [s] | solve call [s] | nlpsol's own [s] | IPOPT iterations | ms per iteration "
-         "| objective | status |", "|---|---|---|---|---|---|---|---|---|---|"]
+    L = ["| problem | N | tool | variables | constraints | build [s] | solve call [s] | nlpsol's own [s] "
+         "| of which evaluations [s] | IPOPT iterations | ms per iteration | objective | status |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, N, tool, r in rows:
         per = 1e3 * r["ipopt_s"] / max(r["iterations"] or 1, 1)
-        L.append(f"| {name} | {N} | {tool} | {r['build_s']:.3f} | {r['solve_s']:.3f} | {r['ipopt_s']:.4f} | "
+        L.append(f"| {name} | {N} | {tool} | {r['n_w']} | {r['n_g']} | {r['build_s']:.3f} | {r['solve_s']:.3f} | {r['ipopt_s']:.4f} | {r['eval_s']:.4f} | "
                  f"{r['iterations']} | {per:.2f} | {r['value']:.6f} | {r['status']} |")
-    print("\n".join(L))
+    L += ["", "Ratios of the nlpsol's own time (IPOPT and the NLP's evaluations), jumpopt radau-3 over rockit:", "",
+          "| problem | over rockit's default (MX) | over rockit with expand (SX) |", "|---|---|---|"]
+    own = {(name, tool): r["ipopt_s"] for name, _, tool, r in rows}
+    for name in dict.fromkeys(n for n, *_ in rows):
+        if (name, "rockit radau-3") in own:
+            j = own[(name, "jumpopt radau-3")]
+            L.append(f"| {name} | {j / own[(name, 'rockit radau-3')]:.2f} | {j / own[(name, 'rockit radau-3, expand')]:.2f} |")
+    table = "\n".join(L)
+    print(table)
     if a.markdown:
-        with open(a.markdown, "w") as fh:
-            fh.write("\n".join(L) + "\n")
+        command = "python benchmarks/rockit_side_by_side.py" + "".join(f" {x}" for x in (argv or sys.argv[1:]))
+        text = (f"# jumpopt.collocation and rockit, side by side\n\nGenerated {time.strftime('%Y-%m-%d')} by "
+                f"`{command}` (CasADi {ca.__version__}, the same IPOPT options for both; the fastest of "
+                f"{a.repeat} solves per row).\n\n{NARRATIVE}\n{table}\n")
+        tmp = a.markdown + ".tmp"
+        with open(tmp, "w") as fh:
+            fh.write(text)
+        os.replace(tmp, a.markdown)
+
+
+NARRATIVE = """Both tools transcribe the same problems at the same number of intervals into NLPs of about the
+same size (columns 4-5): rockit's Radau-3 collocation holds one control per interval and adds
+continuity rows; jumpopt's holds a control at every point (linear over the interval by default) and
+shares the node between intervals. *build* is problem construction, transcription and solver creation;
+*nlpsol's own* is IPOPT with the NLP's function evaluations (CasADi's `t_wall_total`), the solve
+itself. rockit builds its NLP with CasADi's Opti in MX; its default evaluates the MX graph, and
+`expand: true` turns it into SX as jumpopt's `symbolic="SX"` (the default) does. The `MX` rows are
+jumpopt with `symbolic="MX"`: the difference between those rows and the default ones is the price
+of evaluating MX graphs, the main reason rockit's default solve is slower. With SX on both sides
+the evaluations are a small part of the solve (the column *of which evaluations*): the rest is
+IPOPT's own work (MUMPS and its algorithm), about the same per iteration for both tools at these
+sizes, so what remains between them is the number of iterations IPOPT takes on two slightly
+different NLPs. The times are milliseconds: single runs vary by tens of per cent, and the ratios
+below are of one run.
+"""
 
 
 if __name__ == "__main__":

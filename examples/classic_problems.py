@@ -1,11 +1,14 @@
-"""The collocation layer on two classic optimal-control problems with closed-form optima.
+"""The collocation layer on three classic optimal-control problems with known optima.
 
 Shows: ``jumpopt.collocation`` (no leg in sight) finds (1) the Bryson-Denham problem's optimum,
 J* = 4 / (9 l) = 4 with the state constraint x <= l = 1/9 active on the middle third of the
 horizon, and (2) the minimum-time rest-to-rest double integrator with |u| <= 1, T* = 2 with a
 bang-bang control switching at t = 1 (Hermite-Simpson's default linear controls ramp the switch
-over one interval: T = 2.0033 at 20 intervals, 2.0004 at 60); and that each solution's controls,
-replayed through the ODE (``MultiPhaseProblem.replay``), land on the end state it reports.
+over one interval: T = 2.0033 at 20 intervals, 2.0004 at 60), and (3) the Goddard rocket of the
+COPS set (maximum altitude with a singular thrust arc; reference h_f = 1.01283 from COPS, Dolan, More
+& Munson 2004, no closed form), where the default controls do not ring; and that each solution's
+controls, replayed through the ODE (``MultiPhaseProblem.replay``), land on the end state and the
+objective it reports.
 ``python examples/classic_problems.py [--quick]`` prints errors against the closed forms and writes
 ``classic_problems.png``.
 """
@@ -52,25 +55,59 @@ def minimum_time(intervals: int):
     return prob, sol, 2.0
 
 
+def goddard(intervals: int):
+    """h' = v, v' = (T - D) / m - g (h0 / h)^2, m' = -T / c with D = dc v^2 exp(-hc (h - h0) / h0),
+    T in [0, 3.5], from rest at h = 1 with m = 1 to m = 0.6, maximum h(tf), tf free (COPS units)."""
+    h0, m0, g0, hc, vc, mc = 1.0, 1.0, 1.0, 500.0, 620.0, 0.6
+    c, dc, tmax = 0.5 * np.sqrt(g0 * h0), 0.5 * vc * m0 / g0, 3.5 * g0 * m0
+    x, u = ca.SX.sym("x", 3), ca.SX.sym("u", 1)
+    drag = dc * x[1] ** 2 * ca.exp(-hc * (x[0] - h0) / h0)
+    f = ca.Function("f", [x, u], [ca.vertcat(x[1], (u - drag) / x[2] - g0 * (h0 / x[0]) ** 2, -u / c)])
+    ph = Phase("burn", f, intervals, (0.01, 1.0), scheme="hermite-simpson")
+    ph.bound_controls(0.0, tmax)
+    ph.bound_states([h0, 0.0, mc * m0], [np.inf, np.inf, m0])
+    ph.add_boundary(lambda e: ca.vertcat(e.x0 - ca.DM([h0, 0.0, m0]), e.xf[2] - mc * m0), 0.0, 0.0)
+    prob = MultiPhaseProblem()
+    prob.add_phase(ph)
+    prob.set_objective(lambda ends: -ends[0].xf[0])
+    tau = np.linspace(0, 1, 3)
+    sol = prob.solve([Guess(0.2, tau, np.column_stack([1 + 0.01 * tau, tau * (1 - tau), 1 - 0.4 * tau]),
+                            np.full((3, 1), tmax / 2))], {"tol": 1e-10, "max_iter": 3000})
+    return prob, sol, 1.01283
+
+
+PROBLEMS = {"bryson_denham": (bryson_denham, "J"), "minimum_time": (minimum_time, "T"), "goddard": (goddard, "h_f")}
+
+
+def value_of(name: str, sol) -> float:
+    """The problem's reported optimum: J, the minimum time, or the final altitude."""
+    return {"bryson_denham": sol.objective, "minimum_time": sol.phases[0].T, "goddard": -sol.objective}[name]
+
+
 def main(quick: bool = False, out: Path = ROOT / "results" / "examples") -> dict:
     out.mkdir(parents=True, exist_ok=True)
     n = 20 if quick else 60
     result = {}
-    fig, axs = plt.subplots(1, 2, figsize=(10, 3.6))
-    for ax, (name, fn) in zip(axs, (("bryson_denham", bryson_denham), ("minimum_time", minimum_time))):
-        prob, sol, exact = fn(n)
-        value = sol.objective if name == "bryson_denham" else sol.phases[0].T
+    fig, axs = plt.subplots(1, 3, figsize=(14, 3.6))
+    for ax, (name, (fn, symbol)) in zip(axs, PROBLEMS.items()):
+        prob, sol, exact = fn(n if name != "goddard" else 50)
+        value = value_of(name, sol)
         rep = prob.replay(sol)
         ph = sol.phases[0]
         result[name] = {"success": sol.success, "value": float(value), "exact": exact,
                         "error": float(abs(value - exact)), "replay_end_state_error": float(rep.end_state_error),
+                        "replay_objective_error": float(rep.objective_error),
                         "x_max": float(ph.x[:, 0].max()), "u": ph.u[:, 0].copy(), "t": ph.t.copy()}
-        print(f"{name}: {'J' if name == 'bryson_denham' else 'T'} = {value:.6f} (exact {exact:g}, error "
-              f"{abs(value - exact):.1e}), replayed end state off by {rep.end_state_error:.1e}, {sol.iterations} "
+        print(f"{name}: {symbol} = {value:.6f} (reference {exact:g}, error {abs(value - exact):.1e}), replayed end "
+              f"state off by {rep.end_state_error:.1e}, objective by {rep.objective_error:.1e}, {sol.iterations} "
               "iterations")
-        ax.plot(ph.t, ph.x[:, 0], label="x")
-        ax.plot(ph.t, ph.u[:, 0], ".-", label="u")
-        ax.set_title(name.replace("_", " ") + f" (N = {n})")
+        if name == "goddard":                      # altitude gain scaled to the thrust's range
+            ax.plot(ph.t, (ph.x[:, 0] - 1) * 100, label="100 (h - 1)")
+            ax.plot(ph.t, ph.u[:, 0], ".-", label="thrust")
+        else:
+            ax.plot(ph.t, ph.x[:, 0], label="x")
+            ax.plot(ph.t, ph.u[:, 0], ".-", label="u")
+        ax.set_title(name.replace("_", " ") + f" (N = {len(ph.nodes) - 1})")
         ax.set_xlabel("t")
         ax.legend()
     axs[0].axhline(1 / 9, color="k", ls=":", lw=0.8)

@@ -94,19 +94,21 @@ def _lq_exact():
 
 
 @pytest.mark.parametrize("ratio", [1.0, 4.0])
-@pytest.mark.parametrize("sch,order", [("trapezoidal", 2), ("hermite-simpson", 4), ("radau-2", 3),
-                                       ("radau-3", 5)])
-def test_observed_order_of_convergence(sch, order, ratio):
-    """Uniform meshes, and geometric ones (last interval 4x the first) refined at a fixed grading."""
+@pytest.mark.parametrize("sch,order,linear", [("trapezoidal", 2, None), ("hermite-simpson", 4, None),
+                                              ("radau-2", 3, False), ("radau-3", 5, False), ("radau-3", 4, None)])
+def test_observed_order_of_convergence(sch, order, ratio, linear):
+    """Uniform meshes, and geometric ones (last interval 4x the first) refined at a fixed grading.
+    Radau's full order needs free inner controls; its default (linear controls) costs one order, and
+    on the graded mesh reaches it later (observed 2.8, 3.4, 3.8 from N = 4 to 32), hence its finer meshes."""
     x = ca.SX.sym("x", 1)
     u = ca.SX.sym("u", 1)
     f = ca.Function("lq", [x, u, Z0], [-x + u])
     L = ca.Function("L", [x, u, Z0], [x ** 2 + u ** 2])
     J = _lq_exact()
     errs = []
-    Ns = (4, 8, 16)
+    Ns = (8, 16, 32) if sch.startswith("radau") and linear is None else (4, 8, 16)
     for N in Ns:
-        ph = Phase("p", f, N, 1.0, scheme=sch, running_cost=L, mesh=graded_mesh(N, ratio))
+        ph = Phase("p", f, N, 1.0, scheme=sch, running_cost=L, mesh=graded_mesh(N, ratio), linear_controls=linear)
         ph.add_boundary(lambda e: e.x0 - 1, 0.0, 0.0)
         prob = MultiPhaseProblem()
         prob.add_phase(ph)
@@ -161,7 +163,8 @@ def test_path_constraint_between_points(sch):
     """Min time 0 -> 1 at rest with |u| <= 1 and the speed v <= 0.8 held on the whole interpolant:
     accelerate 0.8 s, cruise 0.45 s, brake 0.8 s, T* = 2.05. With where="everywhere" the fine resample
     stays within the bound (to IPOPT's feasibility); held at the points only, the interpolant
-    overshoots it where the arc starts. A non-affine constraint is refused."""
+    overshoots it where the arc starts (measured at N = 40: 9.7e-5 for Radau-3's default linear
+    controls, more for the others). A non-affine constraint is refused."""
     overshoot = {}
     for between in (False, True):
         prob, sol = _min_time_rest_to_rest(40, sch, T_guess=2.0, setup=lambda ph, between=between: ph.add_path(
@@ -170,7 +173,7 @@ def test_path_constraint_between_points(sch):
         assert sol.phases[0].T == pytest.approx(2.05, abs=2e-3)
         v = np.array([sol.sample(t)["x"][0][1] for t in np.linspace(0, sol.t_end, 4001)])
         overshoot[between] = v.max() - 0.8
-    assert overshoot[True] <= 1e-7 and overshoot[False] > 1e-4, overshoot
+    assert overshoot[True] <= 1e-7 and overshoot[False] > 5e-5, overshoot
     # a plain state bound at the points plus rows between them only (where="between"): same optimum,
     # no point rows, the interpolant inside the bound
     def range_between_only(ph):
@@ -402,10 +405,10 @@ def _goddard(scheme_name: str, linear: bool | None, intervals: int = 50):
 def test_singular_arc_linear_controls_replay_what_they_report(scheme_name):
     """On the Goddard rocket's singular arc, linear inner controls give an answer whose controls,
     replayed through the ODE, reproduce the reported objective within 1e-6 (COPS: h_f = 1.01283);
-    so does Hermite-Simpson's default (linear controls). Free inner controls ring and report an
-    objective they miss by more than 1e-4 (documented on Phase: why Radau's free default, and the
+    so does each scheme's default (linear controls). Free inner controls ring and report an
+    objective they miss by more than 1e-4 (documented on Phase: why free inner controls, and the
     jump's weighted midpoints, are to be replayed)."""
-    for linear in ([True, None] if scheme_name == "hermite-simpson" else [True]):
+    for linear in (True, None):
         sol, rep = _goddard(scheme_name, linear=linear)
         assert sol.success and -sol.objective == pytest.approx(1.01283, abs=2e-5)
         assert rep.objective_error < 1e-6 and rep.end_state_error < 1e-6

@@ -92,10 +92,12 @@ def test_classic_problems_example(tmp_path):
     """Bryson-Denham and the minimum-time double integrator against their closed forms; the state
     constraint holds, the control is bang-bang with its switch near t = 1 (with Hermite-Simpson's
     linear controls the switch is a ramp over one interval, T within 5e-3 at N = 20), and each
-    solution's controls replay onto the end state it reports."""
+    solution's controls replay onto the end state it reports; the Goddard rocket reaches the COPS
+    altitude and its default controls, replayed, give the objective it reports within 1e-6."""
     r = _load("classic_problems").main(quick=True, out=tmp_path)
-    bd, mt = r["bryson_denham"], r["minimum_time"]
-    assert bd["success"] and mt["success"]
+    bd, mt, gd = r["bryson_denham"], r["minimum_time"], r["goddard"]
+    assert bd["success"] and mt["success"] and gd["success"]
+    assert gd["error"] < 2e-5 and gd["replay_objective_error"] < 1e-6 and gd["replay_end_state_error"] < 1e-6
     assert bd["error"] < 1e-3 and bd["x_max"] <= 1 / 9 + 1e-8 and bd["replay_end_state_error"] < 1e-8
     assert mt["error"] < 5e-3 and mt["replay_end_state_error"] < 1e-8
     t, u = mt["t"], mt["u"]

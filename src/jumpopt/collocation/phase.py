@@ -145,10 +145,12 @@ class Phase:
     the phase by the scheme's own quadrature. ``duration``: a number (fixed) or (lb, ub) (free).
     ``linear_controls``: for schemes with inner points (Hermite-Simpson, Radau), hold each inner
     control on the straight line between the interval's end controls, so the controls are linear
-    over each interval, the interpolant the replay and ``Solution.sample`` use. The default (None)
-    is True for Hermite-Simpson and False for Radau, whose free inner values keep its order on
-    smooth problems (the controls then linear between consecutive points). Free inner controls ring
-    on arcs where the objective barely depends on them
+    over each interval, the interpolant the replay and ``Solution.sample`` use. This is the default
+    (None is True) for both, because a default must never report an objective its controls cannot
+    produce. ``linear_controls=False`` frees the inner values (the controls then linear between
+    consecutive points): Radau then keeps its full order on smooth problems (radau-3 on an LQ
+    problem: objective error order 5 free, 4 linear; Hermite-Simpson 4 either way), at the risk
+    below. Free inner controls ring on arcs where the objective barely depends on them
     (node/midpoint alternation on a singular arc), and the solution then reports an objective its
     sampled controls do not produce: on the Goddard rocket (COPS, singular thrust arc) at 50
     intervals, Hermite-Simpson with free inner controls reports h_f 1.01284, above the true maximum,
@@ -174,7 +176,7 @@ class Phase:
     differential: object = None      # indices of the states with defect equations (default: all)
     running_cost: ca.Function | None = None
     mesh: object = None          # interval weights (N, normalised): None is a uniform mesh
-    linear_controls: bool | None = None      # None: True for Hermite-Simpson, False for Radau
+    linear_controls: bool | None = None      # None: True for schemes with inner points
     midpoint_control_weight: float = 0.0
     control_rate_weight: float = 0.0
     x_scale: object = None       # typical magnitudes: the NLP works with x / x_scale (etc.)
@@ -189,7 +191,7 @@ class Phase:
 
     def __post_init__(self):
         if self.linear_controls is None:
-            self.linear_controls = self.scheme == "hermite-simpson"
+            self.linear_controls = self.scheme != "trapezoidal"
         self.dynamics = _with_z(self.dynamics, "dynamics")
         if self.running_cost is not None:
             self.running_cost = _with_z(self.running_cost, "running_cost")

@@ -33,9 +33,10 @@ Constraint vector ``g`` (in this order)::
         for k in 0..N_p-1:  path constraints with where="everywhere" or "between" on interval
                             k's inner control points (per constraint, per control point in time
                             order)
-        Radau only: u_0 - (1 + r) u_1 + r u_2 (nu rows, r = (t_1 - t_0) / (t_2 - t_1); the first point's
-                    control is tied to the line through the first two collocated ones, since Radau
-                    collocates at the points 1..d of an interval)
+        Radau with free inner controls (or radau-1) only: u_0 - (1 + r) u_1 + r u_2 (nu rows,
+                    r = (t_1 - t_0) / (t_2 - t_1); the first point's control is tied to the line
+                    through the first two collocated ones, since Radau collocates at the points 1..d
+                    of an interval; with linear controls the first interval's rows already do this)
         integral constraints of p (rows of each, in the order added: the intervals' quadratures summed)
         boundary constraints of p, in the order added
     linkage constraints, in the order added
@@ -429,9 +430,11 @@ class MultiPhaseProblem:
             # Radau collocates at the points 1..d of each interval: the phase's first control would enter
             # no equation (arbitrary, and a bound on u(0) would mean nothing), so it is tied to the line
             # through the first two collocated controls (the interpolant is linear from t0 to the second
-            # collocated point, and u(0) is its value there)
+            # collocated point, and u(0) is its value there). With linear controls and inner points the
+            # interval's own rows already put u(0) on that line: the tie would repeat them (a rank-deficient
+            # Jacobian that IPOPT pays for) and is left out.
             g_tie = np.zeros(0, int)
-            if isinstance(sch, Radau) and ph.nu:
+            if isinstance(sch, Radau) and ph.nu and not (ph.linear_controls and sch.d > 1):
                 if P > 2:
                     tp = point_times(sch, ph.intervals, ph.fractions)
                     r = (tp[1] - tp[0]) / (tp[2] - tp[1])
