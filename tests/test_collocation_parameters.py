@@ -201,3 +201,26 @@ def test_one_compiled_library_serves_every_value_of_a_fixed_parameter(tmp_path):
         assert sol.success and sol.objective == pytest.approx(12 * d ** 2, rel=1e-8)
         libs.add(prob.codegen_info["library"])
     assert len(libs) == 1 and len(list(tmp_path.glob("*.so"))) == 1
+
+
+@pytest.mark.parametrize("sch", SCHEMES)
+def test_a_running_cost_of_time_has_its_pointwise_optimum(sch):
+    """x' = u, x(0) = 0, x(1) free, min int_0^1 (u^2 - 2 t u) dt: the integrand is smallest at u = t
+    point by point, so u* = t and J* = -int t^2 dt = -1/3 (split over two phases: the second sees
+    t from 0.5). The trapezoidal quadrature of t^2 is 1/3 + h^2/6 (exact here, h = 1/16); the
+    others integrate it exactly."""
+    f = ca.Function("f", [X1, U1], [U1])
+    L = ca.Function("L", [X1, U1, T_SYM], [U1 ** 2 - 2 * T_SYM * U1], ["x", "u", "t"], ["L"])
+    prob = MultiPhaseProblem()
+    phases = [prob.add_phase(Phase(name, f, 8, 0.5, scheme=sch, running_cost=L)) for name in ("a", "b")]
+    prob.phases[0].add_boundary(lambda e: e.x0, 0.0, 0.0)
+    prob.link_states(*phases)
+    sol = prob.solve([_guess(0.5, 1), _guess(0.5, 1)], IPOPT)
+    h = 1.0 / 16
+    J = -(1.0 / 3.0 + (h ** 2 / 6 if sch == "trapezoidal" else 0.0))
+    assert sol.success and sol.objective == pytest.approx(J, abs=1e-9)
+    for p in sol.phases:
+        np.testing.assert_allclose(p.u[:, 0], p.t, atol=1e-8)
+    # the replay integrates the cost exactly: it sees the trapezoidal quadrature's error, nothing else
+    assert prob.replay(sol).objective_error == pytest.approx(abs(J + 1.0 / 3.0) if sch == "trapezoidal" else 0.0,
+                                                             abs=1e-8)
