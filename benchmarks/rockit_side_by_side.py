@@ -156,8 +156,8 @@ def run_rockit(name, N, expand=False):
     # build: construction, transcription and solver creation (the solve call less the nlpsol's own time)
     return {"build_s": made + call - own, "solve_s": call, "iterations": st.get("iter_count"), "ipopt_s": own,
             "value": float(value), "status": st.get("return_status"),
-            "n_w": getattr(getattr(ocp._method, "opti", None), "nx", None),      # rockit's Opti (private)
-            "n_g": getattr(getattr(ocp._method, "opti", None), "ng", None), "eval_s": evaluations(st)}
+            "n_w": getattr(sol.sol.opti_wrapper, "nx", None), "n_g": getattr(sol.sol.opti_wrapper, "ng", None),
+            "eval_s": evaluations(st)}
 
 
 def main(argv=None) -> None:
@@ -189,15 +189,17 @@ def main(argv=None) -> None:
          "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, N, tool, r in rows:
         per = 1e3 * r["ipopt_s"] / max(r["iterations"] or 1, 1)
-        L.append(f"| {name} | {N} | {tool} | {r['n_w']} | {r['n_g']} | {r['build_s']:.3f} | {r['solve_s']:.3f} | {r['ipopt_s']:.4f} | {r['eval_s']:.4f} | "
-                 f"{r['iterations']} | {per:.2f} | {r['value']:.6f} | {r['status']} |")
+        L.append(f"| {name} | {N} | {tool} | {r['n_w']} | {r['n_g']} | {r['build_s']:.3f} | {r['solve_s']:.3f} | "
+                 f"{r['ipopt_s']:.4f} | {r['eval_s']:.4f} | {r['iterations']} | {per:.2f} | {r['value']:.6f} | "
+                 f"{r['status']} |")
     L += ["", "Ratios of the nlpsol's own time (IPOPT and the NLP's evaluations), jumpopt radau-3 over rockit:", "",
           "| problem | over rockit's default (MX) | over rockit with expand (SX) |", "|---|---|---|"]
     own = {(name, tool): r["ipopt_s"] for name, _, tool, r in rows}
     for name in dict.fromkeys(n for n, *_ in rows):
         if (name, "rockit radau-3") in own:
             j = own[(name, "jumpopt radau-3")]
-            L.append(f"| {name} | {j / own[(name, 'rockit radau-3')]:.2f} | {j / own[(name, 'rockit radau-3, expand')]:.2f} |")
+            default, expanded = own[(name, "rockit radau-3")], own[(name, "rockit radau-3, expand")]
+            L.append(f"| {name} | {j / default:.2f} | {j / expanded:.2f} |")
     table = "\n".join(L)
     print(table)
     if a.markdown:

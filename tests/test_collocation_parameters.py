@@ -100,8 +100,32 @@ def test_parameter_declarations_are_checked():
     prob.add_phase(ph)
     with pytest.raises(ValueError, match="2"):
         prob.guess_vector([_guess(1.0, 2)], parameters={"k": [1.0, 2.0, 3.0]})
-    with pytest.raises(ValueError, match="cannot take t or p"):
-        ph.add_path(lambda x, u, z, p: u - p[0], 0.0, 0.0, where="everywhere")
+    with pytest.raises(ValueError, match="cannot take t"):
+        ph.add_path(lambda x, u, z, t: u - t, 0.0, 0.0, where="everywhere")
+    ph.add_path(lambda x, u, z, p: u ** 2 * p[0], 0.0, 0.0, where="everywhere")     # not affine in u
+    with pytest.raises(ValueError, match="affine"):
+        prob.build()
+
+
+def test_a_speed_limit_of_a_fixed_parameter_holds_between_the_points():
+    """Min time 0 -> 1 at rest, |u| <= 1, v <= v_max held on the whole interpolant with v_max a fixed
+    parameter: T* = v_max + 1 / v_max (accelerate, cruise, brake); one build serves both values. (The
+    default linear controls ramp each of the two switches over an interval: T within 3e-3 at N = 40.)"""
+    di = ca.Function("di", [X2, U1], [ca.vertcat(X2[1], U1)])
+    ph = Phase("p", di, 40, (0.1, 10.0))
+    ph.bound_controls(-1.0, 1.0)
+    ph.add_path(lambda x, u, z, p: x[1] - p[0], -np.inf, 0.0, where="everywhere")
+    ph.add_boundary(lambda e: ca.vertcat(e.x0, e.xf - ca.vertcat(1, 0)), 0.0, 0.0)
+    prob = MultiPhaseProblem()
+    prob.add_parameter("v_max", guess=0.8, fixed=True)
+    prob.add_phase(ph)
+    prob.set_objective(lambda ends: ends[0].T)
+    for v_max in (0.8, 0.5):
+        sol = prob.solve([Guess(2.0, np.array([0.0, 1.0]), np.array([[0, 0], [1, 0.0]]))], IPOPT,
+                         parameters={"v_max": v_max})
+        assert sol.success and sol.phases[0].T == pytest.approx(v_max + 1 / v_max, abs=3e-3)
+        v = np.array([sol.sample(t)["x"][0][1] for t in np.linspace(0, sol.t_end, 2001)])
+        assert v.max() - v_max <= 1e-7
 
 
 @pytest.mark.parametrize("sch", SCHEMES)

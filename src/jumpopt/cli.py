@@ -144,6 +144,49 @@ def cmd_compare(args, stop) -> int:
     return worst
 
 
+def cmd_design(args, stop) -> int:
+    from .codesign import run_design
+    cfg = load_config(args.config)
+    out = Path(args.out) if args.out else _default_out(args.config, "design")
+    summary = run_design(cfg, out, force=args.force)
+    if not summary["success"]:
+        print(f"jumpopt: the co-design failed: IPOPT status {summary['status']} (summary in {out / 'summary.json'})",
+              file=sys.stderr)
+        return EXIT["solve_failed"]
+    if summary.get("verified") is False:
+        print(f"jumpopt: the co-designed jump failed its verification: "
+              f"{', '.join(summary['verification']['failed_checks'])}", file=sys.stderr)
+        return EXIT["verification_failed"]
+    return EXIT["ok"]
+
+
+def cmd_sweep(args, stop) -> int:
+    from .sweep import run_sweep
+    _count("workers", args.workers, hi=256)
+    cfg = load_config(args.config)
+    out = Path(args.out) if args.out else _default_out(args.config, "sweep")
+    reference = {}
+    for path in args.mark or []:
+        from .jump import JumpProblem
+        other = load_config(path)
+        js = JumpProblem(other).solve("auto")
+        if js.success:
+            reference[f"{other.name} ({js.apex_height_m * 1e3:.0f} mm)"] = js.apex_height_m
+    summary = run_sweep(cfg, args.set, out, force=args.force, workers=args.workers or 1, scheduler=args.scheduler,
+                        check=not args.no_verify, reference=reference)
+    if summary["interrupted"]:
+        return EXIT["interrupted"]
+    if summary["successful"] < summary["points"]:
+        print(f"jumpopt: {summary['points'] - summary['successful']} of {summary['points']} sweep points have no "
+              f"optimum (sweep.csv)", file=sys.stderr)
+        return EXIT["solve_failed"]
+    if not args.no_verify and summary["verified"] < summary["points"]:
+        print(f"jumpopt: {summary['points'] - summary['verified']} of {summary['points']} sweep points failed their "
+              f"verification (sweep.csv)", file=sys.stderr)
+        return EXIT["verification_failed"]
+    return EXIT["ok"]
+
+
 class _Formatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
     pass
 
@@ -203,6 +246,25 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("result_dir", metavar="RESULT_DIR", help="a result folder of jumpopt solve")
     s.add_argument("--video", action="store_true", help="also render mujoco.gif offscreen (needs OpenGL)")
     out_force(s, "RESULT_DIR/mujoco")
+
+    s = command("design", "the jump and the free design quantities (design.free) optimised together, "
+                          "against the nominal design", cmd_design)
+    s.add_argument("config", help="YAML config with a design section")
+    out_force(s, "results/design/<config name>")
+
+    s = command("sweep", "the optimal jump over a 1-D or 2-D grid of config values (resumable)", cmd_sweep)
+    s.add_argument("config", help="YAML config")
+    s.add_argument("--set", action="append", required=True, metavar="KEY=START:STOP:N",
+                   help="a dotted config key with a number, e.g. robot.spring.stiffness_N_per_mm=0:5:11 "
+                        "(twice for a 2-D grid)")
+    s.add_argument("--workers", type=int, metavar="W", help="parallel processes, each a piece of the grid")
+    s.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler address (pip install -e '.[dask]')")
+    s.add_argument("--mark", action="append", metavar="CONFIG",
+                   help="also solve this config and mark its height on the figure (e.g. configs/model_b.yaml)")
+    s.add_argument("--no-verify", action="store_true", help="skip each point's verification")
+    s.add_argument("--out", metavar="DIR", default=None,
+                   help="result folder (default: results/sweep/<config name>); a rerun resumes it")
+    s.add_argument("--force", action="store_true", help="start the sweep afresh in a folder that holds another")
 
     s = command("compare", "Model A against Model B (or any configs), solved, verified, side by side", cmd_compare)
     s.add_argument("configs", nargs="+", metavar="CONFIG", help="YAML configs (distinct names)")

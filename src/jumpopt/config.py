@@ -314,6 +314,11 @@ class Verification:
     # the doubled mesh (--refine); measured 0.3-0.7 % at the defaults
     max_refined_height_change_percent: float = _f("max_refined_height_change_percent", 1.0, "positive",
                                                   default=1.0, doc="height change on the doubled mesh (--refine)")
+    # jumpopt design: optimal_config.yaml solved afresh from its own guesses against the co-design's
+    # height (issue 15 asks 0.2 %)
+    max_design_resolve_change_percent: float = _f("max_design_resolve_change_percent", 1.0, "positive",
+                                                  default=0.2,
+                                                  doc="jumpopt design: optimal_config.yaml re-solved, height change")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -506,6 +511,26 @@ class Mujoco:
 
 
 @dataclass(frozen=True, kw_only=True)
+class Design:
+    """What ``jumpopt design`` frees, and the limits a builder's spring and cable set (issue 15).
+
+    The limits hold in every jump of this config (solve, design, sweep) once set; none by default."""
+    free: dict = _f("free", factory=dict,
+                    doc="quantities the co-design frees: config key (e.g. robot.spring.stiffness_N_per_mm) -> "
+                        "[lower, upper] in the key's unit")
+    max_spring_extension: float | None = _f("max_spring_extension_mm", 1e-3, "positive", default=None,
+                                            doc="the spring's stroke: extension dl of eq. (1) at most this")
+    max_spring_force: float | None = _f("max_spring_force_N", 1.0, "positive", default=None,
+                                        doc="the spring's (and cable's) load: f_s of eq. (2) at most this")
+    max_cable_slack: float | None = _f("max_cable_slack_mm", 1e-3, "positive", default=None,
+                                       doc="how far the cable may go slack (-dl) before it leaves its pulleys")
+
+    @property
+    def has_limits(self) -> bool:
+        return any(v is not None for v in (self.max_spring_extension, self.max_spring_force, self.max_cable_slack))
+
+
+@dataclass(frozen=True, kw_only=True)
 class Config:
     name: str = _f("name", doc="the model's name (compare matches the paper's figures by Model A / Model B)")
     robot: RobotParams = _f("robot")
@@ -517,6 +542,7 @@ class Config:
     statics: Statics = _f("statics", factory=Statics)
     tracking: Tracking = _f("tracking", factory=Tracking)
     mujoco: Mujoco = _f("mujoco", factory=Mujoco)
+    design: Design = _f("design", factory=Design)
     source: str = field(default="", metadata={"internal": True})
 
 
@@ -661,6 +687,8 @@ def _validate(cfg: Config, src: str) -> None:
         fail("baseline.method", b.method, "shooting or collocation")
     if b.end_value not in ("zero", "holding"):
         fail("baseline.fixed_end_value", b.end_value, "zero or holding")
+    from .design import free_bounds  # design names its quantities from this module's fields
+    free_bounds(cfg, src)
     for key in ("ipopt", "warm_start_ipopt"):
         try:
             check_ipopt_options(getattr(cfg.solver, key))
@@ -812,3 +840,23 @@ def to_yaml_dict(obj: Any) -> Any:
 
 def dump_config(cfg: Config) -> str:
     return yaml.safe_dump(to_yaml_dict(cfg), sort_keys=False)
+
+
+def with_key(cfg: Config, key: str, value: float, name: str | None = None) -> Config:
+    """``cfg`` with the number at the dotted YAML key ``key`` (in that key's unit, e.g.
+    ``robot.spring.stiffness_N_per_mm``) set to ``value``, validated as a loaded file is."""
+    data = to_yaml_dict(cfg)
+    node, parts = data, key.split(".")
+    for i, part in enumerate(parts):
+        if not isinstance(node, dict) or part not in node:
+            raise ConfigError(f"{key} = {short(value)}: expected a config key ({'.'.join(parts[:i + 1])} "
+                              "does not exist)")
+        if i < len(parts) - 1:
+            node = node[part]
+    old = node[parts[-1]]
+    if isinstance(old, bool) or not isinstance(old, (int, float)):
+        raise ConfigError(f"{key} = {short(value)}: expected a key that holds a number (it holds {short(old)})")
+    node[parts[-1]] = int(value) if isinstance(old, int) and float(value).is_integer() else float(value)
+    if name is not None:
+        data["name"] = name
+    return load_config_dict(data, cfg.source or "<sweep>")

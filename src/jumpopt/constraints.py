@@ -73,3 +73,46 @@ def apex_inclination(f_inclination):
     def fn(e):
         return f_inclination(e.xf[X.q]) * 180.0 / ca.pi
     return fn
+
+
+def geared_motor_limits(motor: Motor, gear_row: int):
+    """The motor's limits (eqs 39-41) with the gear ratio gamma a parameter (row ``gear_row`` of the
+    NLP's parameter column p), each in motor-shaft units so that its bounds do not depend on gamma:
+    per joint |tau / gamma| <= tau_M,max (the flat top), -K_T e / R <= tau / gamma + (K_T K_e / R)
+    gamma dtheta <= K_T e / R (the back-EMF lines of :func:`jumpopt.motor.envelope_line` divided by
+    gamma) and |gamma dtheta| <= omega_n (the motor model's domain). (expression, lb, ub, name) each."""
+    k = motor.torque_constant / motor.resistance
+    top, edge = motor.max_motor_torque, k * motor.supply_voltage
+    omega_n = motor.supply_voltage / motor.back_emf_constant
+    out = []
+    for joint, torque in zip(JOINTS, CONTROL_NAMES):
+        def shaft_torque(x, u, z, p, torque=torque):
+            return u[U[torque]] / p[gear_row]
+
+        def line(x, u, z, p, joint=joint, torque=torque):
+            g = p[gear_row]
+            return u[U[torque]] / g + k * motor.back_emf_constant * g * x[X[f"d{joint}"]]
+
+        def shaft_speed(x, u, z, p, joint=joint):
+            return p[gear_row] * x[X[f"d{joint}"]]
+        out += [(shaft_torque, -top, top, "motor torque"), (line, -edge, edge, "motor envelope"),
+                (shaft_speed, -omega_n, omega_n, "motor speed")]
+    return out
+
+
+def spring_limits(design, f_spring_design, spring_column):
+    """The builder's limits on the spring and cable (``design.max_*``, those set): extension dl of
+    eq. (1) <= max_spring_extension, force f_s of eq. (2) <= max_spring_force, slack -dl <=
+    max_cable_slack, at the spring design ``spring_column(p)`` (a function of the parameter column).
+    (expression, lb, ub, name) each; the functions take p."""
+    out = []
+    if design.max_spring_extension is not None:
+        out.append((lambda x, u, z, p: f_spring_design(x[X.q], spring_column(p))[0], -ca.inf,
+                    design.max_spring_extension, "spring extension"))
+    if design.max_spring_force is not None:
+        out.append((lambda x, u, z, p: f_spring_design(x[X.q], spring_column(p))[1], -ca.inf,
+                    design.max_spring_force, "spring force"))
+    if design.max_cable_slack is not None:
+        out.append((lambda x, u, z, p: -f_spring_design(x[X.q], spring_column(p))[0], -ca.inf,
+                    design.max_cable_slack, "cable slack"))
+    return out

@@ -35,6 +35,7 @@ from . import constraints as C
 from .collocation import Guess, MultiPhaseProblem, Phase, Solution
 from .collocation.transcription import graded_mesh
 from .config import Config
+from .design import DESIGN, SPRING_DESIGN, nominal, with_design
 from .guesses import structured_guess
 from .layout import CONTROL_NAMES, DIFFERENTIAL, PHASES, STATE_NAMES, U, X, Z
 from .model import Robot
@@ -49,7 +50,10 @@ Z_SCALE = {"ddx_G": 10, "ddz_G": 30, "ddphi": 100, "ddtheta1": 100, "ddtheta2": 
            "f_x": 10, "f_z": 10, "f_guide": 10}                                          # N
 
 
-def _phase_functions(robot: Robot, phase: str):
+def _phase_functions(robot: Robot, phase: str, design_rows: dict | None = None, n_p: int = 0):
+    """Dynamics, algebraic residual (eqs 28, 32), invariants of one phase. ``design_rows``: the rows
+    of the NLP's parameter column ``p`` (size ``n_p``) that hold spring design quantities by name
+    (:data:`jumpopt.design.SPRING_DESIGN`); the others keep the robot's values."""
     zn = Z[phase]
     x = ca.SX.sym("x", len(X))
     u = ca.SX.sym("u", len(U))
@@ -62,8 +66,19 @@ def _phase_functions(robot: Robot, phase: str):
     dyn = ca.Function(f"dyn_{phase}", [x, u, z], [ca.vertcat(v, a)], ["x", "u", "z"], ["xdot"])
     nc = f.shape[0]
     # M a + H + G by inverse dynamics (the same expression, ~4x cheaper to evaluate and differentiate)
-    res = ca.cse(ca.vertcat(robot.f_inverse_dynamics(q, v, a) - ca.DM(robot.B) @ u - E.T @ f, E @ a + Edv))
-    alg = ca.Function(f"alg_{phase}", [x, u, z], [res], ["x", "u", "z"], ["residual"])
+    spring = {n: design_rows[n] for n in SPRING_DESIGN if n in (design_rows or {})}
+    if spring:
+        p = ca.SX.sym("p", n_p)
+        d = ca.vertcat(*[p[spring[n]] if n in spring else robot.spring_design_nominal[i]
+                         for i, n in enumerate(SPRING_DESIGN)])
+        lhs = robot.f_inverse_dynamics_design(q, v, a, d)
+    else:
+        lhs = robot.f_inverse_dynamics(q, v, a)
+    res = ca.cse(ca.vertcat(lhs - ca.DM(robot.B) @ u - E.T @ f, E @ a + Edv))
+    if spring:
+        alg = ca.Function(f"alg_{phase}", [x, u, z, p], [res], ["x", "u", "z", "p"], ["residual"])
+    else:
+        alg = ca.Function(f"alg_{phase}", [x, u, z], [res], ["x", "u", "z"], ["residual"])
     inv = ca.Function(f"inv_{phase}", [x, u, z], [ca.vertcat(g, E @ v)], ["x", "u", "z"], ["g"])
     return dyn, alg, inv, nc
 
@@ -82,6 +97,8 @@ class JumpSolution:
     attempts: list = field(default_factory=list)
     #: the other guesses' successful optima, best objective first (for a caller that rejects this one)
     runners_up: list = field(default_factory=list, repr=False)
+    #: the robot's design quantities of this jump [SI] by name (:data:`jumpopt.design.DESIGN`)
+    design: dict = field(default_factory=dict)
 
     @property
     def success(self) -> bool:
@@ -147,9 +164,18 @@ class JumpProblem:
     """Builds the two-phase NLP of the jump for a config (API: build, guesses, solve)."""
 
     def __init__(self, cfg: Config, robot: Robot | None = None, stance_intervals: int | None = None,
-                 flight_intervals: int | None = None, scheme: str | None = None):
+                 flight_intervals: int | None = None, scheme: str | None = None, design: dict | None = None):
+        """``design``: design quantities (:data:`jumpopt.design.DESIGN`) as static parameters of the NLP,
+        by name: ``(lb, ub)`` [SI] frees one (the co-design), ``None`` makes it a fixed parameter
+        (CasADi's NLP parameter: :meth:`solve`'s ``parameters`` changes it without a rebuild, as
+        ``jumpopt sweep`` does). Quantities not named keep the config's values, as constants."""
         self.cfg = cfg
         self.robot = robot or Robot(cfg.robot)
+        self.design = dict(design or {})
+        for n in self.design:
+            if n not in DESIGN:
+                raise ValueError(f"design quantity {n!r}: expected one of {', '.join(DESIGN)}")
+        self.design_nominal = nominal(cfg, self.design)
         pr = cfg.problem
         self.scheme = scheme or pr.scheme
         self.n_stance = stance_intervals or pr.stance_intervals
@@ -176,7 +202,8 @@ class JumpProblem:
             N, dur, mesh_ratio = self.n_stance, (pr.stance_duration_min, pr.stance_duration_max), pr.stance_mesh_ratio
         else:
             N, dur, mesh_ratio = self.n_flight, (pr.flight_duration_min, pr.flight_duration_max), pr.flight_mesh_ratio
-        dyn, alg, inv, nc = _phase_functions(r, name)
+        rows = self.design_rows
+        dyn, alg, inv, nc = _phase_functions(r, name, rows, self._n_p)
         g0 = self.g0[-nc:]                    # flight: the guide constraint alone
         inv_shift = ca.Function(f"inv0_{name}", inv.sx_in(), [
             inv(*inv.sx_in()) - ca.vertcat(ca.DM(g0), ca.DM.zeros(nc))])
@@ -200,14 +227,21 @@ class JumpProblem:
         ph.bound_states(lo, hi, index=X.joints)                              # joint ranges: bounds
         if pr.joint_ranges_between_points:          # and on the interpolant between the points
             ph.add_path(lambda x, u, z: x[X.joints], lo, hi, name="joint ranges", where="between")
-        # joint speeds within the motor model's domain, |omega_M| <= omega_n (eq. 40-41)
-        w_n = motor_speeds(motor)[1] / motor.gear_ratio
-        ph.bound_states(-w_n, w_n, index=X.joint_rates)
         if pr.body_angle_min is not None or pr.body_angle_max is not None:
             ph.bound_states(pr.body_angle_min, pr.body_angle_max, index=X["phi"])
-        ph.bound_controls(-tmax, tmax)                                       # flat top of (40)-(41)
-        for expr, lb, ub in C.motor_envelope(motor):
-            ph.add_path(expr, lb, ub, name="motor envelope", where="everywhere")
+        if "gear_ratio" in rows:         # the gear a parameter: the envelope as rows in (tau / gamma, gamma dtheta)
+            for expr, lb, ub, what in C.geared_motor_limits(motor, rows["gear_ratio"]):
+                ph.add_path(expr, lb, ub, name=what, where="points" if what == "motor speed" else "everywhere")
+        else:
+            # joint speeds within the motor model's domain, |omega_M| <= omega_n (eq. 40-41)
+            w_n = motor_speeds(motor)[1] / motor.gear_ratio
+            ph.bound_states(-w_n, w_n, index=X.joint_rates)
+            ph.bound_controls(-tmax, tmax)                                       # flat top of (40)-(41)
+            for expr, lb, ub in C.motor_envelope(motor):
+                ph.add_path(expr, lb, ub, name="motor envelope", where="everywhere")
+        if cfg.design.has_limits and r.has_spring:
+            for expr, lb, ub, what in C.spring_limits(cfg.design, r.f_spring_design, self._spring_design):
+                ph.add_path(expr, lb, ub, name=what, where="points")
         if name == "stance":
             # f_z >= the contact margin before takeoff (the end-point bound below wins at the last
             # point), a plain bound: an arc at f_z = 0 (a free-fall squat) is optimal but cannot be
@@ -234,8 +268,40 @@ class JumpProblem:
         return objective_function(self.cfg.problem.objective)(
             xf[X["z_G"]], inclination_deg_sym(self.robot.f_inclination, xf[X.q]))
 
+    def _declare_design(self, prob: MultiPhaseProblem, fixed_all: bool = False) -> None:
+        """The design quantities as static parameters of ``prob`` (``design_rows``: their rows of p)."""
+        self.design_rows = {}
+        for n, bounds in self.design.items():
+            q = DESIGN[n]
+            fixed = bounds is None or fixed_all
+            lb, ub = (None, None) if fixed else bounds
+            index = prob.add_parameter(n, 1, lb, ub, guess=self.design_nominal[n], scale=q.scale, fixed=fixed)
+            self.design_rows[n] = index.start
+        self._n_p = prob.n_p
+
+    def _spring_design(self, p):
+        """The spring's design column (model order) from the parameter column ``p`` (None: no parameters)."""
+        d = self.robot.spring_design_nominal
+        return ca.vertcat(*[p[self.design_rows[n]] if n in self.design_rows else d[i]
+                            for i, n in enumerate(SPRING_DESIGN)])
+
+    def design_values(self, sol: Solution) -> dict:
+        """The design of a solution [SI] by name: every quantity of :data:`~jumpopt.design.DESIGN` the
+        config has, the NLP's parameters where it has them."""
+        vals = nominal(self.cfg, [n for n in DESIGN if self.robot.has_spring or n not in SPRING_DESIGN])
+        vals.update({n: float(np.asarray(sol.parameters[n]).ravel()[0]) for n in self.design if n in sol.parameters})
+        return vals
+
+    def robot_for(self, values: dict) -> Robot:
+        """The robot of a design (the problem's own when it is the config's)."""
+        if all(abs(values[n] - self.design_nominal[n]) <= 1e-12 * max(1.0, abs(self.design_nominal[n]))
+               for n in self.design):
+            return self.robot
+        return Robot(with_design(self.cfg, {n: values[n] for n in self.design}).robot)
+
     def _describe(self) -> MultiPhaseProblem:
         prob = self._new_problem()
+        self._declare_design(prob)
         pr = self.cfg.problem
         rate = {"stance": pr.stance_torque_rate_weight,
                 "flight": 0.0 if pr.lexicographic_flight else pr.flight_torque_rate_weight}
@@ -258,6 +324,9 @@ class JumpProblem:
         too lightly to hold it against the rate cost).
         """
         prob = self._new_problem()
+        rows = self.design_rows
+        self._declare_design(prob, fixed_all=True)           # the design of stage one, held
+        assert rows == self.design_rows
         ph = self._phase("flight", control_rate_weight=self.cfg.problem.flight_torque_rate_weight)
         x_to = np.asarray(x_takeoff, float)
         ph.bound_at("start", "x", list(range(len(X))), x_to, x_to)
@@ -290,7 +359,7 @@ class JumpProblem:
         start = Solution(phases=[dataclasses.replace(fl, t0=0.0, t=fl.t - fl.t0)], objective=sol.objective,
                          status=sol.status, success=True, iterations=0, solve_time=0.0, build_time=0.0,
                          n_variables=0, n_constraints=0)
-        s2 = prob.solve(start, ipopt_options)
+        s2 = prob.solve(start, ipopt_options, parameters={n: sol.parameters[n] for n in self.design})
         record = {"status": s2.status, "success": s2.success, "iterations": s2.iterations,
                   "objective": s2.objective, "solve_time_s": s2.solve_time, "build_time_s": s2.build_time,
                   "weight_s_per_Nm2": self.cfg.problem.flight_torque_rate_weight,
@@ -305,7 +374,8 @@ class JumpProblem:
         joined = Solution(phases=[st, f2], objective=sol.objective, status=sol.status, success=True,
                           iterations=sol.iterations + s2.iterations, solve_time=sol.solve_time + s2.solve_time,
                           build_time=sol.build_time + s2.build_time, n_variables=sol.n_variables,
-                          n_constraints=sol.n_constraints, w=None, info=dict(sol.info))
+                          n_constraints=sol.n_constraints, w=None, info=dict(sol.info),
+                          parameters=dict(sol.parameters), p=sol.p)
         joined.info["flight_stage"] = record
         return joined
 
@@ -353,7 +423,8 @@ class JumpProblem:
             found.append((name, sol))
         # successes by objective, then failures (the last iterate of the first failed guess)
         found.sort(key=lambda ns: (not ns[1].success, ns[1].objective if ns[1].success else 0.0))
-        ranked = [JumpSolution(sol, JumpTrajectory.from_collocation(sol, self.robot), name, attempts)
+        ranked = [JumpSolution(sol, JumpTrajectory.from_collocation(sol, self.robot_for(self.design_values(sol))),
+                               name, attempts, design=self.design_values(sol))
                   for name, sol in found]
         for js in ranked:
             js.collocation.info["attempts"] = attempts

@@ -23,6 +23,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from .config import Posture, RobotParams
+from .design import SPRING_DESIGN
 from .layout import JOINTS, PHASES, Q
 
 GUIDE_FRICTION_SPEED = 0.01     #: [m/s] smoothing speed of the guide's Coulomb friction (inferred)
@@ -127,21 +128,33 @@ class Robot:
         omega = [phi, a_th, a_sh, a_sh, a_th]      # link angles: body, thigh, shin, RL, foot
         self._angles = ca.vertcat(*omega)
 
-        # spring, eqs (1)-(3)
+        # spring, eqs (1)-(3), in its design quantities (jumpopt.design.SPRING_DESIGN) as symbols:
+        # the numeric functions below take the config's values, f_*_design take them as an input
+        sd = ca.SX.sym("spring_design", len(SPRING_DESIGN))
+        self.spring_design_sym = sd
         if self.has_spring:
-            s = p.spring
-            dl = s.hip_pulley_radius * (s.hip_natural_angle - th1) + s.knee_pulley_radius * (
-                th2 - s.knee_natural_angle)                                                # (1)
+            k_s, f_pre, r1, r2, th10, th20 = (sd[i] for i in range(len(SPRING_DESIGN)))
+            dl = r1 * (th10 - th1) + r2 * (th2 - th20)                                    # (1)
             dlp = smooth_positive_part(dl, self.spring_width)
-            Us = 0.5 * s.stiffness * dlp * dlp + s.pretension * dlp                         # (3)
+            Us = 0.5 * k_s * dlp * dlp + f_pre * dlp                                      # (3)
             # f_s = dU_s/d(dl): eq. (2), with the smooth max's slope where smoothed
             w = self.spring_width
             slope = 0.5 * (1 + dl / ca.sqrt(dl * dl + w * w)) if w > 0 else ca.if_else(dl >= 0, 1, 0)
-            fs = (s.stiffness * dlp + s.pretension) * slope                                 # (2)
+            fs = (k_s * dlp + f_pre) * slope                                              # (2)
+            self.spring_design_nominal = np.array([getattr(p.spring, n) for n in SPRING_DESIGN], float)
         else:
             dl = ca.SX(0)
             Us = ca.SX(0)
             fs = ca.SX(0)
+            self.spring_design_nominal = np.zeros(len(SPRING_DESIGN))
+        nominal = ca.DM(self.spring_design_nominal)
+
+        def nom(e):                      # an expression at the config's design
+            return ca.substitute(e, sd, nominal)
+        self.f_spring_design = ca.Function("spring_design", [q, sd], [dl, fs, Us], ["q", "design"],
+                                           ["extension", "force", "energy"])
+        Us_design = Us
+        dl, Us, fs = nom(dl), nom(Us), nom(fs)
         self._dl, self._Us, self._fs = dl, Us, fs
 
         # energies, eq. (27)
@@ -174,13 +187,17 @@ class Robot:
         # identical to Euler-Lagrange for these planar rigid links (tested), and ~4x fewer operations
         # than multiplying out M and H, which is what the collocation NLP evaluates at every point
         ddq = ca.SX.sym("ddq", len(Q))
-        lhs = G
+        lhs = ca.gradient(Ug + Us_design, q)          # G at any spring design
         for i, n in enumerate(LINKS):
             Jv = ca.jacobian(pos[f"cog_{n}"], q)
             Jw = ca.jacobian(self._angles[i], q)
             acc = Jv @ ddq + ca.jtimes(Jv @ dq, q, dq)
             lhs = lhs + self.masses[i] * Jv.T @ acc + self.inertias[i] * Jw.T @ (Jw @ ddq)
-        self._ddq_sym, self._inverse_dynamics = ddq, ca.cse(lhs)
+        lhs = ca.cse(lhs)
+        self._ddq_sym, self._inverse_dynamics = ddq, ca.cse(nom(lhs))
+        #: M ddq + H + G with the spring's design quantities as an input (the co-design's dynamics)
+        self.f_inverse_dynamics_design = ca.Function("inverse_dynamics_design", [q, dq, ddq, sd], [lhs],
+                                                     ["q", "dq", "ddq", "design"], ["M_ddq_H_G"])
 
         # joint-stop reaction torque, eq. (31) (Table 2 coefficients); exact, non-smooth
         tr = []

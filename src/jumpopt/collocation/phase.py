@@ -115,6 +115,13 @@ def call(fn, x, u, z, t=None, p=None):
     return fn(x, u, z, **{k: v for k, v in (("t", t), ("p", p)) if k in extra})
 
 
+def check_affine(phase: str, name: str, expr, xuz) -> None:
+    """A path constraint held between the points must be affine in (x, u, z) (parameters are constants)."""
+    if not ca.is_linear(ca.vec(expr), xuz):
+        raise ValueError(f"phase {phase}: path constraint {name!r} held between the points must be "
+                         "affine in (x, u, z)")
+
+
 def _size_in(fn: ca.Function, name: str, position: int) -> int:
     names = fn.name_in()
     if takes(fn):
@@ -284,13 +291,12 @@ class Phase:
             raise ValueError(f"phase {self.name}: path constraint {name!r}: where = {where!r}, expected one of "
                              f"{', '.join(WHERE)}")
         if where in ("everywhere", "between"):
-            if takes(fn):
+            if "t" in takes(fn):
                 raise ValueError(f"phase {self.name}: path constraint {name!r} held between the points cannot take "
-                                 "t or p (its control points have no time of their own)")
-            x, u, z = ca.SX.sym("x", self.nx), ca.SX.sym("u", self.nu), ca.SX.sym("z", self.nz)
-            if not ca.is_linear(ca.vec(fn(x, u, z)), ca.vertcat(x, u, z)):
-                raise ValueError(f"phase {self.name}: path constraint {name!r} held between the points must be "
-                                 "affine in (x, u, z)")
+                                 "t (its control points have no time of their own)")
+            if "p" not in takes(fn):          # one taking p is checked when built (p's size is the problem's)
+                x, u, z = ca.SX.sym("x", self.nx), ca.SX.sym("u", self.nu), ca.SX.sym("z", self.nz)
+                check_affine(self.name, name, fn(x, u, z), ca.vertcat(x, u, z))
         self.path.append(Constraint(fn, lb, ub, name, where))
         self._changed()
 

@@ -66,7 +66,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from .phase import Ends, Phase, call
+from .phase import Ends, Phase, call, check_affine, takes
 from .solution import PhaseSolution, Solution
 from .transcription import Radau, point_times, scheme
 
@@ -299,8 +299,11 @@ class MultiPhaseProblem:
         between, lb, ub = [], [], []
         for c in ph.path:
             if c.between:
+                if "p" in takes(c.fn):
+                    xs, us, zs = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("z", ph.nz)
+                    check_affine(ph.name, c.name, call(c.fn, xs, us, zs, None, p), ca.vertcat(xs, us, zs))
                 for xc, uc, zc in sch.inner_control_points(X, F, U, Z, h):
-                    e = ca.vec(c.fn(xc, uc, zc))
+                    e = ca.vec(call(c.fn, xc, uc, zc, None, p))
                     between.append(e)
                     lb.append(np.broadcast_to(np.asarray(c.lb, float), e.shape[:1]))
                     ub.append(np.broadcast_to(np.asarray(c.ub, float), e.shape[:1]))

@@ -1,0 +1,134 @@
+"""What a sweep point costs against a cold solve, and whether the sweep, cold solves and the co-design agree
+(issue 15). One run, one machine:
+
+1. A stiffness sweep of Model A (``robot.spring.stiffness_N_per_mm=0:5:11``, the config's mesh, verified)
+   through :func:`jumpopt.sweep.run_sweep`: one build, each point warm-started from its neighbour.
+2. Cold independent solves (a fresh config, build and the config's guesses, as ``jumpopt solve``) at
+   three of its points: heights against the sweep's.
+3. ``jumpopt design`` with the stiffness alone free in [0, 5] N/mm: its height against the sweep's best.
+4. The cost: a sweep point's wall time (solve and nothing else: no rebuild) against a cold solve's
+   (build, solver creation, guesses), for the SX path and for the compiled one (``solver.codegen``;
+   the cold compiled solve loads the cached library, so its first compile is reported apart).
+
+Run: python benchmarks/design_sweep.py [--markdown docs/design.md]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import tempfile
+import time
+from pathlib import Path
+
+from jumpopt import load_config
+from jumpopt.codesign import design_into
+from jumpopt.design import with_design
+from jumpopt.jump import JumpProblem
+from jumpopt.sweep import run_sweep
+
+ROOT = Path(__file__).resolve().parents[1]
+KEY = "robot.spring.stiffness_N_per_mm"
+COLD_POINTS = (0.0, 2.5, 5.0)
+
+
+def cold(cfg, stiffness_N_per_mm: float) -> tuple[float, float, bool]:
+    """(height, wall time, success) of a cold solve: build + solver + the config's guesses."""
+    t = time.perf_counter()
+    js = JumpProblem(with_design(cfg, {"stiffness": stiffness_N_per_mm * 1e3})).solve("auto")
+    return js.apex_height_m, time.perf_counter() - t, js.success
+
+
+def sweep_timing(cfg, out: Path, check: bool) -> tuple[dict, list]:
+    summary = run_sweep(cfg, [f"{KEY}=0:5:11"], out, force=True, check=check, progress=True)
+    import csv
+    with open(out / "sweep.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    return summary, rows
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--markdown", type=Path)
+    a = ap.parse_args()
+    cfg = load_config(ROOT / "configs" / "model_a.yaml")
+    tmp = Path(tempfile.mkdtemp(prefix="jumpopt-design-sweep-"))
+    lines = []
+    # 1-2: the verified SX sweep and cold solves
+    summary, rows = sweep_timing(cfg, tmp / "sx", check=True)
+    by_k = {float(r[KEY]): r for r in rows}
+    colds = {}
+    for k in COLD_POINTS:
+        colds[k] = cold(cfg, k)
+        print(f"cold k = {k}: {colds[k][0] * 1e3:.2f} mm in {colds[k][1]:.1f} s", flush=True)
+    # 3: the co-design with the stiffness free
+    dcfg = dataclasses.replace(cfg, design=dataclasses.replace(cfg.design, free={KEY: [0.0, 5.0]}))
+    (tmp / "design").mkdir()
+    t = time.perf_counter()
+    ds = design_into(tmp / "design", dcfg, progress=True)
+    design_wall = time.perf_counter() - t
+    # 4: the compiled path (a warm cache for the cold solve: compiled once first)
+    ccfg = dataclasses.replace(cfg, solver=dataclasses.replace(cfg.solver, codegen=True,
+                                                               codegen_cache_dir=str(tmp / "cache")))
+    t = time.perf_counter()
+    for design in (None, {"stiffness": None}):          # compiles and caches each library (no iteration)
+        JumpProblem(ccfg, design=design).solve("deep", ipopt_options={"max_iter": 0})
+    first_compile = time.perf_counter() - t
+    csum, crows = sweep_timing(ccfg, tmp / "compiled", check=False)
+    t = time.perf_counter()
+    ccold = JumpProblem(ccfg).solve("auto")
+    assert ccold.success, ccold.status
+    ccold_wall = time.perf_counter() - t
+    def mean(rs, col):
+        v = [float(r[col]) for r in rs if r["warm_start"].startswith("point")]
+        return sum(v) / len(v)
+    cold_sx = sum(c[1] for c in colds.values()) / len(colds)
+
+    lines += ["# Designing the spring: sweep, cold solves and the co-design\n",
+              f"Generated {time.strftime('%Y-%m-%d')} by `python benchmarks/design_sweep.py --markdown docs/design.md` "
+              f"(Model A, {cfg.problem.scheme} {cfg.problem.stance_intervals} + {cfg.problem.flight_intervals} "
+              "intervals, one machine, one run).\n",
+              "## The stiffness sweep (`jumpopt sweep configs/model_a.yaml --set "
+              f"{KEY}=0:5:11`)\n",
+              "| k [N/mm] | height [mm] | bound [mm] | β [deg] | verified | iterations | wall [s] | warm start |",
+              "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {float(r[KEY]):g} | {1e3 * float(r['jump_height_m']):.2f} | "
+                     f"{1e3 * float(r['height_bound_m']):.0f} | {float(r['inclination_deg']):.2f} | {r['verified']} | "
+                     f"{r['iterations']} | {float(r['wall_time_s']):.1f} | {r['warm_start']} |")
+    lines += ["", f"Every solved point below its physical bound: {summary['bound_holds']}.\n",
+              "## Against cold independent solves\n",
+              "| k [N/mm] | sweep [mm] | cold [mm] | difference |", "|---|---|---|---|"]
+    for k, (h, _, ok) in colds.items():
+        hs = float(by_k[k]["jump_height_m"])
+        lines.append(f"| {k:g} | {hs * 1e3:.2f} | {h * 1e3:.2f}{'' if ok else ' (failed)'} | "
+                     f"{100 * (hs - h) / h:+.3f} % |")
+    best = max(rows, key=lambda r: float(r["jump_height_m"]))
+    hb = float(best["jump_height_m"])
+    lines += ["", "## Against the co-design (stiffness free in [0, 5] N/mm)\n",
+              f"`jumpopt design` finds k = {ds['optimal_design'][KEY]:.3f} N/mm and {ds['jump_height_m'] * 1e3:.2f} mm "
+              f"(nominal {ds['nominal_jump_height_m'] * 1e3:.2f} mm; held by: "
+              f"{'; '.join(ds['active_limits']) or 'nothing at a bound'}; verified {ds['verified']}; "
+              f"{design_wall:.0f} s with the nominal solve and the re-solve of optimal_config.yaml); the sweep's best "
+              f"point k = {float(best[KEY]):g} N/mm, {hb * 1e3:.2f} mm: "
+              f"{100 * (hb - ds['jump_height_m']) / ds['jump_height_m']:+.3f} %.\n",
+              "## What a sweep point costs\n",
+              "| path | cold solve [s] | sweep point's solve, mean [s] | ratio "
+              "| sweep point with its verification [s] |",
+              "|---|---|---|---|---|",
+              f"| SX | {cold_sx:.1f} (mean of {len(colds)}) | {mean(rows, 'solve_time_s'):.1f} | "
+              f"{mean(rows, 'solve_time_s') / cold_sx:.2f} | {mean(rows, 'wall_time_s'):.1f} |",
+              f"| compiled (cached library) | {ccold_wall:.1f} | {mean(crows, 'solve_time_s'):.1f} | "
+              f"{mean(crows, 'solve_time_s') / ccold_wall:.2f} | - |",
+              "", f"The compiled path's first compile of both libraries (plain and with the stiffness as the "
+              f"NLP's parameter) took {first_compile:.0f} s; a sweep compiles once, whatever its number of points. "
+              "A cold solve tries the config's three guesses; a sweep point one warm start from its neighbour "
+              "(the guesses only if that fails).\n"]
+    text = "\n".join(lines)
+    print(text)
+    if a.markdown:
+        a.markdown.write_text(text)
+
+
+if __name__ == "__main__":
+    main()
