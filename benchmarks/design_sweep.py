@@ -10,7 +10,7 @@
    (build, solver creation, guesses), for the SX path and for the compiled one (``solver.codegen``;
    the cold compiled solve loads the cached library, so its first compile is reported apart).
 
-Run: python benchmarks/design_sweep.py [--markdown docs/design.md]
+Run: python benchmarks/design_sweep.py [--markdown docs/design.md --figure docs/figures/model_a_stiffness_sweep.png]
 """
 
 from __future__ import annotations
@@ -39,8 +39,8 @@ def cold(cfg, stiffness_N_per_mm: float) -> tuple[float, float, bool]:
     return js.apex_height_m, time.perf_counter() - t, js.success
 
 
-def sweep_timing(cfg, out: Path, check: bool) -> tuple[dict, list]:
-    summary = run_sweep(cfg, [f"{KEY}=0:5:11"], out, force=True, check=check, progress=True)
+def sweep_timing(cfg, out: Path, check: bool, reference=None) -> tuple[dict, list]:
+    summary = run_sweep(cfg, [f"{KEY}=0:5:11"], out, force=True, check=check, progress=True, reference=reference)
     import csv
     with open(out / "sweep.csv") as fh:
         rows = list(csv.DictReader(fh))
@@ -50,6 +50,7 @@ def sweep_timing(cfg, out: Path, check: bool) -> tuple[dict, list]:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--markdown", type=Path)
+    ap.add_argument("--figure", type=Path, help="copy the limited sweep's figure here")
     a = ap.parse_args()
     cfg = load_config(ROOT / "configs" / "model_a.yaml")
     tmp = Path(tempfile.mkdtemp(prefix="jumpopt-design-sweep-"))
@@ -67,6 +68,16 @@ def main() -> None:
     t = time.perf_counter()
     ds = design_into(tmp / "design", dcfg, progress=True)
     design_wall = time.perf_counter() - t
+    # 3b: the same under the spring-force limit of configs/model_a_design.yaml (an interior optimum)
+    lcfg = load_config(ROOT / "configs" / "model_a_design.yaml")
+    hb_model_b = JumpProblem(load_config(ROOT / "configs" / "model_b.yaml")).solve("auto").apex_height_m
+    lsum, lrows = sweep_timing(lcfg, tmp / "limited", check=True,
+                               reference={f"Model B, no spring ({hb_model_b * 1e3:.0f} mm)": hb_model_b})
+    (tmp / "ldesign").mkdir()
+    lds = design_into(tmp / "ldesign", lcfg, progress=True)
+    if a.figure is not None:
+        import shutil
+        shutil.copy(tmp / "limited" / "sweep.png", a.figure)
     # 4: the compiled path (a warm cache for the cold solve: compiled once first)
     ccfg = dataclasses.replace(cfg, solver=dataclasses.replace(cfg.solver, codegen=True,
                                                                codegen_cache_dir=str(tmp / "cache")))
@@ -85,7 +96,8 @@ def main() -> None:
     cold_sx = sum(c[1] for c in colds.values()) / len(colds)
 
     lines += ["# Designing the spring: sweep, cold solves and the co-design\n",
-              f"Generated {time.strftime('%Y-%m-%d')} by `python benchmarks/design_sweep.py --markdown docs/design.md` "
+              f"Generated {time.strftime('%Y-%m-%d')} by `python benchmarks/design_sweep.py --markdown docs/design.md "
+              "--figure docs/figures/model_a_stiffness_sweep.png` "
               f"(Model A, {cfg.problem.scheme} {cfg.problem.stance_intervals} + {cfg.problem.flight_intervals} "
               "intervals, one machine, one run).\n",
               "## The stiffness sweep (`jumpopt sweep configs/model_a.yaml --set "
@@ -112,6 +124,25 @@ def main() -> None:
               f"{design_wall:.0f} s with the nominal solve and the re-solve of optimal_config.yaml); the sweep's best "
               f"point k = {float(best[KEY]):g} N/mm, {hb * 1e3:.2f} mm: "
               f"{100 * (hb - ds['jump_height_m']) / ds['jump_height_m']:+.3f} %.\n",
+              "## Under a spring-force limit (`configs/model_a_design.yaml`: f_s <= "
+              f"{lcfg.design.max_spring_force:g} N, *inferred*)\n",
+              "| k [N/mm] | height [mm] | peak spring force [N] | verified | warm start |", "|---|---|---|---|---|"]
+    for r in lrows:
+        lines.append(f"| {float(r[KEY]):g} | {1e3 * float(r['jump_height_m']):.2f} | "
+                     f"{float(r['peak_spring_force_N']):.1f} | "
+                     f"{r['verified']} | {r['warm_start']} |")
+    lbest = max(lrows, key=lambda r: float(r["jump_height_m"]))
+    lh = float(lbest["jump_height_m"])
+    lines += ["", f"`jumpopt design configs/model_a_design.yaml` (k free in [0, 10] N/mm) finds k = "
+              f"{lds['optimal_design'][KEY]:.3f} N/mm and {lds['jump_height_m'] * 1e3:.2f} mm (nominal "
+              f"{lds['nominal_jump_height_m'] * 1e3:.2f} mm, {100 * lds['height_gain_rel']:+.2f} %; held by: "
+              f"{'; '.join(lds['active_limits']) or 'nothing at a bound'}; verified {lds['verified']}; "
+              f"optimal_config.yaml from its own guesses {lds['resolved_from_guesses_jump_height_m'] * 1e3:.2f} mm); "
+              "the sweep's best point "
+              f"k = {float(lbest[KEY]):g} N/mm, {lh * 1e3:.2f} mm: "
+              f"{100 * (lh - lds['jump_height_m']) / lds['jump_height_m']:+.3f} %. Model B (no spring): "
+              f"{hb_model_b * 1e3:.2f} mm.\n",
+              "![Model A: height against the spring's stiffness](figures/model_a_stiffness_sweep.png)\n",
               "## What a sweep point costs\n",
               "| path | cold solve [s] | sweep point's solve, mean [s] | ratio "
               "| sweep point with its verification [s] |",

@@ -1,14 +1,14 @@
 """Optimal jump height of Model A against the spring constant k (and the pretension).
 
-Shows: how the optimal height moves with k, each point warm-started from its neighbour's optimum
-and reaching the same optimum a cold solve finds; the paper's k = 2.1 N/mm is marked. A question
+Shows: how the optimal height moves with k, from one NLP whose stiffness is a parameter, each point
+warm-started from its neighbour's optimum and reaching the same optimum a cold solve (a config with
+that k, built afresh) finds; the paper's k = 2.1 N/mm is marked. A question
 no existing tool answers out of the box: what does a stiffer or softer spring buy?
 ``python examples/spring_stiffness_sweep.py [--quick]``
 """
 
 from __future__ import annotations
 
-import dataclasses
 import sys
 from pathlib import Path
 
@@ -16,22 +16,24 @@ import matplotlib.pyplot as plt
 import numpy as np
 from tqdm import tqdm
 
-from jumpopt import Robot, load_config
+from jumpopt import load_config
 from jumpopt.jump import JumpProblem
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def sweep(cfg, stiffnesses_N_per_mm, pretension_N=None, mesh=None, progress=True):
+    """One NLP with the spring's stiffness (and pretension) as fixed parameters (CasADi's NLP
+    parameter: no rebuild per point), each point warm-started from its neighbour's optimum. The
+    command ``jumpopt sweep`` does the same from a config, resumable and in parallel."""
+    jp = JumpProblem(cfg, design={"stiffness": None, "pretension": None}, **(mesh or {}))
+    pre = cfg.robot.spring.pretension if pretension_N is None else pretension_N
     heights, prev = [], None
     for k in tqdm(stiffnesses_N_per_mm, desc="k sweep", disable=not progress):
-        spring = dataclasses.replace(cfg.robot.spring, stiffness=k * 1e3,
-                                     pretension=cfg.robot.spring.pretension if pretension_N is None else pretension_N)
-        c = dataclasses.replace(cfg, robot=dataclasses.replace(cfg.robot, spring=spring))
-        jp = JumpProblem(c, robot=Robot(c.robot), **(mesh or {}))
-        js = jp.solve(prev if prev is not None else "deep")      # warm start from the neighbour
+        values = {"stiffness": k * 1e3, "pretension": pre}
+        js = jp.solve(prev if prev is not None else "deep", parameters=values)   # warm start from the neighbour
         if not js.success and prev is not None:
-            js = jp.solve("deep")
+            js = jp.solve("deep", parameters=values)
         heights.append(js.apex_height_m if js.success else np.nan)
         prev = js if js.success else prev
     return np.array(heights)

@@ -144,3 +144,23 @@ def test_design_quantities_round_trip_through_the_config(cfg_a):
     assert other.robot.spring.stiffness == 1234.0 and other.robot.motor.gear_ratio == 7.0
     with pytest.raises(Exception, match="expected one of"):
         with_design(cfg_a, {"stifness": 1.0})
+
+
+@pytest.mark.slow
+def test_a_2d_sweep_of_a_non_design_key_in_two_processes(tmp_path):
+    """A 2 x 2 grid over the stiffness and the friction coefficient (not a design quantity: a build per
+    point) in two worker processes: every point solved once, a snake path (each piece warm-started
+    within itself), the heat map written."""
+    p = quick_config(tmp_path, name="sweep2", **QUICK)
+    out = tmp_path / "s2"
+    assert main(["sweep", str(p), "--set", "robot.spring.stiffness_N_per_mm=2:3:2", "--set",
+                 "robot.friction_coefficient=0.8:1.0:2", "--workers", "2", "--out", str(out), "--no-verify"]) == 0
+    rows = list(csv_rows(out / "sweep.csv"))
+    assert [int(r["point"]) for r in rows] == [0, 1, 2, 3]
+    got = [(float(r["robot.spring.stiffness_N_per_mm"]), float(r["robot.friction_coefficient"])) for r in rows]
+    assert got == [(2.0, 0.8), (2.0, 1.0), (3.0, 1.0), (3.0, 0.8)]          # the snake
+    assert all(r["success"] == "True" for r in rows)
+    summary = json.loads((out / "sweep.json").read_text())
+    assert summary["rebuild_per_point"] and summary["finished"] and (out / "sweep.png").exists()
+    by = {g: float(r["jump_height_m"]) for g, r in zip(got, rows)}
+    assert by[(3.0, 1.0)] > by[(2.0, 1.0)]

@@ -51,14 +51,16 @@ def test_shooting_vs_collocation_example():
 
 @pytest.mark.slow
 def test_spring_sweep_example(tmp_path):
-    """The chained warm starts reach the optimum a cold solve finds at the paper's k."""
+    """The chained warm starts of one parametric NLP reach the optimum a cold solve of the config
+    (built afresh, no parameters) finds at the paper's k."""
     mod = _load("spring_stiffness_sweep")
     h = mod.main(quick=True, out=tmp_path)
     assert len(h) == 2 and np.all(np.isfinite(h)) and (tmp_path / "spring_sweep.png").exists()
     from jumpopt import load_config
+    from jumpopt.jump import JumpProblem
     cfg = load_config(mod.ROOT / "configs" / "model_a.yaml")
-    cold = mod.sweep(cfg, [2.1], mesh={"stance_intervals": 30, "flight_intervals": 15}, progress=False)
-    assert h[1] == pytest.approx(cold[0], rel=5e-3)
+    cold = JumpProblem(cfg, stance_intervals=30, flight_intervals=15).solve("deep")
+    assert h[1] == pytest.approx(cold.apex_height_m, rel=5e-3)
 
 
 @pytest.mark.slow

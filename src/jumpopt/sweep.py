@@ -31,13 +31,15 @@ from .bound import height_bound
 from .config import Config, ConfigError, dump_config, with_key
 from .design import BY_KEY
 from .jump import JumpProblem, JumpSolution
+from .metrics import spring_signals
 from .result_files import CSV_COLUMNS, trajectory_rows, warm_start_guess, write_config
 from .results import ResultExistsError, save_figure, write_csv, write_json
 from .verify import verify
 
 MAX_POINTS = 10_000
 COLUMNS = ["point", "status", "success", "verified", "failed_checks", "jump_height_m", "inclination_deg",
-           "height_bound_m", "height_to_bound_ratio", "iterations", "solve_time_s", "wall_time_s", "warm_start"]
+           "peak_spring_force_N", "peak_spring_extension_m", "height_bound_m", "height_to_bound_ratio", "iterations",
+           "solve_time_s", "wall_time_s", "warm_start"]
 
 
 @dataclass(frozen=True)
@@ -137,10 +139,12 @@ def solve_piece(cfg: Config, axes: list[Axis], points: list[int], out: str | Non
         solve_s = sum(a["wall_time_s"] for a in js.attempts)
         v = verify(js.trajectory, pcfg.verification, config=pcfg) if (js.success and check) else None
         bound = height_bound(pcfg, js.trajectory.robot)["height_bound_m"]
+        ext, force = spring_signals(js.trajectory, js.trajectory.at_points()["q"])
         row = {"point": i, **{ax.key: val for ax, val in zip(axes, values)}, "status": js.status,
                "success": bool(js.success), "verified": None if v is None else bool(v.passed),
                "failed_checks": "" if v is None else " ".join(v.failed_checks),
                "jump_height_m": js.apex_height_m, "inclination_deg": js.inclination_deg,
+               "peak_spring_force_N": float(np.max(force)), "peak_spring_extension_m": float(np.max(ext)),
                "height_bound_m": bound, "height_to_bound_ratio": js.apex_height_m / bound,
                "iterations": js.iterations, "solve_time_s": solve_s, "wall_time_s": time.perf_counter() - t0,
                "warm_start": warm}
