@@ -11,12 +11,14 @@
    the cold compiled solve loads the cached library, so its first compile is reported apart).
 
 Run: python benchmarks/design_sweep.py [--markdown docs/design.md --figure docs/figures/model_a_stiffness_sweep.png]
+(``--replot DIR`` redraws the figure from an earlier run's folder, which the run prints.)
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import tempfile
 import time
 from pathlib import Path
@@ -47,13 +49,54 @@ def sweep_timing(cfg, out: Path, check: bool, reference=None) -> tuple[dict, lis
     return summary, rows
 
 
+def figure(rows: list, limited: list, limit_N: float, model_b_m: float, nominal: float, path: Path) -> None:
+    """Height against k, unrated and under the spring-force limit, Model B and the nominal k marked."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    for rs, label, c in ((rows, "no spring rating", "C0"), (limited, f"spring force <= {limit_N:g} N", "C2")):
+        k = [float(r[KEY]) for r in rs]
+        h = [1e3 * float(r["jump_height_m"]) for r in rs]
+        ax.plot(k, h, "o-", color=c, label=label, ms=4)
+        bad = [(ki, hi) for ki, hi, r in zip(k, h, rs) if r["verified"] != "True"]
+        if bad:
+            ax.plot(*zip(*bad), "x", color="C3", ms=8)
+    ax.plot([], [], "x", color="C3", label="not verified")
+    ax.axhline(1e3 * model_b_m, color="C1", ls="-.", lw=1, label=f"Model B, no spring ({1e3 * model_b_m:.0f} mm)")
+    ax.axvline(nominal, color="k", ls=":", lw=1, label=f"the paper's k = {nominal:g} N/mm")
+    bound = [1e3 * float(r["height_bound_m"]) for r in rows]
+    ax.set(xlabel="spring stiffness k [N/mm]", ylabel="optimal CoG apex height [mm]",
+           title=f"Model A: height against k (physical bound {min(bound):.0f}-{max(bound):.0f} mm)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def _csv(path: Path) -> list:
+    import csv
+    with open(path) as fh:
+        return list(csv.DictReader(fh))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--markdown", type=Path)
-    ap.add_argument("--figure", type=Path, help="copy the limited sweep's figure here")
+    ap.add_argument("--figure", type=Path, help="draw both sweeps' heights into this file")
+    ap.add_argument("--replot", type=Path, metavar="DIR",
+                    help="only redraw --figure from an earlier run's folder (its sx/ and limited/ sweeps)")
     a = ap.parse_args()
+    if a.replot is not None:
+        lim = load_config(ROOT / "configs" / "model_a_design.yaml").design.max_spring_force
+        ref = json.loads((a.replot / "model_b.json").read_text())["jump_height_m"]
+        figure(_csv(a.replot / "sx" / "sweep.csv"), _csv(a.replot / "limited" / "sweep.csv"), lim, ref,
+               load_config(ROOT / "configs" / "model_a.yaml").robot.spring.stiffness / 1e3, a.figure)
+        return
     cfg = load_config(ROOT / "configs" / "model_a.yaml")
     tmp = Path(tempfile.mkdtemp(prefix="jumpopt-design-sweep-"))
+    print(f"results in {tmp}", flush=True)
     lines = []
     # 1-2: the verified SX sweep and cold solves
     summary, rows = sweep_timing(cfg, tmp / "sx", check=True)
@@ -75,9 +118,9 @@ def main() -> None:
                                reference={f"Model B, no spring ({hb_model_b * 1e3:.0f} mm)": hb_model_b})
     (tmp / "ldesign").mkdir()
     lds = design_into(tmp / "ldesign", lcfg, progress=True)
+    (tmp / "model_b.json").write_text(json.dumps({"jump_height_m": hb_model_b}))
     if a.figure is not None:
-        import shutil
-        shutil.copy(tmp / "limited" / "sweep.png", a.figure)
+        figure(rows, lrows, lcfg.design.max_spring_force, hb_model_b, cfg.robot.spring.stiffness / 1e3, a.figure)
     # 4: the compiled path (a warm cache for the cold solve: compiled once first)
     ccfg = dataclasses.replace(cfg, solver=dataclasses.replace(cfg.solver, codegen=True,
                                                                codegen_cache_dir=str(tmp / "cache")))

@@ -310,8 +310,11 @@ def plot_sweep(axes: list[Axis], rows: list[dict], cfg: Config, reference: dict 
         ax.plot(x, h, "-", color="C0", label="optimal jump (CoG apex)")
         ax.plot(x[ver], h[ver], "o", color="C0", label="verified")
         ax.plot(x[~ver], h[~ver], "x", color="C3", label="not verified")
-        ax.plot(x, np.array([r["height_bound_m"] for r in rows]) * 1e3, "--", color="0.4",
-                label="physical bound")
+        bound = np.array([r["height_bound_m"] for r in rows]) * 1e3
+        if np.nanmax(bound) <= 1.6 * np.nanmax(h):
+            ax.plot(x, bound, "--", color="0.4", label="physical bound")
+        else:                                  # far above: named, not drawn (it would flatten the curve)
+            ax.plot([], [], " ", label=f"physical bound {bound.min():.0f}-{bound.max():.0f} mm (off the scale)")
         ax.axvline(nominal_of(k), color="k", ls=":", lw=1, label=f"nominal ({nominal_of(k):g})")
         for i, (label, height) in enumerate((reference or {}).items()):
             ax.axhline(height * 1e3, color=f"C{i + 1}", ls="-.", lw=1, label=label)

@@ -1,0 +1,124 @@
+"""Where IPOPT's time goes on the jump, and IPOPT's linear solvers side by side (issue 16).
+
+Each row is one solve in a fresh process (so SPRAL's OpenMP settings, which must be in the
+environment before the library loads, apply to it alone, and IPOPT's own timing statistics,
+printed from C, can be read): Model A and Model B (Hermite-Simpson 80 + 40, the deep guess) and two
+known-optimum problems of the collocation layer (the Goddard rocket, the minimum-time double
+integrator at 400 intervals). Per row: iterations, wall time, time per iteration, and IPOPT's own
+breakdown (``print_timing_statistics``): the KKT factorisation, its back-solves, the function
+evaluations, and the rest of IPOPT's algorithm. SPRAL runs with ``OMP_CANCELLATION=TRUE`` and
+``OMP_PROC_BIND=TRUE`` (its documented requirement), on one and on two threads.
+
+Run: python benchmarks/linear_solvers.py [--markdown docs/linear-solvers.md]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+PROBLEMS = ("model_a", "model_b", "goddard", "minimum-time")
+SOLVERS = {"MUMPS": ({"linear_solver": "mumps"}, {}),
+           "SPRAL, 1 thread": ({"linear_solver": "spral"},
+                               {"OMP_CANCELLATION": "TRUE", "OMP_PROC_BIND": "TRUE", "OMP_NUM_THREADS": "1"}),
+           "SPRAL, 2 threads": ({"linear_solver": "spral"},
+                                {"OMP_CANCELLATION": "TRUE", "OMP_PROC_BIND": "TRUE", "OMP_NUM_THREADS": "2"})}
+TIMERS = {"overall": "OverallAlgorithm", "factorisation": "LinearSystemFactorization",
+          "back-solves": "LinearSystemBackSolve", "symbolic": "LinearSystemSymbolicFactorization",
+          "evaluations": "Function Evaluations"}
+
+
+def one(problem: str, options: dict) -> dict:
+    """Solve one problem (in this process) and return its numbers."""
+    import casadi as ca
+    import numpy as np
+    opts = {"print_level": 3, "print_timing_statistics": "yes", **options}
+    if problem.startswith("model"):
+        from jumpopt import load_config
+        from jumpopt.jump import JumpProblem
+        cfg = load_config(ROOT / "configs" / f"{problem}.yaml")
+        jp = JumpProblem(cfg)
+        js = jp.solve("deep", ipopt_options=opts)
+        sol, value = js.collocation, js.apex_height_m
+    else:
+        sys.path.insert(0, str(ROOT / "benchmarks"))
+        from rockit_side_by_side import jumpopt_problem
+        prob, guess = jumpopt_problem(problem, 400 if problem == "minimum-time" else 200, "hermite-simpson")
+        sol = prob.solve(guess, dict(opts, tol=1e-8, max_iter=3000))
+        value = sol.phases[0].T if problem == "minimum-time" else -sol.objective
+    del ca, np
+    return {"iterations": sol.iterations, "solve_s": sol.solve_time, "status": sol.status, "value": float(value),
+            "n_w": sol.n_variables, "n_g": sol.n_constraints}
+
+
+def run_row(problem: str, solver: str) -> dict:
+    options, env = SOLVERS[solver]
+    proc = subprocess.run([sys.executable, __file__, "--one", problem, json.dumps(options)],
+                          capture_output=True, text=True, env={**os.environ, **env}, cwd=ROOT)
+    out = proc.stdout
+    if proc.returncode != 0:
+        return {"problem": problem, "solver": solver, "status": f"failed: {proc.stderr.strip()[-200:]}"}
+    row = json.loads(out.strip().splitlines()[-1])
+    times = {}
+    for name, label in TIMERS.items():     # the last solve's statistics block (the winning one here)
+        hits = re.findall(rf"{label}\.*:\s+([0-9.]+) \(sys:\s+[0-9.]+ wall:\s+([0-9.]+)\)", out)
+        times[name] = float(hits[-1][1]) if hits else float("nan")
+    row.update(problem=problem, solver=solver, **{f"t_{k}": v for k, v in times.items()})
+    return row
+
+
+def table(rows: list[dict]) -> str:
+    L = ["| problem | linear solver | variables | iterations | solve [s] | per iteration [ms] | linear solver: "
+         "factorise + solve [ms/it] | evaluations [ms/it] | rest of IPOPT [ms/it] | result | status |",
+         "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        if "iterations" not in r:
+            L.append(f"| {r['problem']} | {r['solver']} | | | | | | | | | {r['status']} |")
+            continue
+        n = max(r["iterations"], 1)
+        rest = r["t_overall"] - r["t_factorisation"] - r["t_back-solves"] - r["t_evaluations"] - r["t_symbolic"]
+        L.append(f"| {r['problem']} | {r['solver']} | {r['n_w']} | {r['iterations']} | {r['solve_s']:.2f} | "
+                 f"{1e3 * r['solve_s'] / n:.1f} | {1e3 * (r['t_factorisation'] + r['t_back-solves']) / n:.1f} | "
+                 f"{1e3 * r['t_evaluations'] / n:.1f} | {1e3 * rest / n:.1f} | "
+                 f"{r['value']:.6g} | {r['status']} |")
+    return "\n".join(L)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--one", nargs=2, metavar=("PROBLEM", "OPTIONS"), help=argparse.SUPPRESS)
+    ap.add_argument("--markdown", type=Path)
+    a = ap.parse_args()
+    if a.one:
+        print(json.dumps(one(a.one[0], json.loads(a.one[1]))))
+        return
+    rows = []
+    for problem in PROBLEMS:
+        for solver in SOLVERS:
+            rows.append(run_row(problem, solver))
+            r = rows[-1]
+            print(problem, solver, r.get("iterations"), r.get("solve_s"), r.get("status"), flush=True)
+    text = table(rows)
+    print(text)
+    if a.markdown:
+        import casadi as ca
+        head = (f"# IPOPT's linear solvers and where its time goes\n\nGenerated {time.strftime('%Y-%m-%d')} by "
+                f"`python benchmarks/linear_solvers.py --markdown {a.markdown}` (CasADi {ca.__version__}; one solve "
+                "per row, each in its own process; the jump: Hermite-Simpson 80 + 40 from the deep guess, the "
+                "config's IPOPT options). The breakdown is IPOPT's own `print_timing_statistics` (wall "
+                "clock): *linear solver* its LinearSystemFactorization and LinearSystemBackSolve timers "
+                "together (which of the two holds a solver's numerical factorisation differs: MUMPS's shows "
+                "under the second), *evaluations* the NLP's functions and derivatives, *rest* everything else "
+                "IPOPT does (the symbolic factorisation, done once, is left out of all columns).\n\n")
+        a.markdown.write_text(head + text + "\n")
+
+
+if __name__ == "__main__":
+    main()
