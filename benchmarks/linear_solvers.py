@@ -7,7 +7,9 @@ known-optimum problems of the collocation layer (the Goddard rocket, the minimum
 integrator at 400 intervals). Per row: iterations, wall time, time per iteration, and IPOPT's own
 breakdown (``print_timing_statistics``): the KKT factorisation, its back-solves, the function
 evaluations, and the rest of IPOPT's algorithm. SPRAL runs with ``OMP_CANCELLATION=TRUE`` and
-``OMP_PROC_BIND=TRUE`` (its documented requirement), on one and on two threads.
+``OMP_PROC_BIND=TRUE`` (its documented requirement), with its default scaling and without
+(``spral_scaling: none``: on the minimum-time problem its default matching-based scaling took 3 of
+the solve's 3.2 s), on one and on two threads.
 
 Run: python benchmarks/linear_solvers.py [--markdown docs/linear-solvers.md]
 """
@@ -25,11 +27,15 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = ("model_a", "model_b", "goddard", "minimum-time")
+OMP = {"OMP_CANCELLATION": "TRUE", "OMP_PROC_BIND": "TRUE"}
 SOLVERS = {"MUMPS": ({"linear_solver": "mumps"}, {}),
-           "SPRAL, 1 thread": ({"linear_solver": "spral"},
-                               {"OMP_CANCELLATION": "TRUE", "OMP_PROC_BIND": "TRUE", "OMP_NUM_THREADS": "1"}),
-           "SPRAL, 2 threads": ({"linear_solver": "spral"},
-                                {"OMP_CANCELLATION": "TRUE", "OMP_PROC_BIND": "TRUE", "OMP_NUM_THREADS": "2"})}
+           "SPRAL (its default scaling), 1 thread": ({"linear_solver": "spral"}, {**OMP, "OMP_NUM_THREADS": "1"}),
+           "SPRAL, no scaling, 1 thread": ({"linear_solver": "spral", "spral_scaling": "none"},
+                                           {**OMP, "OMP_NUM_THREADS": "1"}),
+           "SPRAL, no scaling, 2 threads": ({"linear_solver": "spral", "spral_scaling": "none"},
+                                            {**OMP, "OMP_NUM_THREADS": "2"})}
+#: a row that runs longer than this is stopped by IPOPT (max_wall_time) and reported as such
+MAX_WALL_S = 300.0
 TIMERS = {"overall": "OverallAlgorithm", "factorisation": "LinearSystemFactorization",
           "back-solves": "LinearSystemBackSolve", "symbolic": "LinearSystemSymbolicFactorization",
           "evaluations": "Function Evaluations"}
@@ -39,7 +45,7 @@ def one(problem: str, options: dict) -> dict:
     """Solve one problem (in this process) and return its numbers."""
     import casadi as ca
     import numpy as np
-    opts = {"print_level": 3, "print_timing_statistics": "yes", **options}
+    opts = {"print_level": 3, "print_timing_statistics": "yes", "max_wall_time": MAX_WALL_S, **options}
     if problem.startswith("model"):
         from jumpopt import load_config
         from jumpopt.jump import JumpProblem

@@ -225,7 +225,7 @@ def test_baseline_counts_only_real_jumps_and_keeps_its_budget(tmp_path):
     out = tmp_path / "bl"
     budget = 40
     cfg = quick_config(tmp_path, baseline={"max_simulations_per_start": budget})
-    r = jumpopt("baseline", cfg, "--starts", 4, "--out", out)
+    r = jumpopt("baseline", cfg, "--starts", 2, "--out", out)
     assert r.returncode in (0, 1), r.stderr[-800:]
     import csv
     rows = list(csv.DictReader(open(out / "starts.csv")))

@@ -1,5 +1,6 @@
 """The B-spline single-shooting baseline (eqs 35-38) and its multistart."""
 
+import dataclasses
 import json
 import os
 import re
@@ -92,11 +93,14 @@ def test_slip_is_a_failed_trial(small_cfg):
 def test_dask_local_cluster(small_cfg):
     distributed = pytest.importorskip("dask.distributed")
     cfg, _ = small_cfg
+    # one start, a budget of 4 simulations (its first evaluation may take 33, the differences fallback
+    # of a trial in a joint stop): the same start on the cluster and here, not an optimum
+    cfg = dataclasses.replace(cfg, baseline=dataclasses.replace(cfg.baseline, max_simulations_per_start=4))
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as lc, \
             distributed.Client(lc) as client:
-        res, interrupted = multistart(cfg, 2, 1, 0, scheduler=client, progress=False)
-    local, _ = multistart(cfg, 2, 1, 0, progress=False)
-    assert not interrupted and len(res) == 2
+        res, interrupted = multistart(cfg, 1, 1, 0, scheduler=client, progress=False)
+    local, _ = multistart(cfg, 1, 1, 0, progress=False)
+    assert not interrupted and len(res) == 1
     assert [r["objective"] for r in res] == [r["objective"] for r in local]
 
 

@@ -67,6 +67,9 @@ class BSplineJumpProblem(JumpProblem):
         super().__init__(spline_config(cfg), robot, stance_intervals, flight_intervals, scheme)
 
     def _describe(self) -> MultiPhaseProblem:
+        if self.design:
+            raise ValueError("the B-spline class takes no design parameters (design=...): solve a config of the "
+                             "design instead")
         prob = self._new_problem()
         b = self.cfg.baseline
         hold, _ = self.robot.holding_torques(self.q0)

@@ -19,6 +19,12 @@ Path constraints (small functions in :mod:`jumpopt.constraints`): friction cone 
 stance; the motor's torque-speed envelope in both phases; joint ranges as plain bounds (hard stops:
 the penalty of eq. 31 is not in the NLP). Linkage: q, v continuous; f_z = 0 (and so f_x = 0) at
 takeoff. End: the CoG's apex, dz_G = 0. Objective: eq. (46) or the pure height.
+
+Design parameters (``JumpProblem(cfg, design=...)``): any of :data:`jumpopt.design.DESIGN` as static
+parameters of the NLP, free (the co-design) or fixed (NLP parameters: a sweep without rebuilds); the
+spring's enter the inverse dynamics, the gear ratio the motor rows (:func:`jumpopt.constraints.
+geared_motor_limits`), and the builder's limits of ``design:`` (spring force, extension, cable slack)
+are path rows at every point.
 """
 
 from __future__ import annotations
@@ -176,6 +182,7 @@ class JumpProblem:
             if n not in DESIGN:
                 raise ValueError(f"design quantity {n!r}: expected one of {', '.join(DESIGN)}")
         self.design_nominal = nominal(cfg, self.design)
+        self.design_rows, self._n_p = {}, 0          # set by _declare_design when the NLP is described
         pr = cfg.problem
         self.scheme = scheme or pr.scheme
         self.n_stance = stance_intervals or pr.stance_intervals
@@ -297,7 +304,8 @@ class JumpProblem:
         if all(abs(values[n] - self.design_nominal[n]) <= 1e-12 * max(1.0, abs(self.design_nominal[n]))
                for n in self.design):
             return self.robot
-        return Robot(with_design(self.cfg, {n: values[n] for n in self.design}).robot)
+        return Robot(with_design(self.cfg, {n: values[n] for n in self.design}).robot,
+                     spring_width=self.robot.spring_width, guide_friction=self.robot.guide_friction)
 
     def _describe(self) -> MultiPhaseProblem:
         prob = self._new_problem()
