@@ -120,9 +120,12 @@ def main() -> None:
                 "per row, each in its own process; the jump: Hermite-Simpson 80 + 40 from the deep guess, the "
                 "config's IPOPT options). The breakdown is IPOPT's own `print_timing_statistics` (wall "
                 "clock): *linear solver* its LinearSystemFactorization and LinearSystemBackSolve timers "
-                "together (which of the two holds a solver's numerical factorisation differs: MUMPS's shows "
-                "under the second), *evaluations* the NLP's functions and derivatives, *rest* everything else "
-                "IPOPT does (the symbolic factorisation, done once, is left out of all columns).\n\n")
+                "together, *evaluations* the NLP's functions and derivatives, *rest* everything else "
+                "IPOPT does (the symbolic factorisation, done once, is left out of all columns). With SPRAL "
+                "the rest is IPOPT's own algebra, 1-3 ms per iteration here; with MUMPS it is 10 ms more: "
+                "MUMPS's numerical factorisation is counted by neither linear-solver timer in this build "
+                "(its two timers stay at 2.5 ms on the jump), so read MUMPS's linear solver as its column plus "
+                "the rest less about 3 ms.\n\n")
         a.markdown.write_text(head + text + "\n")
 
 
