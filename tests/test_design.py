@@ -115,6 +115,14 @@ def test_sweep_writes_resumes_and_refuses_another_sweep(tmp_path, capsys):
     capsys.readouterr()
     assert main(args) == 0
     assert "3 finished before, 0 to solve" in capsys.readouterr().out
+    (out / "points" / "2.json").unlink()                 # as if interrupted before the last point
+    assert main(args) == 0
+    assert "2 finished before, 1 to solve" in capsys.readouterr().out
+    again = list(csv_rows(out / "sweep.csv"))
+    assert again[2]["warm_start"] == "point 1 (file)"   # the finished neighbour's trajectory file
+    # started from the file (the points' trajectory, not the optimum in memory): the same optimum to
+    # within 0.1 % (measured 1.4e-4 on this coarse mesh: IPOPT ends a little elsewhere on a flat ridge)
+    assert float(again[2]["jump_height_m"]) == pytest.approx(h[2], rel=1e-3)
     other = ["sweep", str(p), "--set", "robot.spring.stiffness_N_per_mm=1:2:2", "--out", str(out), "--no-verify"]
     assert main(other) == 2
     assert "--force" in capsys.readouterr().err

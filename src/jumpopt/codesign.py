@@ -1,9 +1,11 @@
 """``jumpopt design``: the jump and the robot's free design quantities optimised in one NLP.
 
 The nominal design is solved first (the config as it is, from its guesses); the co-design is then
-:class:`~jumpopt.jump.JumpProblem` with ``design.free`` as free static parameters, warm-started from
-the nominal optimum (a feasible point of it: the config checks that the nominal lies inside the
-bounds), so its optimum is at least as high unless IPOPT fails. The optimal design is written as
+:class:`~jumpopt.jump.JumpProblem` with ``design.free`` as free static parameters, solved from the
+nominal optimum (a feasible point of it: the config checks that the nominal lies inside the bounds,
+so that optimum is at least as high unless IPOPT fails) and from each of the config's guesses. As
+for a solve, the best optimum that passes its verification is the result; the ones that fail are
+listed in the summary (``codesign_optima_failing_verification``). The optimal design is written as
 ``optimal_config.yaml`` (the config with those values and ``design.free`` emptied: a plain config
 ``jumpopt solve`` takes), which is then solved again with its design fixed, warm-started from the
 co-design's optimum (``jumpopt solve optimal_config.yaml --warm-start DIR``): that height against the
@@ -83,14 +85,33 @@ def design_into(folder: Path, cfg: Config, progress: bool = True, resolve: bool 
     nominal_js = nominal_jp.solve("auto")
     say(f"  nominal design: {nominal_js.status}, {nominal_js.apex_height_m * 1e3:.1f} mm", flush=True)
     jp = JumpProblem(cfg, design=bounds)
-    start = nominal_js if nominal_js.success else "auto"
-    js = jp.solve(start)
-    if not js.success and nominal_js.success:          # the warm start failed: the structured guesses too
-        other = jp.solve("auto")
-        js = other if other.success else js
+    # the co-design from the nominal optimum and from each of the config's guesses; as for a solve, the
+    # best optimum whose verification fails is no result: the best that passes is taken
+    found = []
+    if nominal_js.success:
+        found.append(("nominal optimum", jp.solve(nominal_js)))
+    auto = jp.solve("auto")
+    found += [(f"guess {c.guess}", c) for c in (auto, *auto.runners_up)]
+    ok = sorted([(n, c) for n, c in found if c.success], key=lambda nc: nc[1].objective)
+    js, start_name, verification, rejected = (ok[0][1] if ok else found[-1][1]), (ok[0][0] if ok else None), None, []
+    for name, cand in ok:
+        cand_cfg = optimal_config(cfg, cand.design)
+        v = verify(cand.trajectory, cand_cfg.verification, config=cand_cfg)
+        if v.passed:
+            js, start_name, verification = cand, name, v
+            break
+        rejected.append({"start": name, "jump_height_m": cand.apex_height_m, "failed_checks": v.failed_checks,
+                         "design": _in_key_units({n: cand.design[n] for n in bounds})})
+        if verification is None:                 # none passes: the best is reported with its failed checks
+            verification = v
+        say(f"  co-design from the {name}: {cand.apex_height_m * 1e3:.1f} mm, verification FAILED "
+            f"({', '.join(v.failed_checks)})", flush=True)
     opt_cfg = optimal_config(cfg, js.design)
-    verification = verify(js.trajectory, opt_cfg.verification, config=opt_cfg) if js.success else None
     summary = jump_summary(opt_cfg, js, verification, jp, method="co-design")
+    summary["codesign_start"] = start_name
+    # every optimum above the nominal failed its verification: the nominal design is the best verified one
+    summary["nominal_is_best_verified"] = bool(nominal_js.success and js.apex_height_m < nominal_js.apex_height_m)
+    summary["codesign_optima_failing_verification"] = rejected
     gain = js.apex_height_m - nominal_js.apex_height_m
     summary.update({
         "nominal_config": cfg.name, "free": {DESIGN[n].key: [lb / DESIGN[n].to_si, ub / DESIGN[n].to_si]
