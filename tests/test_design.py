@@ -83,7 +83,7 @@ def test_the_codesign_jumps_at_least_as_high_and_its_config_solves_to_it(tmp_pat
     out = tmp_path / "d"
     out.mkdir()
     s = design_into(out, cfg, progress=False)
-    assert s["success"] and s["nominal_success"]
+    assert s["success"] and s["nominal_success"] and s["nominal_verified"]
     assert s["jump_height_m"] >= s["nominal_jump_height_m"] - 1e-9
     assert s["height_gain_m"] > 0.0
     assert "design.max_spring_force_N reached" in s["active_limits"]

@@ -83,7 +83,9 @@ def design_into(folder: Path, cfg: Config, progress: bool = True, resolve: bool 
     say(f"{cfg.name}: co-design of {', '.join(DESIGN[n].key for n in bounds)}", flush=True)
     nominal_jp = JumpProblem(cfg)
     nominal_js = nominal_jp.solve("auto")
-    say(f"  nominal design: {nominal_js.status}, {nominal_js.apex_height_m * 1e3:.1f} mm", flush=True)
+    nominal_v = verify(nominal_js.trajectory, cfg.verification, config=cfg) if nominal_js.success else None
+    say(f"  nominal design: {nominal_js.status}, {nominal_js.apex_height_m * 1e3:.1f} mm, verification "
+        f"{'-' if nominal_v is None else 'passed' if nominal_v.passed else 'FAILED'}", flush=True)
     jp = JumpProblem(cfg, design=bounds)
     # the co-design from the nominal optimum and from each of the config's guesses; as for a solve, the
     # best optimum whose verification fails is no result: the best that passes is taken
@@ -119,6 +121,7 @@ def design_into(folder: Path, cfg: Config, progress: bool = True, resolve: bool 
         "nominal_design": _in_key_units({n: nominal_jp.design_values(nominal_js.collocation)[n] for n in js.design}),
         "optimal_design": _in_key_units(js.design),
         "nominal_status": nominal_js.status, "nominal_success": nominal_js.success,
+        "nominal_verified": None if nominal_v is None else nominal_v.passed,
         "nominal_jump_height_m": nominal_js.apex_height_m, "height_gain_m": gain,
         "height_gain_rel": gain / nominal_js.apex_height_m,
         "active_limits": active_limits(js, cfg, bounds) if js.success else [],
@@ -150,7 +153,7 @@ def design_into(folder: Path, cfg: Config, progress: bool = True, resolve: bool 
                       dump_config(opt_cfg))
     nom = folder / "nominal"
     nom.mkdir()
-    nominal_summary = jump_summary(cfg, nominal_js, None, nominal_jp)
+    nominal_summary = jump_summary(cfg, nominal_js, nominal_v, nominal_jp)
     write_jump_files(nom, cfg, nominal_js.trajectory, nominal_summary, title=f"{cfg.name}: nominal design")
     write_json(folder / "summary.json", summary)
     if progress:
