@@ -183,8 +183,9 @@ def main() -> None:
               f"optimal_config.yaml from its own guesses {lds['resolved_from_guesses_jump_height_m'] * 1e3:.2f} mm); "
               "the sweep's best point "
               f"k = {float(lbest[KEY]):g} N/mm, {lh * 1e3:.2f} mm: "
-              f"{100 * (lh - lds['jump_height_m']) / lds['jump_height_m']:+.3f} %. Model B (no spring): "
-              f"{hb_model_b * 1e3:.2f} mm.\n",
+              f"{100 * (lh - lds['jump_height_m']) / lds['jump_height_m']:+.3f} % (the config frees k up to "
+              "10 N/mm, beyond the sweep's 5: not the same set, so not the agreement check; that is the "
+              f"section above). Model B (no spring): {hb_model_b * 1e3:.2f} mm.\n",
               "![Model A: height against the spring's stiffness](figures/model_a_stiffness_sweep.png)\n",
               "## What a sweep point costs\n",
               "| path | cold solve [s] | sweep point's solve, mean [s] | ratio "
