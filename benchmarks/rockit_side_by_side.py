@@ -16,17 +16,30 @@ Run: python benchmarks/rockit_side_by_side.py --repeat 5 --markdown docs/rockit-
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import sys
 import time
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
 from jumpopt.collocation import Guess, MultiPhaseProblem, Phase
 
+ROOT = Path(__file__).resolve().parents[1]
 IPOPT = {"tol": 1e-8, "print_level": 0, "max_iter": 3000}
 GODDARD = {"h0": 1.0, "m0": 1.0, "g0": 1.0, "hc": 500.0, "vc": 620.0, "mc": 0.6, "tc": 3.5}   # COPS
+
+
+@functools.cache
+def _example(name):
+    """An example script as a module (examples/ is not a package; loaded once, before any timing)."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location(name, ROOT / "examples" / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
 
 
 def goddard_constants():
@@ -56,22 +69,8 @@ def jumpopt_problem(name: str, N: int, sch: str, symbolic: str = "SX"):
         prob.add_phase(ph)
         prob.set_objective(lambda ends: ends[0].T)
         guess = [Guess(3.0, np.array([0.0, 1.0]), np.array([[0.0, 0.0], [1.0, 0.0]]))]
-    else:
-        g = GODDARD
-        c, dc, tmax = goddard_constants()
-        x = ca.SX.sym("x", 3)
-        drag = dc * x[1] ** 2 * ca.exp(-g["hc"] * (x[0] - g["h0"]) / g["h0"])
-        f = ca.Function("f", [x, u], [ca.vertcat(x[1], (u - drag) / x[2] - g["g0"] * (g["h0"] / x[0]) ** 2, -u / c)])
-        ph = Phase("p", f, N, (0.01, 1.0), scheme=sch)          # the default: linear controls
-        ph.bound_controls(0.0, tmax)
-        ph.bound_states([g["h0"], 0.0, g["mc"] * g["m0"]], [np.inf, np.inf, g["m0"]])
-        ph.add_boundary(lambda e: ca.vertcat(e.x0 - ca.DM([g["h0"], 0.0, g["m0"]]), e.xf[2] - g["mc"] * g["m0"]),
-                        0.0, 0.0)
-        prob.add_phase(ph)
-        prob.set_objective(lambda ends: -ends[0].xf[0])
-        tau = np.linspace(0, 1, 3)
-        guess = [Guess(0.2, tau, np.column_stack([1 + 0.01 * tau, tau * (1 - tau), 1 - 0.4 * tau]),
-                       np.full((3, 1), tmax / 2))]
+    else:                                   # the classic-problems example's Goddard rocket
+        prob, guess = _example("classic_problems").goddard_problem(N, sch, problem=prob)
     return prob, guess
 
 
@@ -172,6 +171,7 @@ def main(argv=None) -> None:
         have_rockit = False
         print("rockit is not installed (pip install rockit-meco): jumpopt rows only")
     rows = []
+    _example("classic_problems")                 # its import is not the problem's build
     for name, N in (("bryson-denham", 40), ("minimum-time", 40), ("goddard", 50)):
         runs = [("jumpopt radau-3", run_jumpopt, (name, N, "radau-3")),
                 ("jumpopt radau-3, MX", run_jumpopt, (name, N, "radau-3", "MX")),

@@ -55,25 +55,37 @@ def minimum_time(intervals: int):
     return prob, sol, 2.0
 
 
-def goddard(intervals: int):
-    """h' = v, v' = (T - D) / m - g (h0 / h)^2, m' = -T / c with D = dc v^2 exp(-hc (h - h0) / h0),
-    T in [0, 3.5], from rest at h = 1 with m = 1 to m = 0.6, maximum h(tf), tf free (COPS units)."""
+#: the COPS reference for the Goddard rocket's final altitude (Dolan, More & Munson 2004)
+GODDARD_H_F = 1.01283
+
+
+def goddard_problem(intervals: int, scheme: str = "hermite-simpson", linear_controls=None, problem=None):
+    """The Goddard rocket of the COPS set, maximum final altitude with a singular thrust arc:
+    h' = v, v' = (T - D) / m - g (h0 / h)^2, m' = -T / c with D = dc v^2 exp(-hc (h - h0) / h0),
+    T in [0, 3.5], from rest at h = 1 with m = 1 to m = 0.6, tf free (COPS units). ``problem``: an
+    empty :class:`MultiPhaseProblem` to fill (its own options), else a new one. Returns (problem, guess)."""
     h0, m0, g0, hc, vc, mc = 1.0, 1.0, 1.0, 500.0, 620.0, 0.6
     c, dc, tmax = 0.5 * np.sqrt(g0 * h0), 0.5 * vc * m0 / g0, 3.5 * g0 * m0
     x, u = ca.SX.sym("x", 3), ca.SX.sym("u", 1)
     drag = dc * x[1] ** 2 * ca.exp(-hc * (x[0] - h0) / h0)
     f = ca.Function("f", [x, u], [ca.vertcat(x[1], (u - drag) / x[2] - g0 * (h0 / x[0]) ** 2, -u / c)])
-    ph = Phase("burn", f, intervals, (0.01, 1.0), scheme="hermite-simpson")
+    ph = Phase("burn", f, intervals, (0.01, 1.0), scheme=scheme, linear_controls=linear_controls)
     ph.bound_controls(0.0, tmax)
     ph.bound_states([h0, 0.0, mc * m0], [np.inf, np.inf, m0])
     ph.add_boundary(lambda e: ca.vertcat(e.x0 - ca.DM([h0, 0.0, m0]), e.xf[2] - mc * m0), 0.0, 0.0)
-    prob = MultiPhaseProblem()
+    prob = problem if problem is not None else MultiPhaseProblem()
     prob.add_phase(ph)
     prob.set_objective(lambda ends: -ends[0].xf[0])
     tau = np.linspace(0, 1, 3)
-    sol = prob.solve([Guess(0.2, tau, np.column_stack([1 + 0.01 * tau, tau * (1 - tau), 1 - 0.4 * tau]),
-                            np.full((3, 1), tmax / 2))], {"tol": 1e-10, "max_iter": 3000})
-    return prob, sol, 1.01283
+    guess = [Guess(0.2, tau, np.column_stack([1 + 0.01 * tau, tau * (1 - tau), 1 - 0.4 * tau]),
+                   np.full((3, 1), tmax / 2))]
+    return prob, guess
+
+
+def goddard(intervals: int, scheme: str = "hermite-simpson", linear_controls=None):
+    """:func:`goddard_problem` solved: (problem, solution, the COPS altitude)."""
+    prob, guess = goddard_problem(intervals, scheme, linear_controls)
+    return prob, prob.solve(guess, {"tol": 1e-10, "max_iter": 3000}), GODDARD_H_F
 
 
 PROBLEMS = {"bryson_denham": (bryson_denham, "J"), "minimum_time": (minimum_time, "T"), "goddard": (goddard, "h_f")}

@@ -1,10 +1,20 @@
 """Small configs for quick solves in tests (coarse meshes, few starts)."""
 
+import importlib.util
 from pathlib import Path
 
 import yaml
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def load_example(name):
+    """An example script as a module (examples/ is not a package)."""
+    spec = importlib.util.spec_from_file_location(name, EXAMPLES / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
 
 
 def quick_config(tmp_path, base="model_a.yaml", name="quick", **sections):

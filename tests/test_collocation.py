@@ -11,6 +11,8 @@ import pytest
 from jumpopt.collocation import Guess, MultiPhaseProblem, Phase
 from jumpopt.collocation.transcription import graded_mesh
 
+from .helpers import load_example
+
 SCHEMES = ["trapezoidal", "hermite-simpson", "radau-3"]
 X2 = ca.SX.sym("x", 2)
 U1 = ca.SX.sym("u", 1)
@@ -382,22 +384,8 @@ def test_solver_options_pass_through_and_graded_mesh():
 
 def _goddard(scheme_name: str, linear: bool | None, intervals: int = 50):
     """The Goddard rocket of the COPS set (Dolan, More & Munson 2004), maximum final altitude with a
-    singular thrust arc: h' = v, v' = (T - D) / m - g, m' = -T / c, T in [0, 3.5], m(tf) = 0.6."""
-    h0, m0, g0, hc, vc, mc = 1.0, 1.0, 1.0, 500.0, 620.0, 0.6
-    c, dc, tmax = 0.5 * np.sqrt(g0 * h0), 0.5 * vc * m0 / g0, 3.5 * g0 * m0
-    x, u = ca.SX.sym("x", 3), ca.SX.sym("u", 1)
-    drag = dc * x[1] ** 2 * ca.exp(-hc * (x[0] - h0) / h0)
-    f = ca.Function("f", [x, u], [ca.vertcat(x[1], (u - drag) / x[2] - g0 * (h0 / x[0]) ** 2, -u / c)])
-    ph = Phase("burn", f, intervals, (0.01, 1.0), scheme=scheme_name, linear_controls=linear)
-    ph.bound_controls(0.0, tmax)
-    ph.bound_states([h0, 0.0, mc * m0], [np.inf, np.inf, m0])
-    ph.add_boundary(lambda e: ca.vertcat(e.x0 - ca.DM([h0, 0.0, m0]), e.xf[2] - mc * m0), 0.0, 0.0)
-    prob = MultiPhaseProblem()
-    prob.add_phase(ph)
-    prob.set_objective(lambda ends: -ends[0].xf[0])
-    tau = np.linspace(0, 1, 3)
-    gx = np.column_stack([1 + 0.01 * tau, tau * (1 - tau), 1 - 0.4 * tau])
-    sol = prob.solve([Guess(0.2, tau, gx, np.full((3, 1), tmax / 2))], {"tol": 1e-10, "max_iter": 3000})
+    singular thrust arc, as the classic-problems example states it: (solution, its replay)."""
+    prob, sol, _ = load_example("classic_problems").goddard(intervals, scheme_name, linear)
     return sol, prob.replay(sol)
 
 
