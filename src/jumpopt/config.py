@@ -314,8 +314,9 @@ class Verification:
     # the doubled mesh (--refine); measured 0.3-0.7 % at the defaults
     max_refined_height_change_percent: float = _f("max_refined_height_change_percent", 1.0, "positive",
                                                   default=1.0, doc="height change on the doubled mesh (--refine)")
-    # jumpopt design: optimal_config.yaml solved afresh from its own guesses against the co-design's
-    # height (issue 15 asks 0.2 %)
+    # jumpopt design: optimal_config.yaml solved again with its design fixed, warm-started from the
+    # co-design's optimum, against the co-design's height (issue 15 asks 0.2 %; the solve from its own
+    # guesses is reported beside it)
     max_design_resolve_change_percent: float = _f("max_design_resolve_change_percent", 1.0, "positive",
                                                   default=0.2,
                                                   doc="jumpopt design: optimal_config.yaml re-solved, height change")

@@ -13,9 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import Config, ConfigError
-
-DEG = np.pi / 180.0
+from .config import DEG, Config, ConfigError
 
 
 @dataclass(frozen=True)
