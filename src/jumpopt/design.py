@@ -78,12 +78,6 @@ def with_design(cfg: Config, values: dict, name: str | None = None) -> Config:
     return cfg
 
 
-def spring_vector(values: dict, cfg: Config) -> list:
-    """The spring's six quantities in the model's order: ``values`` where given, else the config's."""
-    base = nominal(cfg, SPRING_DESIGN)
-    return [values.get(n, base[n]) for n in SPRING_DESIGN]
-
-
 def free_bounds(cfg: Config, src: str = "") -> dict:
     """``design.free`` checked and converted: name -> (lb, ub) [SI]. Each key a design quantity's
     config key, each value [lower, upper] in the key's unit, lower <= upper, the config's own value

@@ -56,10 +56,10 @@ Z_SCALE = {"ddx_G": 10, "ddz_G": 30, "ddphi": 100, "ddtheta1": 100, "ddtheta2": 
            "f_x": 10, "f_z": 10, "f_guide": 10}                                          # N
 
 
-def _phase_functions(robot: Robot, phase: str, design_rows: dict | None = None, n_p: int = 0):
-    """Dynamics, algebraic residual (eqs 28, 32), invariants of one phase. ``design_rows``: the rows
-    of the NLP's parameter column ``p`` (size ``n_p``) that hold spring design quantities by name
-    (:data:`jumpopt.design.SPRING_DESIGN`); the others keep the robot's values."""
+def _phase_functions(robot: Robot, phase: str, spring_column=None, n_p: int = 0):
+    """Dynamics, algebraic residual (eqs 28, 32), invariants of one phase. ``spring_column(p)``: the
+    spring's design column (model order) from the NLP's parameter column ``p`` (size ``n_p``), when
+    any spring quantity is a parameter; None keeps the robot's own spring."""
     zn = Z[phase]
     x = ca.SX.sym("x", len(X))
     u = ca.SX.sym("u", len(U))
@@ -72,16 +72,13 @@ def _phase_functions(robot: Robot, phase: str, design_rows: dict | None = None, 
     dyn = ca.Function(f"dyn_{phase}", [x, u, z], [ca.vertcat(v, a)], ["x", "u", "z"], ["xdot"])
     nc = f.shape[0]
     # M a + H + G by inverse dynamics (the same expression, ~4x cheaper to evaluate and differentiate)
-    spring = {n: design_rows[n] for n in SPRING_DESIGN if n in (design_rows or {})}
-    if spring:
+    if spring_column is not None:
         p = ca.SX.sym("p", n_p)
-        d = ca.vertcat(*[p[spring[n]] if n in spring else robot.spring_design_nominal[i]
-                         for i, n in enumerate(SPRING_DESIGN)])
-        lhs = robot.f_inverse_dynamics_design(q, v, a, d)
+        lhs = robot.f_inverse_dynamics_design(q, v, a, spring_column(p))
     else:
         lhs = robot.f_inverse_dynamics(q, v, a)
     res = ca.cse(ca.vertcat(lhs - ca.DM(robot.B) @ u - E.T @ f, E @ a + Edv))
-    if spring:
+    if spring_column is not None:
         alg = ca.Function(f"alg_{phase}", [x, u, z, p], [res], ["x", "u", "z", "p"], ["residual"])
     else:
         alg = ca.Function(f"alg_{phase}", [x, u, z], [res], ["x", "u", "z"], ["residual"])
@@ -210,7 +207,8 @@ class JumpProblem:
         else:
             N, dur, mesh_ratio = self.n_flight, (pr.flight_duration_min, pr.flight_duration_max), pr.flight_mesh_ratio
         rows = self.design_rows
-        dyn, alg, inv, nc = _phase_functions(r, name, rows, self._n_p)
+        spring_free = any(n in rows for n in SPRING_DESIGN)
+        dyn, alg, inv, nc = _phase_functions(r, name, self._spring_design if spring_free else None, self._n_p)
         g0 = self.g0[-nc:]                    # flight: the guide constraint alone
         inv_shift = ca.Function(f"inv0_{name}", inv.sx_in(), [
             inv(*inv.sx_in()) - ca.vertcat(ca.DM(g0), ca.DM.zeros(nc))])
@@ -431,9 +429,11 @@ class JumpProblem:
             found.append((name, sol))
         # successes by objective, then failures (the last iterate of the first failed guess)
         found.sort(key=lambda ns: (not ns[1].success, ns[1].objective if ns[1].success else 0.0))
-        ranked = [JumpSolution(sol, JumpTrajectory.from_collocation(sol, self.robot_for(self.design_values(sol))),
-                               name, attempts, design=self.design_values(sol))
-                  for name, sol in found]
+        ranked = []
+        for name, sol in found:
+            design = self.design_values(sol)
+            ranked.append(JumpSolution(sol, JumpTrajectory.from_collocation(sol, self.robot_for(design)), name,
+                                       attempts, design=design))
         for js in ranked:
             js.collocation.info["attempts"] = attempts
         best = ranked[0]

@@ -121,22 +121,18 @@ def solve_piece(cfg: Config, axes: list[Axis], points: list[int], out: str | Non
             jp, params = shared, dv
         else:
             jp, params = JumpProblem(pcfg), None
-        if prev is not None:
-            js = jp.solve(prev, parameters=params)
-            warm = f"point {prev_name}"
-            if not js.success:                # a failed warm start: the config's guesses
-                js = jp.solve("auto", parameters=params)
-                warm += " (failed; guesses)"
+        if prev is not None:                  # the neighbour solved before, or its file, or the guesses
+            guess, warm = prev, f"point {prev_name}"
         elif start_from is not None:
-            js = jp.solve(warm_start_guess(jp.robot, start_from), parameters=params, from_optimum=True)
-            warm = f"point {Path(start_from).stem} (file)"
-            if not js.success:
-                js = jp.solve("auto", parameters=params)
-                warm += " (failed; guesses)"
+            guess, warm = warm_start_guess(jp.robot, start_from), f"point {Path(start_from).stem} (file)"
         else:
-            js = jp.solve("auto", parameters=params)
-            warm = "guesses"
+            guess, warm = "auto", "guesses"
+        js = jp.solve(guess, parameters=params, from_optimum=guess != "auto")
         solve_s = sum(a["wall_time_s"] for a in js.attempts)
+        if not js.success and guess != "auto":      # a failed warm start: the config's guesses
+            js = jp.solve("auto", parameters=params)
+            solve_s += sum(a["wall_time_s"] for a in js.attempts)
+            warm += " (failed; guesses)"
         v = verify(js.trajectory, pcfg.verification, config=pcfg) if (js.success and check) else None
         bound = height_bound(pcfg, js.trajectory.robot)["height_bound_m"]
         ext, force = spring_signals(js.trajectory, js.trajectory.at_points()["q"])
