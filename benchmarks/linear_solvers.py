@@ -28,12 +28,16 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = ("model_a", "model_b", "goddard", "minimum-time")
 OMP = {"OMP_CANCELLATION": "TRUE", "OMP_PROC_BIND": "TRUE"}
+#: FATROP: no linear solver of IPOPT's but CasADi's FATROP plugin on the stage-ordered NLP (its Riccati
+#: recursion is the KKT solve; jumpopt.collocation.stagewise); its own options, not IPOPT's
+FATROP = "FATROP (stage-ordered NLP, Riccati)"
 SOLVERS = {"MUMPS": ({"linear_solver": "mumps"}, {}),
            "SPRAL (its default scaling), 1 thread": ({"linear_solver": "spral"}, {**OMP, "OMP_NUM_THREADS": "1"}),
            "SPRAL, no scaling, 1 thread": ({"linear_solver": "spral", "spral_scaling": "none"},
                                            {**OMP, "OMP_NUM_THREADS": "1"}),
            "SPRAL, no scaling, 2 threads": ({"linear_solver": "spral", "spral_scaling": "none"},
-                                            {**OMP, "OMP_NUM_THREADS": "2"})}
+                                            {**OMP, "OMP_NUM_THREADS": "2"}),
+           FATROP: ({"solver": "fatrop"}, {})}
 #: a row that runs longer than this is stopped by IPOPT (max_wall_time) and reported as such
 MAX_WALL_S = 300.0
 TIMERS = {"overall": "OverallAlgorithm", "factorisation": "LinearSystemFactorization",
@@ -45,23 +49,41 @@ def one(problem: str, options: dict) -> dict:
     """Solve one problem (in this process) and return its numbers."""
     import casadi as ca
     import numpy as np
+    fatrop = options.get("solver") == "fatrop"
     opts = {"print_level": 3, "print_timing_statistics": "yes", "max_wall_time": MAX_WALL_S, **options}
+    if fatrop:
+        opts = {"print_level": 0}
+    t_build = time.perf_counter()
     if problem.startswith("model"):
         from jumpopt import load_config
+        from jumpopt.config import load_config_dict, to_yaml_dict
         from jumpopt.jump import JumpProblem
         cfg = load_config(ROOT / "configs" / f"{problem}.yaml")
+        if fatrop:
+            d = to_yaml_dict(cfg)
+            d["solver"]["name"] = "fatrop"
+            cfg = load_config_dict(d, cfg.source)
         jp = JumpProblem(cfg)
+        prob = jp.ocp
         js = jp.solve("deep", ipopt_options=opts)
         sol, value = js.collocation, js.apex_height_m
     else:
         sys.path.insert(0, str(ROOT / "benchmarks"))
         from rockit_side_by_side import jumpopt_problem
         prob, guess = jumpopt_problem(problem, 400 if problem == "minimum-time" else 200, "hermite-simpson")
+        prob.solver = "fatrop" if fatrop else "ipopt"
         sol = prob.solve(guess, dict(opts, tol=1e-8, max_iter=3000))
         value = sol.phases[0].T if problem == "minimum-time" else -sol.objective
+    out = {"iterations": sol.iterations, "solve_s": sol.solve_time, "status": sol.status, "value": float(value),
+           "n_w": sol.n_variables, "n_g": sol.n_constraints, "build_s": sol.build_time,
+           "wall_s": time.perf_counter() - t_build}
+    if fatrop:      # FATROP's own timers: its search direction (the Riccati recursion) and the evaluations
+        ft = prob._solver.stats()["fatrop"]
+        ev = sum(ft[k] for k in ("eval_hess_time", "eval_jac_time", "eval_cv_time", "eval_grad_time",
+                                 "eval_obj_time"))
+        out.update(fatrop={"overall": ft["time_total"], "kkt": ft["compute_sd_time"], "evaluations": ev})
     del ca, np
-    return {"iterations": sol.iterations, "solve_s": sol.solve_time, "status": sol.status, "value": float(value),
-            "n_w": sol.n_variables, "n_g": sol.n_constraints}
+    return out
 
 
 def run_row(problem: str, solver: str) -> dict:
@@ -72,6 +94,11 @@ def run_row(problem: str, solver: str) -> dict:
     if proc.returncode != 0:
         return {"problem": problem, "solver": solver, "status": f"failed: {proc.stderr.strip()[-200:]}"}
     row = json.loads(out.strip().splitlines()[-1])
+    if "fatrop" in row:
+        ft = row.pop("fatrop")
+        row.update(problem=problem, solver=solver, t_overall=ft["overall"], t_factorisation=ft["kkt"],
+                   **{"t_back-solves": 0.0}, t_evaluations=ft["evaluations"], t_symbolic=0.0)
+        return row
     times = {}
     for name, label in TIMERS.items():     # the last solve's statistics block (the winning one here)
         hits = re.findall(rf"{label}\.*:\s+([0-9.]+) \(sys:\s+[0-9.]+ wall:\s+([0-9.]+)\)", out)
@@ -81,16 +108,17 @@ def run_row(problem: str, solver: str) -> dict:
 
 
 def table(rows: list[dict]) -> str:
-    L = ["| problem | linear solver | variables | iterations | solve [s] | per iteration [ms] | linear solver: "
-         "factorise + solve [ms/it] | evaluations [ms/it] | rest of IPOPT [ms/it] | result | status |",
-         "|---|---|---|---|---|---|---|---|---|---|---|"]
+    L = ["| problem | solver | variables | build [s] | iterations | solve [s] | per iteration [ms] | KKT: "
+         "factorise + solve [ms/it] | evaluations [ms/it] | rest of the solver [ms/it] | result | status |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         if "iterations" not in r:
-            L.append(f"| {r['problem']} | {r['solver']} | | | | | | | | | {r['status']} |")
+            L.append(f"| {r['problem']} | {r['solver']} | | | | | | | | | | {r['status']} |")
             continue
         n = max(r["iterations"], 1)
         rest = r["t_overall"] - r["t_factorisation"] - r["t_back-solves"] - r["t_evaluations"] - r["t_symbolic"]
-        L.append(f"| {r['problem']} | {r['solver']} | {r['n_w']} | {r['iterations']} | {r['solve_s']:.2f} | "
+        L.append(f"| {r['problem']} | {r['solver']} | {r['n_w']} | {r.get('build_s', float('nan')):.2f} | "
+                 f"{r['iterations']} | {r['solve_s']:.2f} | "
                  f"{1e3 * r['solve_s'] / n:.1f} | {1e3 * (r['t_factorisation'] + r['t_back-solves']) / n:.1f} | "
                  f"{1e3 * r['t_evaluations'] / n:.1f} | {1e3 * rest / n:.1f} | "
                  f"{r['value']:.6g} | {r['status']} |")

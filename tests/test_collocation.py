@@ -18,7 +18,8 @@ X2 = ca.SX.sym("x", 2)
 U1 = ca.SX.sym("u", 1)
 Z0 = ca.SX.sym("z", 0)
 DOUBLE_INTEGRATOR = ca.Function("di", [X2, U1, Z0], [ca.vertcat(X2[1], U1)])
-IPOPT = {"tol": 1e-10, "print_level": 0}
+IPOPT = {"tol": 1e-10, "print_level": 0}         # options IPOPT and FATROP share
+SOLVERS = ["ipopt", "fatrop"]
 
 
 def _rest_guess(T, x0, x1):
@@ -26,7 +27,7 @@ def _rest_guess(T, x0, x1):
 
 
 def _min_time_rest_to_rest(N, sch="hermite-simpson", symbolic="SX", T_guess=1.0, setup=None, codegen_dir=None,
-                           linear_controls=None):
+                           linear_controls=None, solver="ipopt"):
     """x'' = u, |u| <= 1, rest at 0 to rest at 1 in minimum time; ``setup(phase)`` adds constraints.
     Returns (problem, solution)."""
     ph = Phase("p", DOUBLE_INTEGRATOR, N, (0.1, 10.0), scheme=sch, linear_controls=linear_controls)
@@ -34,7 +35,7 @@ def _min_time_rest_to_rest(N, sch="hermite-simpson", symbolic="SX", T_guess=1.0,
     if setup is not None:
         setup(ph)
     ph.add_boundary(lambda e: ca.vertcat(e.x0, e.xf - ca.vertcat(1, 0)), 0.0, 0.0)
-    prob = MultiPhaseProblem(symbolic=symbolic)
+    prob = MultiPhaseProblem(symbolic=symbolic, solver=solver)
     if codegen_dir is not None:
         prob.codegen, prob.codegen_dir = True, codegen_dir
     prob.add_phase(ph)
@@ -42,12 +43,14 @@ def _min_time_rest_to_rest(N, sch="hermite-simpson", symbolic="SX", T_guess=1.0,
     return prob, prob.solve([_rest_guess(T_guess, [0, 0], [1, 0])], IPOPT)
 
 
+@pytest.mark.parametrize("solver", SOLVERS)
 @pytest.mark.parametrize("sch", SCHEMES)
-def test_min_time_double_integrator(sch):
-    """x'' = u, |u| <= 1, rest at 0 to rest at 1: T* = 2 (bang-bang, switch at t = 1)."""
+def test_min_time_double_integrator(sch, solver):
+    """x'' = u, |u| <= 1, rest at 0 to rest at 1: T* = 2 (bang-bang, switch at t = 1); under IPOPT and
+    under FATROP (the stage-ordered NLP)."""
     errs = []
     for N in (10, 20, 40):
-        _, sol = _min_time_rest_to_rest(N, sch)
+        _, sol = _min_time_rest_to_rest(N, sch, solver=solver)
         assert sol.success
         errs.append(abs(sol.phases[0].T - 2.0))
         # the interpolant reproduces the boundary values and the bang-bang control
@@ -59,8 +62,9 @@ def test_min_time_double_integrator(sch):
     assert errs[0] >= errs[-1] - 1e-9
 
 
+@pytest.mark.parametrize("solver", SOLVERS)
 @pytest.mark.parametrize("sch", SCHEMES)
-def test_two_phase_min_time_with_free_switch(sch):
+def test_two_phase_min_time_with_free_switch(sch, solver):
     """Phase 1 may only accelerate (0 <= u <= 1), phase 2 only brake (-2 <= u <= 0); rest at 0 to rest at 1.
 
     Derivation: accelerate for t1 to v = t1 covering t1^2/2, brake at 2 for t2 = t1/2 covering
@@ -74,7 +78,7 @@ def test_two_phase_min_time_with_free_switch(sch):
     p2 = Phase("brake", DOUBLE_INTEGRATOR, 40, (0.05, 5.0), scheme=sch)
     p2.bound_controls(-2.0, 0.0)
     p2.add_boundary(lambda e: e.xf - ca.vertcat(1, 0), 0.0, 0.0)
-    prob = MultiPhaseProblem()
+    prob = MultiPhaseProblem(solver=solver)
     i, j = prob.add_phase(p1), prob.add_phase(p2)
     prob.link_states(i, j)
     prob.set_objective(lambda ends: ends[0].T + ends[1].T)
@@ -95,10 +99,11 @@ def _lq_exact():
     return (a - b * C) / (1 - C)
 
 
+@pytest.mark.parametrize("solver", SOLVERS)
 @pytest.mark.parametrize("ratio", [1.0, 4.0])
 @pytest.mark.parametrize("sch,order,linear", [("trapezoidal", 2, None), ("hermite-simpson", 4, None),
                                               ("radau-2", 3, False), ("radau-3", 5, False), ("radau-3", 4, None)])
-def test_observed_order_of_convergence(sch, order, ratio, linear):
+def test_observed_order_of_convergence(sch, order, ratio, linear, solver):
     """Uniform meshes, and geometric ones (last interval 4x the first) refined at a fixed grading.
     Radau's full order needs free inner controls; its default (linear controls) costs one order, and
     on the graded mesh reaches it later (observed 2.8, 3.4, 3.8 from N = 4 to 32), hence its finer meshes."""
@@ -112,7 +117,7 @@ def test_observed_order_of_convergence(sch, order, ratio, linear):
     for N in Ns:
         ph = Phase("p", f, N, 1.0, scheme=sch, running_cost=L, mesh=graded_mesh(N, ratio), linear_controls=linear)
         ph.add_boundary(lambda e: e.x0 - 1, 0.0, 0.0)
-        prob = MultiPhaseProblem()
+        prob = MultiPhaseProblem(solver=solver)
         prob.add_phase(ph)
         sol = prob.solve([Guess(1.0, np.array([0, 1.0]), np.array([[1.0], [0.0]]), np.zeros((2, 1)),
                                 np.zeros((2, 0)))], IPOPT)

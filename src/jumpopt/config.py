@@ -24,6 +24,8 @@ from typing import Any
 import yaml
 
 from .collocation.transcription import SCHEME_NAMES
+from .collocation.problem import SOLVERS
+from .fatrop_options import check_fatrop_options
 from .ipopt_options import IpoptOptionError, check_ipopt_options
 
 DEG = math.pi / 180.0
@@ -262,11 +264,29 @@ class Solver:
     warm_start_ipopt: dict = _f("warm_start_ipopt",
                                 factory=lambda: {"mu_init": 1e-6, "bound_push": 1e-8, "bound_frac": 1e-8},
                                 doc="added to ipopt when a solve starts from an earlier optimum")
+    # FATROP (CasADi's plugin) solves the same transcription emitted stage by stage with a Riccati
+    # recursion (jumpopt.collocation.stagewise); measured against IPOPT in docs/fatrop.md
+    name: str = _f("name", default="ipopt", doc="NLP solver: ipopt, or fatrop (the stage-ordered NLP)")
+    fatrop: dict = _f("fatrop", factory=lambda: {"tol": 1e-8, "max_iter": 3000},
+                      doc="options passed to FATROP when solver.name is fatrop (checked against FATROP)")
+    warm_start_fatrop: dict = _f("warm_start_fatrop",
+                                 factory=lambda: {"mu_init": 1e-6, "bound_push": 1e-8, "bound_frac": 1e-8},
+                                 doc="added to fatrop when a solve starts from an earlier optimum")
     expand: bool = _f("expand", default=True, doc="SX transcription (true) or MX map nodes (false)")
     codegen: bool = _f("codegen", default=False,
                        doc="compile the NLP's functions with a C compiler, cached by NLP (implies MX)")
     codegen_cache_dir: str | None = _f("codegen_cache_dir", default=None,
                                        doc="cache of compiled NLPs (default ~/.cache/jumpopt/codegen)")
+
+    @property
+    def options(self) -> dict:
+        """The chosen solver's options (``ipopt`` or ``fatrop``)."""
+        return dict(self.fatrop if self.name == "fatrop" else self.ipopt)
+
+    @property
+    def warm_start_options(self) -> dict:
+        """What the chosen solver adds when it starts from an earlier optimum."""
+        return dict(self.warm_start_fatrop if self.name == "fatrop" else self.warm_start_ipopt)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -690,11 +710,20 @@ def _validate(cfg: Config, src: str) -> None:
         fail("baseline.fixed_end_value", b.end_value, "zero or holding")
     from .design import free_bounds  # design names its quantities from this module's fields
     free_bounds(cfg, src)
+    if cfg.solver.name not in SOLVERS:
+        fail("solver.name", cfg.solver.name, " or ".join(SOLVERS))
     for key in ("ipopt", "warm_start_ipopt"):
         try:
             check_ipopt_options(getattr(cfg.solver, key))
         except IpoptOptionError as exc:
             raise ConfigError(f"{src}: solver.{key}.{exc.key} = {short(exc.value)}: expected {exc.expected}") from None
+    if cfg.solver.name == "fatrop":
+        for key in ("fatrop", "warm_start_fatrop"):
+            try:
+                check_fatrop_options(getattr(cfg.solver, key))
+            except IpoptOptionError as exc:
+                raise ConfigError(f"{src}: solver.{key}.{exc.key} = {short(exc.value)}: "
+                                  f"expected {exc.expected}") from None
 
 
 # --------------------------------------------------------------------------------------------------

@@ -192,7 +192,7 @@ class JumpProblem:
     # ------------------------------------------------------------------------------------------
     def _new_problem(self) -> MultiPhaseProblem:
         sv = self.cfg.solver
-        prob = MultiPhaseProblem(symbolic="SX" if sv.expand and not sv.codegen else "MX")
+        prob = MultiPhaseProblem(symbolic="SX" if sv.expand and not sv.codegen else "MX", solver=sv.name)
         prob.codegen, prob.codegen_dir = sv.codegen, sv.codegen_cache_dir
         return prob
 
@@ -391,13 +391,13 @@ class JumpProblem:
 
         ``guess``: "auto" (every guess in ``problem.guesses``), a guess name, a list of
         :class:`Guess` (one per phase), or a :class:`Solution` / :class:`JumpSolution` (a warm start
-        from an optimum: only then is ``solver.warm_start_ipopt`` added to the IPOPT options).
+        from an optimum: only then is ``solver.warm_start_ipopt`` (or ``warm_start_fatrop``) added to the options).
         ``from_optimum=True`` says a list of :class:`Guess` is an earlier optimum too (a result
         file read back), so it gets the warm-start options as well.
         ``parameters``: starting values of the NLP's static parameters by name, if it has any.
         Raises :class:`~jumpopt.collocation.SolverAborted` when IPOPT was stopped (e.g. Ctrl-C).
         """
-        opts = dict(self.cfg.solver.ipopt)
+        opts = self.cfg.solver.options              # IPOPT's or FATROP's (solver.name)
         if isinstance(guess, JumpSolution):
             guess = guess.collocation
         if isinstance(guess, str) and guess == "auto":
@@ -406,7 +406,7 @@ class JumpProblem:
             items = [(guess, self.structured_guess(guess))]
         elif isinstance(guess, Solution) or from_optimum:
             items = [("warm start", guess)]
-            opts.update(self.cfg.solver.warm_start_ipopt)
+            opts.update(self.cfg.solver.warm_start_options)
         else:
             items = [("given", guess)]
         opts.update(ipopt_options or {})
@@ -417,7 +417,7 @@ class JumpProblem:
             sol = self.ocp.solve(g, opts, parameters=parameters)
             pr = self.cfg.problem
             if sol.success and pr.lexicographic_flight and pr.flight_torque_rate_weight > 0:
-                sol = self.smooth_flight(sol, dict(self.cfg.solver.ipopt, **(ipopt_options or {})))
+                sol = self.smooth_flight(sol, dict(self.cfg.solver.options, **(ipopt_options or {})))
             attempts.append({"guess": name, "status": sol.status, "success": sol.success,
                              "objective": sol.objective, "iterations": sol.iterations,
                              "solve_time_s": sol.solve_time, "wall_time_s": time.perf_counter() - t,

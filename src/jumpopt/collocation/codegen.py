@@ -45,8 +45,8 @@ def nlp_key(nlp: dict, compiler: str) -> str:
 
 
 def compiled_nlpsol(nlp: dict, opts: dict, cache_dir: Path | str | None = None, compiler: str | None = None,
-                    log=print):
-    """An IPOPT ``nlpsol`` whose NLP functions come from a cached shared library.
+                    log=print, plugin: str = "ipopt"):
+    """An ``nlpsol`` of ``plugin`` (IPOPT or FATROP) whose NLP functions come from a cached shared library.
 
     Returns (solver, info) with info = {"library", "compiled" (bool), "compile_time_s"}. Raises
     :class:`CompilerError` when no C compiler is found or compiling fails.
@@ -60,7 +60,7 @@ def compiled_nlpsol(nlp: dict, opts: dict, cache_dir: Path | str | None = None, 
     except OSError as exc:
         raise CompilerError(f"the codegen cache {str(cache)!r} is not a writable folder ({exc.strerror}); "
                             "set solver.codegen_cache_dir") from None
-    key = nlp_key(nlp, cc)
+    key = nlp_key(nlp, cc) if plugin == "ipopt" else f"{plugin}_{nlp_key(nlp, cc)}"
     lib = cache / f"nlp_{key}.so"
     info = {"library": str(lib), "compiled": False, "compile_time_s": 0.0}
     if not lib.exists():
@@ -69,7 +69,8 @@ def compiled_nlpsol(nlp: dict, opts: dict, cache_dir: Path | str | None = None, 
         t = time.perf_counter()
         if log:
             log(f"  compiling the NLP's derivatives once ({cc} {FLAGS[0]}; cached in {cache}) ...", flush=True)
-        gen = ca.nlpsol("gen", "ipopt", nlp, {"print_time": False})
+        gen = ca.nlpsol("gen", plugin, nlp, {"print_time": False, **({} if plugin == "ipopt" else {
+            k: v for k, v in opts.items() if k in ("structure_detection", "nx", "nu", "ng", "N", "equality")})})
         with tempfile.TemporaryDirectory(dir=cache) as tmp:
             src = Path(tmp) / f"nlp_{key}.c"
             # the functions IPOPT calls (what generate_dependencies writes), into a file of its own
@@ -85,4 +86,4 @@ def compiled_nlpsol(nlp: dict, opts: dict, cache_dir: Path | str | None = None, 
                 raise CompilerError(f"{cc} failed on the generated code: {r.stderr.strip()[-300:]}")
             os.replace(out, lib)            # atomic: a half-written library is never loaded
         info.update(compiled=True, compile_time_s=time.perf_counter() - t)
-    return ca.nlpsol("nlp", "ipopt", str(lib), opts), info
+    return ca.nlpsol("nlp", plugin, str(lib), opts), info

@@ -68,6 +68,7 @@ import numpy as np
 
 from .phase import Ends, Phase, call, check_affine, takes
 from .solution import PhaseSolution, Solution
+from .stagewise import build_stagewise
 from .transcription import Radau, point_times, scheme
 
 
@@ -114,6 +115,10 @@ class Parameter:
     fixed: bool = False
 
 
+#: the NLP solvers a problem can use: IPOPT on the point-ordered NLP, FATROP on the stage-ordered one
+SOLVERS = ("ipopt", "fatrop")
+
+
 class SolverAborted(RuntimeError):
     """IPOPT stopped on an exception outside its own algorithm (``NonIpopt_Exception_Thrown``):
     in practice an interrupt (Ctrl-C), which CasADi catches inside the solve."""
@@ -146,15 +151,23 @@ class _Counter:
 class MultiPhaseProblem:
     """Consecutive phases, linkage constraints between them, and a Mayer + Lagrange objective."""
 
-    def __init__(self, symbolic: str = "SX", solver_options: dict | None = None):
+    def __init__(self, symbolic: str = "SX", solver_options: dict | None = None, solver: str = "ipopt"):
         """``symbolic``: "SX" inlines the mapped point and interval functions into one expression graph
         (fast evaluation, slower solver creation); "MX" keeps them as map nodes (derivatives built once
         per function: fast creation, slower evaluation). ``solver_options``: options of CasADi's
         ``nlpsol`` itself (e.g. ``{"expand": True}``, ``{"ipopt.linear_solver": "spral"}``), passed
-        through as given; the IPOPT options of :meth:`solve` are added with their ``ipopt.`` prefix."""
+        through as given; the options of :meth:`solve` are the solver's own (added with its prefix).
+
+        ``solver``: "ipopt" solves the point-ordered NLP below; "fatrop" solves the same transcription
+        emitted in stage order (:mod:`.stagewise`, its layout documented there) with CasADi's FATROP
+        plugin, and maps the result back, so a :class:`Solution` and :attr:`layout` read the same."""
         self.solver_options = dict(solver_options or {})
         if symbolic not in ("SX", "MX"):
             raise ValueError("symbolic must be 'SX' or 'MX'")
+        if solver not in SOLVERS:
+            raise ValueError(f"solver {solver!r}: expected one of {', '.join(SOLVERS)}")
+        self.solver = solver
+        self._stage = None
         self.sym = getattr(ca, symbolic)
         self.phases: list[Phase] = []
         self.linkages: list = []
@@ -494,6 +507,7 @@ class MultiPhaseProblem:
         self.lbg = np.concatenate(lbg) if lbg else np.zeros(0)
         self.ubg = np.concatenate(ubg) if ubg else np.zeros(0)
         self._solver = None
+        self._stage = None
         self._built_versions = [ph.version for ph in self.phases]
         self.build_time = time.perf_counter() - t_start
         return self.build_time
@@ -503,18 +517,35 @@ class MultiPhaseProblem:
                                                                          self.solver_options.items()}}.items()))
         if self._solver is None or self._solver_opts != key:
             t = time.perf_counter()
-            opts = {**self.solver_options, **{"ipopt." + k: v for k, v in ipopt_options.items()}}
-            opts.setdefault("ipopt.print_level", 0)
+            nlp = self._nlp
+            if self.solver == "fatrop":
+                st = self.stage_nlp()
+                nlp = st.nlp
+                opts = {**self.solver_options, "structure_detection": "manual", **st.structure,
+                        "equality": st.equality, "fatrop": {"print_level": 0, **ipopt_options}}
+            else:
+                opts = {**self.solver_options, **{"ipopt." + k: v for k, v in ipopt_options.items()}}
+                opts.setdefault("ipopt.print_level", 0)
+                opts.setdefault("ipopt.sb", "yes")
             opts["print_time"] = False
-            opts.setdefault("ipopt.sb", "yes")
             if self.codegen:
                 from .codegen import compiled_nlpsol
-                self._solver, self.codegen_info = compiled_nlpsol(self._nlp, opts, self.codegen_dir)
+                self._solver, self.codegen_info = compiled_nlpsol(nlp, opts, self.codegen_dir, plugin=self.solver)
             else:
-                self._solver = ca.nlpsol("nlp", "ipopt", self._nlp, opts)
+                self._solver = ca.nlpsol("nlp", self.solver, nlp, opts)
             self._solver_opts = key
             self.build_time += time.perf_counter() - t
         return self._solver
+
+    def stage_nlp(self):
+        """The stage-ordered form of this NLP (:func:`.stagewise.build_stagewise`), built once per build."""
+        if self._stale():
+            self.build()
+        if self._stage is None:
+            t = time.perf_counter()
+            self._stage = build_stagewise(self)
+            self.build_time += time.perf_counter() - t
+        return self._stage
 
     # ------------------------------------------------------------------------------------------
     # guesses
@@ -590,21 +621,35 @@ class MultiPhaseProblem:
                           stacklevel=2)
         self._fixed_values = self._fixed_vector(parameters)
         t = time.perf_counter()
+        st = self.stage_nlp() if self.solver == "fatrop" else None
         args = {"x0": clipped, "lbx": self.lbw, "ubx": self.ubw, "lbg": self.lbg, "ubg": self.ubg}
+        if st is not None:
+            args = {"x0": st.to_stage(clipped), "lbx": st.lbx, "ubx": st.ubx, "lbg": st.lbg, "ubg": st.ubg}
         if self._fixed_values.size:
             args["p"] = self._fixed_values
         if multipliers is not None:
             if multipliers.lam_g is None or len(multipliers.lam_g) != len(self.lbg):
                 raise ValueError("multipliers: expected a Solution of this problem's NLP layout (lam_g of "
                                  f"{len(self.lbg)} rows)")
-            args.update(lam_g0=multipliers.lam_g, lam_x0=multipliers.lam_x)
+            if st is None:
+                args.update(lam_g0=multipliers.lam_g, lam_x0=multipliers.lam_x)
+            else:
+                lam_x0 = np.where(st.lbx > -np.inf, 1.0, 0.0) * np.asarray(multipliers.lam_x)[st.w_src]
+                args.update(lam_g0=st.lam_g_to_stage(multipliers.lam_g), lam_x0=lam_x0)
         res = solver(**args)
         wall = time.perf_counter() - t
         stats = solver.stats()
+        if st is not None:          # FATROP returns a flag: say which solver and what it means
+            stats = dict(stats, return_status=f"FATROP {stats.get('return_status')} "
+                                              f"({stats.get('unified_return_status', '?')})")
         if stats.get("return_status") == "NonIpopt_Exception_Thrown":
             raise SolverAborted("IPOPT was stopped by an exception outside its algorithm (an interrupt?)")
-        sol = self.solution_from_vector(np.array(res["x"]).ravel(), float(res["f"]), stats, wall)
-        sol.lam_g, sol.lam_x = np.array(res["lam_g"]).ravel(), np.array(res["lam_x"]).ravel()
+        x_opt, lam_g, lam_x = (np.array(res[k]).ravel() for k in ("x", "lam_g", "lam_x"))
+        if st is not None:
+            x_opt, lam_g, lam_x = st.from_stage(x_opt), st.lam_g_from_stage(lam_g, len(self.lbg)), \
+                st.lam_x_from_stage(lam_x)
+        sol = self.solution_from_vector(x_opt, float(res["f"]), stats, wall)
+        sol.lam_g, sol.lam_x = lam_g, lam_x
         sol.info["guess_clipped"] = n_clipped
         sol.info["ipopt_stats"] = {k: v for k, v in stats.items() if k != "iterations"}   # timings, counts
         sol.info["ipopt_options"] = dict(ipopt_options or {})

@@ -1,0 +1,364 @@
+"""The same transcription in stage order, the form FATROP's Riccati recursion takes (issue 16).
+
+:mod:`.problem` emits the NLP point by point with the phase durations and parameters as single
+entries of ``w``: every defect then depends on T, which couples all intervals and leaves IPOPT's
+sparse LDL^T as the only way to factorise the KKT system. FATROP (CasADi's ``fatrop`` plugin) solves
+an optimal control problem stage by stage instead; it needs the NLP in the form
+
+    min  sum_k f_k(s_k, c_k)
+    s.t. s_{k+1} = F_k(s_k, c_k)                (the "dynamics": the next stage's state, explicitly)
+         lb_k <= h_k(s_k, c_k) <= ub_k          (the stage's own rows)
+         bounds on s_k, c_k
+
+with the variables ordered s_0, c_0, s_1, c_1, ..., s_N and the rows stage by stage, the gap first.
+This module builds exactly that from a :class:`~.problem.MultiPhaseProblem`, with the same point
+and interval functions as the point-ordered build (one transcription, two orderings), and the maps
+between the two, so a :class:`~.solution.Solution` reads the same whichever solver found it.
+
+Stage layout (phases end to end, one stage per interval plus one per phase end)::
+
+    interval stage (phase p, interval k, first point j = s k; s points per interval):
+        state   s = [v_j ; G]              v_j = scaled [x; u; z] of point j, G the globals
+        control c = [v_{j+1} ; ... ; v_{j+s}]    (v_{j+s}: a copy of the next stage's v)
+        gap     s' = [v_{j+s} ; G]
+        rows    point rows of j, the Radau control tie (k = 0), point rows of j+1 .. j+s-1,
+                the interval's defects (then its linear-control rows), its between-point rows,
+                phase p's boundary constraints on its start (k = 0)
+    end stage of phase p (its last point P_p - 1):
+        state   s = [v_{P-1} ; G]
+        control c = v_0 of phase p+1 (a copy; empty for the last phase, which has no gap)
+        gap     s' = [c ; G]
+        rows    point rows of P-1, phase p's boundary constraints on its end, the linkages (p, p+1)
+
+    G = [T_0, ..., T_{n-1}, p_free (scaled), t_start (if free)]: every stage carries a copy with the
+    gap G' = G, so the durations and free parameters enter each stage through its own state.
+    Bounds sit on one copy of each variable (the stage state that holds the point, stage 0's G);
+    the copies in the controls are free. The Mayer term sees the last stage's G.
+
+Structure is given to FATROP explicitly (``structure_detection: manual`` with nx, nu, ng per stage),
+since this module knows it; auto-detection would have to rediscover the stages from the Jacobian's
+sparsity, where a row that happens to miss a variable could split or merge them.
+
+Not expressible stage-wise (a ValueError says which): integral constraints (a sum over all
+intervals), boundary constraints over several phases, linkages between non-consecutive phases, a
+boundary constraint on both ends of a phase, and radau-1 with its control tie over two stages.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from .phase import Ends
+from .transcription import Radau, point_times, scheme
+
+
+@dataclass
+class StageNLP:
+    """The stage-ordered NLP and its maps to the point-ordered one (:attr:`MultiPhaseProblem.layout`)."""
+    nlp: dict
+    lbx: np.ndarray
+    ubx: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+    equality: list
+    structure: dict                  # nx, nu, ng (per stage), N (stages - 1): FATROP's manual structure
+    w_src: np.ndarray                # per stage variable: its entry of the point-ordered w
+    w_primary: np.ndarray            # per entry of w: the stage variable that holds it (and its bounds)
+    g_src: np.ndarray                # per stage row: its point-ordered row; -1 a gap, -2 a fixed variable
+    w_const: np.ndarray              # per entry of w: its value if no stage holds it (a fixed duration), else nan
+    stages: list = field(default_factory=list)    # per stage: (phase, "interval" k | "end")
+
+    def to_stage(self, w: np.ndarray) -> np.ndarray:
+        return np.asarray(w, float)[self.w_src]
+
+    def from_stage(self, ws: np.ndarray) -> np.ndarray:
+        held = self.w_primary >= 0
+        out = self.w_const.copy()
+        out[held] = np.asarray(ws, float).ravel()[self.w_primary[held]]
+        return out
+
+    def lam_x_from_stage(self, lam: np.ndarray) -> np.ndarray:
+        """Bound multipliers on w (zero for the entries no stage holds)."""
+        held = self.w_primary >= 0
+        out = np.zeros(len(self.w_primary))
+        out[held] = np.asarray(lam, float).ravel()[self.w_primary[held]]
+        return out
+
+    def lam_g_to_stage(self, lam_g: np.ndarray) -> np.ndarray:
+        out = np.zeros(len(self.g_src))
+        m = self.g_src >= 0
+        out[m] = np.asarray(lam_g, float)[self.g_src[m]]
+        return out
+
+    def lam_g_from_stage(self, lam: np.ndarray, n_g: int) -> np.ndarray:
+        out = np.zeros(n_g)
+        m = self.g_src >= 0
+        out[self.g_src[m]] = np.asarray(lam, float).ravel()[m]
+        return out
+
+
+class _Stage:
+    def __init__(self, label, state, state_src, primary_state):
+        self.label = label
+        self.s, self.s_src, self.s_primary = state, np.asarray(state_src, int), np.asarray(primary_state, bool)
+        self.c, self.c_src, self.c_primary = None, np.zeros(0, int), np.zeros(0, bool)
+        self.rows, self.next, self.cost = [], None, 0
+
+
+def _refuse(why: str):
+    raise ValueError(f"the stage-wise (FATROP) transcription cannot hold {why}")
+
+
+def build_stagewise(prob) -> StageNLP:
+    """The stage-ordered NLP of ``prob`` (built point-ordered first, for its layout and bounds)."""
+    if prob._stale():
+        prob.build()
+    lay, sym = prob.layout, prob.sym
+    if prob.multiphase_boundaries:
+        _refuse("a boundary constraint over several phases (add_boundary)")
+    for (i, j, *_rest) in prob.linkages:
+        if j != i + 1:
+            _refuse(f"a linkage between phases {i} and {j} (only consecutive phases)")
+    n_ph = len(prob.phases)
+    free = [pa for pa in prob.parameters if not pa.fixed]
+    n_free = sum(pa.size for pa in free)
+    n_fixed = prob.n_p - n_free
+    Pf = sym.sym("p_fixed", n_fixed)
+    G_all = np.concatenate([[pl.T[0] for pl in lay.phases], lay.p, lay.t_start]).astype(int)
+    G_free = prob.lbw[G_all] != prob.ubw[G_all]            # fixed durations are constants, not carried
+    G_src = G_all[G_free]
+    nG = len(G_src)
+
+    def globals_of(Gs):
+        """(T per phase, t0 per phase, physical p) from a stage's copy of the free globals."""
+        G, k = [], 0
+        for i, f in zip(G_all, G_free):
+            if f:
+                G.append(Gs[k])
+                k += 1
+            else:
+                G.append(sym(float(prob.lbw[i])))
+        nG_all = len(G)
+        T = [G[i] for i in range(n_ph)]
+        t = G[nG_all - 1] if lay.t_start.size else sym(0)
+        t0 = []
+        for i in range(n_ph):
+            t0.append(t)
+            t = t + T[i]
+        pieces, kw, kf = [], 0, 0
+        Pw = G[n_ph:n_ph + n_free]
+        for pa in prob.parameters:
+            if pa.fixed:
+                pieces.append(Pf[kf:kf + pa.size])
+                kf += pa.size
+            else:
+                pieces.append(ca.DM(pa.scale) * Pw[kw:kw + pa.size])
+                kw += pa.size
+        return T, t0, (ca.vertcat(*pieces) if pieces else sym(0, 1))
+
+    stages: list[_Stage] = []
+
+    def new_stage(label, v, v_src):
+        G = sym.sym(f"G{len(stages)}", nG)
+        st = _Stage(label, ca.vertcat(v, G), np.concatenate([v_src, G_src]),
+                    np.concatenate([np.ones(len(v_src), bool), np.full(nG, not stages)]))
+        st.v, st.G = v, G
+        stages.append(st)
+        return st
+
+    ends_first, ends_last = [], []          # per phase: (stage, v) at its first and last point
+    ends_fns = []                           # per phase: its Ends builder
+    for pi, (ph, pl) in enumerate(zip(prob.phases, lay.phases)):
+        sch = scheme(ph.scheme)
+        s, N = sch.points_per_interval, ph.intervals
+        P, nv = s * N + 1, ph.nx + ph.nu + ph.nz
+        if ph.integrals:
+            _refuse(f"phase {ph.name}'s integral constraints (a sum over every interval)")
+        iV = np.column_stack([pl.x, pl.u, pl.z]).astype(int)          # (P, nv): point j's entries of w
+        fns = prob._point_functions(ph)
+        ivf, (blb, bub) = prob._interval_function(ph, sch)
+        tau = point_times(sch, N, ph.fractions)
+        sc = {k: ca.DM(getattr(ph, k + "_scale")) for k in ("x", "u", "z")}
+        sl = {"x": slice(0, ph.nx), "u": slice(ph.nx, ph.nx + ph.nu), "z": slice(ph.nx + ph.nu, nv)}
+
+        def point_rows(st, v, j, G, ph=ph, pl=pl, fns=fns, tau=tau, pi=pi, P=P):
+            variant = "first" if j == 0 else "last" if j == P - 1 else "mid"
+            T, t0, p = globals_of(G)
+            e = fns[variant][0](v, t0[pi] + tau[j] * T[pi], p)
+            src = np.sort(np.concatenate([np.ravel(pl.g_algebraic[j]) if pl.g_algebraic.size else [],
+                                          pl.g_invariant[j], pl.g_path[j]]).astype(int))
+            st.rows.append((e, prob.lbg[src], prob.ubg[src], src))
+
+        def ends_of(v, G, at, pi=pi, sc=sc, sl=sl, nv=nv):
+            """Ends with ``at`` ("start" or "end") from v and the other end as fresh symbols."""
+            T, t0, p = globals_of(G)
+            dummy = sym.sym("other_end", nv)
+            a, b = (v, dummy) if at == "start" else (dummy, v)
+            return Ends(x0=sc["x"] * a[sl["x"]], xf=sc["x"] * b[sl["x"]], u0=sc["u"] * a[sl["u"]],
+                        uf=sc["u"] * b[sl["u"]], z0=sc["z"] * a[sl["z"]], zf=sc["z"] * b[sl["z"]],
+                        t0=t0[pi], T=T[pi], p=p), dummy
+
+        ends_fns.append(ends_of)
+        # the boundary constraints, row by row at the end each row reads
+        bnd_rows = np.asarray(pl.g_boundary, int)
+        bnd, k0 = [], 0
+        for c_ in ph.boundary:
+            n = ca.vec(c_.fn(ends_of(sym.sym("v", nv), sym.sym("G", nG), "start")[0])).shape[0]
+            bnd.append((c_, bnd_rows[k0:k0 + n]))
+            k0 += n
+
+        def add_boundary(st, v, at, bnd=bnd, ends_of=ends_of, ph=ph, nv=nv):
+            """Rows of the boundary constraints that read only the ``at`` end (checked per row at both ends)."""
+            for c_, src in bnd:
+                e, dummy = ends_of(v, st.G, at)
+                expr = ca.vec(c_.fn(e))
+                other, odummy = ends_of(sym.sym("v", nv), sym.sym("G", nG), "end" if at == "start" else "start")
+                oexpr = ca.vec(c_.fn(other))
+                keep = []
+                for r in range(expr.shape[0]):
+                    here = not ca.depends_on(expr[r], dummy)
+                    there = not ca.depends_on(oexpr[r], odummy)
+                    if not here and not there:
+                        _refuse(f"phase {ph.name}'s boundary constraint {c_.name!r}: row {r} reads both ends")
+                    if here and (at == "start" or not there):     # a row reading neither end goes at the start
+                        keep.append(r)
+                if keep:
+                    st.rows.append((expr[keep], prob.lbg[src[keep]], prob.ubg[src[keep]], src[keep]))
+
+        if stages:                                  # the previous phase's end stage: its control is our v_0
+            prev = stages[-1]
+            v0 = sym.sym(f"v0_{ph.name}", nv)
+            prev.c, prev.c_src, prev.c_primary = v0, iV[0], np.zeros(nv, bool)
+            prev.next = ca.vertcat(v0, prev.G)
+            prev.link_to = v0
+        Vn = sym.sym(f"v_{ph.name}_0", nv)
+        for k in range(N):
+            j = s * k
+            st = new_stage((pi, k), Vn, iV[j])
+            if k == 0:
+                ends_first.append((st, Vn))
+            T, t0, p = globals_of(st.G)
+            inner = [sym.sym(f"v_{ph.name}_{j + i}", nv) for i in range(1, s + 1)]
+            st.c = ca.vertcat(*inner)
+            st.c_src = np.concatenate([iV[j + i] for i in range(1, s + 1)])
+            st.c_primary = np.concatenate([np.full(nv, i < s) for i in range(1, s + 1)])
+            point_rows(st, Vn, j, st.G)
+            if k == 0 and pl.g_control_tie.size:
+                if s < 2 and P > 2:
+                    _refuse(f"phase {ph.name}'s control tie of radau-1 (it spans two intervals)")
+                u0, u1 = Vn[sl["u"]], inner[0][sl["u"]]
+                if P > 2:
+                    r = (tau[1] - tau[0]) / (tau[2] - tau[1])
+                    tie = u0 - (1 + r) * u1 + r * inner[1][sl["u"]]
+                else:
+                    tie = u0 - u1
+                src = np.asarray(pl.g_control_tie, int)
+                st.rows.append((tie, prob.lbg[src], prob.ubg[src], src))
+            for i in range(1, s):
+                point_rows(st, inner[i - 1], j + i, st.G)
+            h = T[pi] * float(ph.fractions[k])
+            d, c, b, _q = ivf(Vn, *inner, h, t0[pi] + tau[j] * T[pi], p)
+            src = np.asarray(pl.g_defect[k], int)
+            st.rows.append((d, prob.lbg[src], prob.ubg[src], src))
+            if b.shape[0]:
+                src = np.asarray(pl.g_between[k], int)
+                st.rows.append((b, prob.lbg[src], prob.ubg[src], src))
+            if ph.running_cost is not None or ph.midpoint_control_weight > 0 or ph.control_rate_weight > 0:
+                st.cost = c
+            if k == 0:
+                add_boundary(st, Vn, "start")
+            st.next = ca.vertcat(inner[-1], st.G)
+            Vn = sym.sym(f"v_{ph.name}_{j + s}", nv)
+        end = new_stage((pi, "end"), Vn, iV[P - 1])
+        ends_last.append((end, Vn))
+        point_rows(end, Vn, P - 1, end.G)
+        add_boundary(end, Vn, "end")
+
+    # linkages, at the end stage of the earlier phase (its state: that phase's end; its control: the next's start)
+    for (i, j, fn, lb, ub, name), src in zip(prob.linkages, lay.g_linkage):
+        st = ends_last[i][0]
+        ea, da = ends_fns[i](st.v, st.G, "end")
+        eb, db = ends_fns[j](st.link_to, st.G, "start")
+        expr = ca.vec(fn(ea, eb))
+        if ca.depends_on(expr, ca.vertcat(da, db)):
+            _refuse(f"the linkage {name!r}: it reads the far end of a phase")
+        src = np.asarray(src, int)
+        st.rows.append((expr, prob.lbg[src], prob.ubg[src], src))
+
+    # the Mayer term, on each phase's first and last stage, with the last stage's globals
+    cost = sum((st.cost for st in stages), sym(0))
+    if prob.objective_fn is not None:
+        Glast = stages[-1].G
+        ends_all = []
+        for pi in range(n_ph):
+            e, _ = ends_fns[pi](ends_first[pi][1], Glast, "start")
+            f, _ = ends_fns[pi](ends_last[pi][1], Glast, "end")
+            ends_all.append(Ends(x0=e.x0, xf=f.xf, u0=e.u0, uf=f.uf, z0=e.z0, zf=f.zf, t0=e.t0, T=e.T, p=e.p))
+        cost = cost + prob.objective_fn(ends_all)
+
+    # assemble: w = s_0, c_0, s_1, ...; g = gap_0, rows_0, gap_1, rows_1, ...
+    w, g, lbg, ubg, eq, g_src, w_src, prim = [], [], [], [], [], [], [], []
+    nx, nu, ng = [], [], []
+    for k, st in enumerate(stages):
+        w.append(st.s)
+        w_src.append(st.s_src)
+        prim.append(st.s_primary)
+        nx.append(st.s.shape[0])
+        if k < len(stages) - 1:
+            w.append(st.c)
+            w_src.append(st.c_src)
+            prim.append(st.c_primary)
+            nu.append(st.c.shape[0])
+            gap = stages[k + 1].s - st.next
+            g.append(gap)
+            n = gap.shape[0]
+            lbg.append(np.zeros(n))
+            ubg.append(np.zeros(n))
+            eq += [True] * n
+            g_src.append(np.full(n, -1))
+        else:
+            nu.append(0)
+        # a variable fixed by its bounds (lb = ub) is held by an equality row instead: an interior
+        # point method has no interior in a zero-width bound (IPOPT takes such variables out itself)
+        for vec, srcs, prims in ((st.s, st.s_src, st.s_primary),) + (((st.c, st.c_src, st.c_primary),)
+                                                                      if k < len(stages) - 1 else ()):
+            fixed = np.flatnonzero(prims & (prob.lbw[srcs] == prob.ubw[srcs]))
+            if fixed.size:
+                val = prob.lbw[srcs[fixed]]
+                st.rows.append((vec[fixed.tolist()] - val, np.zeros(fixed.size), np.zeros(fixed.size),
+                                np.full(fixed.size, -2)))
+        n_rows = 0
+        for expr, lo, hi, src in st.rows:
+            expr = ca.vec(expr)
+            g.append(expr)
+            lbg.append(np.asarray(lo, float))
+            ubg.append(np.asarray(hi, float))
+            eq += list(np.asarray(lo) == np.asarray(hi))
+            g_src.append(src)
+            n_rows += expr.shape[0]
+        ng.append(n_rows)
+    w_src = np.concatenate(w_src).astype(int)
+    prim = np.concatenate(prim)
+    w_primary = np.full(lay.n_w, -1)
+    w_primary[w_src[prim]] = np.flatnonzero(prim)
+    held = w_primary >= 0
+    if not np.all(held | np.isin(np.arange(lay.n_w), G_all[~G_free])):
+        raise AssertionError("stage-wise transcription: an entry of w has no stage variable")
+    w_const = np.where(held, np.nan, prob.lbw)            # the fixed globals, constants of the stages
+    lbx, ubx = np.full(len(w_src), -np.inf), np.full(len(w_src), np.inf)
+    bounded = prim & (prob.lbw[w_src] != prob.ubw[w_src])
+    lbx[bounded], ubx[bounded] = prob.lbw[w_src[bounded]], prob.ubw[w_src[bounded]]
+    g_src = np.concatenate(g_src).astype(int)
+    mapped = g_src[g_src >= 0]
+    if len(mapped) != lay.n_g or len(np.unique(mapped)) != lay.n_g:
+        raise AssertionError(f"stage-wise transcription: {len(mapped)} rows map onto the {lay.n_g} of the NLP")
+    nlp = {"x": ca.vertcat(*w), "f": cost, "g": ca.vertcat(*g)}
+    if n_fixed:
+        nlp["p"] = Pf
+    structure = {"nx": nx, "nu": nu, "ng": ng, "N": len(stages) - 1}
+    return StageNLP(nlp, lbx, ubx, np.concatenate(lbg), np.concatenate(ubg), [bool(e) for e in eq], structure,
+                    w_src, w_primary, g_src, w_const, [st.label for st in stages])
+
