@@ -1,4 +1,4 @@
-"""Where IPOPT's time goes on the jump, and IPOPT's linear solvers side by side (issue 16).
+"""Where the solver's time goes on the jump: IPOPT's linear solvers and FATROP side by side (issue 16).
 
 Each row is one solve in a fresh process (so SPRAL's OpenMP settings, which must be in the
 environment before the library loads, apply to it alone, and IPOPT's own timing statistics,
@@ -9,7 +9,10 @@ breakdown (``print_timing_statistics``): the KKT factorisation, its back-solves,
 evaluations, and the rest of IPOPT's algorithm. SPRAL runs with ``OMP_CANCELLATION=TRUE`` and
 ``OMP_PROC_BIND=TRUE`` (its documented requirement), with its default scaling and without
 (``spral_scaling: none``: on the minimum-time problem its default matching-based scaling took 3 of
-the solve's 3.2 s), on one and on two threads.
+the solve's 3.2 s), on one and on two threads. FATROP (CasADi's plugin) solves the same transcription
+in stage order (``solver.name: fatrop``, :mod:`jumpopt.collocation.stagewise`), its KKT solve the
+Riccati recursion (FATROP's ``compute_sd_time``), with each node's rows on its stage state (the
+default) and on the previous stage's copy (``node_rows: control``).
 
 Run: python benchmarks/linear_solvers.py [--markdown docs/linear-solvers.md]
 """
@@ -37,7 +40,8 @@ SOLVERS = {"MUMPS": ({"linear_solver": "mumps"}, {}),
                                            {**OMP, "OMP_NUM_THREADS": "1"}),
            "SPRAL, no scaling, 2 threads": ({"linear_solver": "spral", "spral_scaling": "none"},
                                             {**OMP, "OMP_NUM_THREADS": "2"}),
-           FATROP: ({"solver": "fatrop"}, {})}
+           FATROP: ({"solver": "fatrop"}, {}),
+           "FATROP, node rows on the controls": ({"solver": "fatrop", "node_rows": "control"}, {})}
 #: a row that runs longer than this is stopped by IPOPT (max_wall_time) and reported as such
 MAX_WALL_S = 300.0
 TIMERS = {"overall": "OverallAlgorithm", "factorisation": "LinearSystemFactorization",
@@ -65,6 +69,7 @@ def one(problem: str, options: dict) -> dict:
             cfg = load_config_dict(d, cfg.source)
         jp = JumpProblem(cfg)
         prob = jp.ocp
+        prob.stage_options = {k: options[k] for k in ("node_rows",) if k in options}
         js = jp.solve("deep", ipopt_options=opts)
         sol, value = js.collocation, js.apex_height_m
     else:
@@ -72,6 +77,7 @@ def one(problem: str, options: dict) -> dict:
         from rockit_side_by_side import jumpopt_problem
         prob, guess = jumpopt_problem(problem, 400 if problem == "minimum-time" else 200, "hermite-simpson")
         prob.solver = "fatrop" if fatrop else "ipopt"
+        prob.stage_options = {k: options[k] for k in ("node_rows",) if k in options}
         sol = prob.solve(guess, dict(opts, tol=1e-8, max_iter=3000))
         value = sol.phases[0].T if problem == "minimum-time" else -sol.objective
     out = {"iterations": sol.iterations, "solve_s": sol.solve_time, "status": sol.status, "value": float(value),

@@ -52,6 +52,7 @@ CASES = [
     ("gear", _set("robot.motor.gear_ratio", 0), "robot.motor.gear_ratio", "> 0"),
     ("bool as number", _set("robot.gravity_m_per_s2", True), "robot.gravity_m_per_s2", "finite number"),
     ("scheme", _set("problem.scheme", "euler"), "problem.scheme", "hermite-simpson"),
+    ("solver", _set("solver.name", "snopt"), "solver.name", "ipopt or fatrop"),
 ]
 
 

@@ -58,6 +58,10 @@ CASES = [
      "one of monotone, adaptive"),
     ("warm-start ipopt option", lambda t: ["solve", _config(t, "solver: {warm_start_ipopt: {mu_init: -1}}\n")],
      "solver.warm_start_ipopt.mu_init"),
+    ("unknown fatrop option", lambda t: ["solve", _config(t, "solver: {name: fatrop, fatrop: {mu_strategy: "
+                                                             "adaptive}}\n")], "solver.fatrop.mu_strategy"),
+    ("fatrop option type", lambda t: ["solve", _config(t, "solver: {name: fatrop, fatrop: {tol: small}}\n")],
+     "solver.fatrop.tol"),
     ("hip outside its range", lambda t: ["solve", _config(t, "initial_posture: {hip_deg: 150}\n")],
      "initial_posture.hip_deg"),
     ("knee outside its range", lambda t: ["solve", _config(t, "initial_posture: {knee_deg: 10}\n")],

@@ -252,3 +252,26 @@ def test_cli_codegen_without_compiler_is_one_line(tmp_path):
     assert r.returncode == 2
     assert r.stderr.strip().splitlines() == ["jumpopt: error: solver.codegen = true: no C compiler "
                                              "'no-such-compiler' found (set CC)"]
+
+
+def test_the_jump_under_fatrop_reaches_ipopt_optimum_and_verifies(coarse_a, cfg_a):
+    """``solver.name: fatrop``: the same transcription in stage order (:mod:`jumpopt.collocation.stagewise`)
+    solved by FATROP on the same mesh and from the same guess reaches IPOPT's apex within 0.1 % and
+    passes the same verification (replay, cone, envelope, energy, tracked flight)."""
+    import dataclasses
+
+    from jumpopt.verify import verify
+    _, js_ipopt = coarse_a
+    cfg = dataclasses.replace(cfg_a, solver=dataclasses.replace(cfg_a.solver, name="fatrop"))
+    jp = JumpProblem(cfg, **COARSE)
+    js = jp.solve("deep")
+    assert js.success, js.collocation.status
+    assert js.collocation.status.startswith("FATROP 0")
+    assert js.apex_height_m == pytest.approx(js_ipopt.apex_height_m, rel=1e-3)
+    v = verify(js.trajectory, cfg.verification, config=cfg)
+    assert v.passed, v.failed_checks
+    # the stage-ordered NLP holds every variable and row of the point-ordered one, and maps back
+    st = jp.ocp.stage_nlp()
+    assert np.array_equal(np.sort(st.g_src[st.g_src >= 0]), np.arange(jp.ocp.layout.n_g))
+    w = np.random.default_rng(0).random(jp.ocp.layout.n_w)
+    assert np.array_equal(st.from_stage(st.to_stage(w)), w)

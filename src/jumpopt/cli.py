@@ -67,7 +67,8 @@ def cmd_solve(args, stop) -> int:
                     check=not args.no_verify, progress=True, csv_grid=args.csv_grid)
     status = run.exit_status
     if status == EXIT["solve_failed"]:
-        print(f"jumpopt: solve failed: IPOPT status {run.summary['status']} (summary in {out / 'summary.json'})",
+        solver = run.summary.get("solver", "ipopt").upper()
+        print(f"jumpopt: solve failed: {solver} status {run.summary['status']} (summary in {out / 'summary.json'})",
               file=sys.stderr)
     elif status == EXIT["verification_failed"]:
         print(f"jumpopt: the optimum failed its verification: {', '.join(run.verification.failed_checks)} "
@@ -211,7 +212,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("config", help="YAML config")
     out_force(s, "results/statics/<config name>")
 
-    s = command("solve", "optimal jump by multi-phase direct collocation (IPOPT), verified", cmd_solve)
+    s = command("solve", "optimal jump by multi-phase direct collocation (IPOPT or FATROP), verified", cmd_solve)
     s.add_argument("config", help="YAML config")
     out_force(s, "results/solve/<config name>")
     s.add_argument("--warm-start", metavar="DIR", help="a result folder (its trajectory.csv) as the initial guess")

@@ -104,11 +104,13 @@ def jump_summary(cfg: Config, js: JumpSolution, verification: Verification | Non
                  method: str = "collocation") -> dict:
     sol = js.collocation
     out = {"config": cfg.name, "status": sol.status, "success": bool(sol.success), "method": method,
-           "scheme": jp.scheme, "stance_intervals": jp.n_stance, "flight_intervals": jp.n_flight}
+           "solver": cfg.solver.name, "scheme": jp.scheme, "stance_intervals": jp.n_stance,
+           "flight_intervals": jp.n_flight}
     out.update(jump_metrics(js.trajectory, cfg))
     winner = next((a for a in js.attempts if a["guess"] == js.guess), {})
     out.update({"solve_time_s": sum(a["wall_time_s"] for a in js.attempts),
-                "solve_time_note": "IPOPT wall time summed over every guess tried (solver creation excluded)",
+                "solve_time_note": f"{cfg.solver.name.upper()} wall time summed over every guess tried "
+                                   "(solver creation excluded)",
                 "winning_guess_solve_time_s": winner.get("wall_time_s"),
                 "build_time_s": sol.build_time, "iterations": sol.iterations,
                 "n_variables": sol.n_variables, "n_constraints": sol.n_constraints,
@@ -180,12 +182,13 @@ def print_summary(s: dict) -> None:
     print(f"  {s['config']}: {s['status']}  jump height {s['jump_height_m'] * 1e3:.1f} mm (CoG at apex), "
           f"rise {s['com_rise_m'] * 1e3:.1f} mm, toe clearance {s['toe_clearance_m'] * 1e3:.1f} mm, "
           f"beta {s['inclination_deg']:.2f} deg")
+    solver = s.get("solver", "ipopt").upper()
     print(f"  takeoff {s['takeoff_time_s']:.3f} s, apex {s['apex_time_s']:.3f} s, peak knee torque "
           f"{s['peak_knee_torque_Nm']:.2f} Nm (total {s['peak_knee_total_torque_Nm']:.2f} Nm), winning guess "
-          f"{s['winning_guess']}, IPOPT {s['solve_time_s']:.1f} s over {len(s['attempts'])} guess(es)")
+          f"{s['winning_guess']}, {solver} {s['solve_time_s']:.1f} s over {len(s['attempts'])} guess(es)")
     v = s.get("verification")
     if not s["success"]:
-        print(f"  SOLVE FAILED: IPOPT status {s['status']}: no optimum (the figures above are the last iterate)")
+        print(f"  SOLVE FAILED: {solver} status {s['status']}: no optimum (the figures above are the last iterate)")
         return
     if not v:
         print("  verification skipped (--no-verify): this optimum is not checked")

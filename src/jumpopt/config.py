@@ -23,8 +23,8 @@ from typing import Any
 
 import yaml
 
-from .collocation.transcription import SCHEME_NAMES
 from .collocation.problem import SOLVERS
+from .collocation.transcription import SCHEME_NAMES
 from .fatrop_options import check_fatrop_options
 from .ipopt_options import IpoptOptionError, check_ipopt_options
 

@@ -167,6 +167,7 @@ class MultiPhaseProblem:
         if solver not in SOLVERS:
             raise ValueError(f"solver {solver!r}: expected one of {', '.join(SOLVERS)}")
         self.solver = solver
+        self.stage_options = {}       # options of the stage-wise emission (build_stagewise's keywords)
         self._stage = None
         self.sym = getattr(ca, symbolic)
         self.phases: list[Phase] = []
@@ -543,7 +544,7 @@ class MultiPhaseProblem:
             self.build()
         if self._stage is None:
             t = time.perf_counter()
-            self._stage = build_stagewise(self)
+            self._stage = build_stagewise(self, **self.stage_options)
             self.build_time += time.perf_counter() - t
         return self._stage
 

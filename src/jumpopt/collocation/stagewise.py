@@ -52,7 +52,7 @@ import casadi as ca
 import numpy as np
 
 from .phase import Ends
-from .transcription import Radau, point_times, scheme
+from .transcription import point_times, scheme
 
 
 @dataclass
@@ -112,8 +112,18 @@ def _refuse(why: str):
     raise ValueError(f"the stage-wise (FATROP) transcription cannot hold {why}")
 
 
-def build_stagewise(prob) -> StageNLP:
-    """The stage-ordered NLP of ``prob`` (built point-ordered first, for its layout and bounds)."""
+def build_stagewise(prob, node_rows: str = "state") -> StageNLP:
+    """The stage-ordered NLP of ``prob`` (built point-ordered first, for its layout and bounds).
+
+    ``node_rows``: where a mesh node's point rows (and a phase's boundary rows) are held. "state"
+    (the default): on the stage state that holds the node; "control": in the stage before it, on the
+    node's copy among that stage's controls, so that only the problem's first point has rows on a
+    stage state (a Riccati recursion eliminates rows through the controls; rows on the state alone
+    are said to be its costly case). Measured on the jump (docs/linear-solvers.md): the same time per
+    iteration and more iterations (1153 against 644), so "state" is the default."""
+    if node_rows not in ("control", "state"):
+        raise ValueError(f"node_rows = {node_rows!r}: expected control or state")
+    on_state = node_rows == "state"
     if prob._stale():
         prob.build()
     lay, sym = prob.layout, prob.sym
@@ -234,6 +244,9 @@ def build_stagewise(prob) -> StageNLP:
             prev.c, prev.c_src, prev.c_primary = v0, iV[0], np.zeros(nv, bool)
             prev.next = ca.vertcat(v0, prev.G)
             prev.link_to = v0
+            if not on_state:                        # phase pi's first point, on its copy
+                point_rows(prev, v0, 0, prev.G)
+                add_boundary(prev, v0, "start")
         Vn = sym.sym(f"v_{ph.name}_0", nv)
         for k in range(N):
             j = s * k
@@ -245,7 +258,9 @@ def build_stagewise(prob) -> StageNLP:
             st.c = ca.vertcat(*inner)
             st.c_src = np.concatenate([iV[j + i] for i in range(1, s + 1)])
             st.c_primary = np.concatenate([np.full(nv, i < s) for i in range(1, s + 1)])
-            point_rows(st, Vn, j, st.G)
+            first = pi == 0 and k == 0
+            if on_state or first:
+                point_rows(st, Vn, j, st.G)
             if k == 0 and pl.g_control_tie.size:
                 if s < 2 and P > 2:
                     _refuse(f"phase {ph.name}'s control tie of radau-1 (it spans two intervals)")
@@ -257,7 +272,7 @@ def build_stagewise(prob) -> StageNLP:
                     tie = u0 - u1
                 src = np.asarray(pl.g_control_tie, int)
                 st.rows.append((tie, prob.lbg[src], prob.ubg[src], src))
-            for i in range(1, s):
+            for i in range(1, s if on_state else s + 1):       # (s: the next node, on its copy)
                 point_rows(st, inner[i - 1], j + i, st.G)
             h = T[pi] * float(ph.fractions[k])
             d, c, b, _q = ivf(Vn, *inner, h, t0[pi] + tau[j] * T[pi], p)
@@ -268,17 +283,20 @@ def build_stagewise(prob) -> StageNLP:
                 st.rows.append((b, prob.lbg[src], prob.ubg[src], src))
             if ph.running_cost is not None or ph.midpoint_control_weight > 0 or ph.control_rate_weight > 0:
                 st.cost = c
-            if k == 0:
+            if k == 0 and (on_state or first):
                 add_boundary(st, Vn, "start")
+            if k == N - 1 and not on_state:
+                add_boundary(st, inner[-1], "end")
             st.next = ca.vertcat(inner[-1], st.G)
             Vn = sym.sym(f"v_{ph.name}_{j + s}", nv)
         end = new_stage((pi, "end"), Vn, iV[P - 1])
         ends_last.append((end, Vn))
-        point_rows(end, Vn, P - 1, end.G)
-        add_boundary(end, Vn, "end")
+        if on_state:
+            point_rows(end, Vn, P - 1, end.G)
+            add_boundary(end, Vn, "end")
 
     # linkages, at the end stage of the earlier phase (its state: that phase's end; its control: the next's start)
-    for (i, j, fn, lb, ub, name), src in zip(prob.linkages, lay.g_linkage):
+    for (i, j, fn, _lb, _ub, name), src in zip(prob.linkages, lay.g_linkage):
         st = ends_last[i][0]
         ea, da = ends_fns[i](st.v, st.G, "end")
         eb, db = ends_fns[j](st.link_to, st.G, "start")
