@@ -45,6 +45,7 @@ def one(name: str, solver: str, cache: str, compile_only: bool) -> dict:
     t0 = time.perf_counter()
     jp = JumpProblem(cfg)
     if compile_only:
+        jp.ocp.build()
         jp.ocp._get_solver(cfg.solver.options)
         return {"compile_s": time.perf_counter() - t0}
     js = jp.solve()

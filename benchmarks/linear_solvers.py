@@ -131,6 +131,25 @@ def table(rows: list[dict]) -> str:
     return "\n".join(L)
 
 
+def header(markdown) -> str:
+    import casadi as ca
+    return ("# IPOPT's linear solvers, FATROP, and where the time goes\n\n"
+            f"Generated {time.strftime('%Y-%m-%d')} by `python benchmarks/linear_solvers.py --markdown {markdown}` "
+            f"(CasADi {ca.__version__}; one solve per row, each in its own process; the jump: Hermite-Simpson "
+            "80 + 40 from the deep guess, the "
+            "config's IPOPT options). The breakdown is IPOPT's own `print_timing_statistics` (wall "
+            "clock): *linear solver* its LinearSystemFactorization and LinearSystemBackSolve timers "
+            "together, *evaluations* the NLP's functions and derivatives, *rest* everything else "
+            "IPOPT does (the symbolic factorisation, done once, is left out of all columns). With SPRAL "
+            "the rest is IPOPT's own algebra, 1-3 ms per iteration here; with MUMPS it is 10 ms more: "
+            "MUMPS's numerical factorisation is counted by neither linear-solver timer in this build "
+            "(its two timers stay at 2.5 ms on the jump), so read MUMPS's linear solver as its column plus "
+            "the rest less about 3 ms. FATROP rows: the same transcription in stage order "
+            "(`solver.name: fatrop`), its own timers: *KKT* its search direction (the Riccati recursion, "
+            "`compute_sd_time`), *evaluations* its function, gradient, Jacobian and Hessian calls; "
+            "*variables* counts the point-ordered NLP (the stage-ordered one adds the copies).\n\n")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--one", nargs=2, metavar=("PROBLEM", "OPTIONS"), help=argparse.SUPPRESS)
@@ -148,19 +167,7 @@ def main() -> None:
     text = table(rows)
     print(text)
     if a.markdown:
-        import casadi as ca
-        head = (f"# IPOPT's linear solvers and where its time goes\n\nGenerated {time.strftime('%Y-%m-%d')} by "
-                f"`python benchmarks/linear_solvers.py --markdown {a.markdown}` (CasADi {ca.__version__}; one solve "
-                "per row, each in its own process; the jump: Hermite-Simpson 80 + 40 from the deep guess, the "
-                "config's IPOPT options). The breakdown is IPOPT's own `print_timing_statistics` (wall "
-                "clock): *linear solver* its LinearSystemFactorization and LinearSystemBackSolve timers "
-                "together, *evaluations* the NLP's functions and derivatives, *rest* everything else "
-                "IPOPT does (the symbolic factorisation, done once, is left out of all columns). With SPRAL "
-                "the rest is IPOPT's own algebra, 1-3 ms per iteration here; with MUMPS it is 10 ms more: "
-                "MUMPS's numerical factorisation is counted by neither linear-solver timer in this build "
-                "(its two timers stay at 2.5 ms on the jump), so read MUMPS's linear solver as its column plus "
-                "the rest less about 3 ms.\n\n")
-        a.markdown.write_text(head + text + "\n")
+        a.markdown.write_text(header(a.markdown) + text + "\n")
 
 
 if __name__ == "__main__":

@@ -254,24 +254,44 @@ def test_cli_codegen_without_compiler_is_one_line(tmp_path):
                                              "'no-such-compiler' found (set CC)"]
 
 
-def test_the_jump_under_fatrop_reaches_ipopt_optimum_and_verifies(coarse_a, cfg_a):
-    """``solver.name: fatrop``: the same transcription in stage order (:mod:`jumpopt.collocation.stagewise`)
-    solved by FATROP on the same mesh and from the same guess reaches IPOPT's apex within 0.1 % and
-    passes the same verification (replay, cone, envelope, energy, tracked flight)."""
+def _with_solver(cfg, name):
     import dataclasses
+    return dataclasses.replace(cfg, solver=dataclasses.replace(cfg.solver, name=name))
 
+
+def test_the_jump_under_fatrop_meets_ipopt_on_a_coarse_mesh(cfg_a):
+    """``solver.name: fatrop`` (the same transcription in stage order, :mod:`jumpopt.collocation.stagewise`)
+    on 30 + 15 from the deep guess: FATROP converges to IPOPT's optimum (apex within 0.1 %, measured
+    1e-7) and the verification gives both the same verdict on every check (this mesh is too coarse
+    to pass them all: the default mesh is the slow test below)."""
     from jumpopt.verify import verify
-    _, js_ipopt = coarse_a
-    cfg = dataclasses.replace(cfg_a, solver=dataclasses.replace(cfg_a.solver, name="fatrop"))
-    jp = JumpProblem(cfg, **COARSE)
-    js = jp.solve("deep")
-    assert js.success, js.collocation.status
-    assert js.collocation.status.startswith("FATROP 0")
-    assert js.apex_height_m == pytest.approx(js_ipopt.apex_height_m, rel=1e-3)
-    v = verify(js.trajectory, cfg.verification, config=cfg)
-    assert v.passed, v.failed_checks
-    # the stage-ordered NLP holds every variable and row of the point-ordered one, and maps back
+    out = {}
+    for name in ("ipopt", "fatrop"):
+        cfg = _with_solver(cfg_a, name)
+        jp = JumpProblem(cfg, stance_intervals=30, flight_intervals=15)
+        js = jp.solve("deep")
+        assert js.success, js.collocation.status
+        out[name] = (jp, js, verify(js.trajectory, cfg.verification, config=cfg))
+    (_, ji, vi), (jp, jf, vf) = out["ipopt"], out["fatrop"]
+    assert jf.collocation.status.startswith("FATROP 0")
+    assert jf.apex_height_m == pytest.approx(ji.apex_height_m, rel=1e-3)
+    assert [(c.name, c.passed) for c in vf.checks] == [(c.name, c.passed) for c in vi.checks]
+    # the stage-ordered NLP holds every row of the point-ordered one once, and maps w there and back
     st = jp.ocp.stage_nlp()
     assert np.array_equal(np.sort(st.g_src[st.g_src >= 0]), np.arange(jp.ocp.layout.n_g))
     w = np.random.default_rng(0).random(jp.ocp.layout.n_w)
     assert np.array_equal(st.from_stage(st.to_stage(w)), w)
+
+
+@pytest.mark.slow
+def test_the_jump_under_fatrop_at_the_default_mesh_verifies(cfg_a):
+    """At the default mesh (80 + 40) from the deep guess FATROP converges to IPOPT's optimum within
+    0.1 % and the optimum passes the same verification (replay, cone, envelope, energy, tracked flight)."""
+    from jumpopt.verify import verify
+    cfg = _with_solver(cfg_a, "fatrop")
+    js = JumpProblem(cfg).solve("deep")
+    assert js.success and js.collocation.status.startswith("FATROP 0"), js.collocation.status
+    ref = JumpProblem(cfg_a).solve("deep")
+    assert js.apex_height_m == pytest.approx(ref.apex_height_m, rel=1e-3)
+    v = verify(js.trajectory, cfg.verification, config=cfg)
+    assert v.passed, v.failed_checks

@@ -51,6 +51,10 @@ over several phases; ``layout.p`` the free static parameters' entries, ``layout.
 each one's, ``layout.fixed_parameters[name]`` a fixed parameter's rows of the NLP parameter ``p``
 (nlpsol's input, not in w), and ``layout.t_start`` the free start time's (empty when the problem starts at t = 0).
 
+Under ``solver="fatrop"`` the same variables and rows are emitted once more in stage order, the form
+FATROP's Riccati recursion takes; that layout, and its maps to this one, are documented in
+:mod:`.stagewise` (a :class:`Solution` and :attr:`layout` are the same whichever solver ran).
+
 Time and static parameters: phase p starts at t0_p = t_start + T_0 + ... + T_{p-1} (t_start = 0
 unless :meth:`MultiPhaseProblem.set_start_time` frees it); a point's time is
 t0_p + tau_j T_p, passed to the phase functions that take ``t`` (see :mod:`.phase`), and the
