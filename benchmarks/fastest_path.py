@@ -1,7 +1,8 @@
 """The fastest path to a verified optimal jump, per model (issue 16): IPOPT and FATROP on the default
-configs (Hermite-Simpson 80 + 40, SX) and on the fast configs (60 + 30 with the joint ranges held
-between the points, the NLP's functions compiled and cached), both meshes that meet the
-doubled-mesh criterion (80 + 40: tests/test_jump.py; 60 + 30: docs/performance.md).
+configs (Hermite-Simpson 80 + 40, SX), IPOPT on them with the NLP's functions compiled and cached
+(``configs/model_*_compiled.yaml``), and both on the fast configs (60 + 30 with the joint ranges held
+between the points, compiled). 80 + 40 meets the doubled-mesh criterion (tests/test_jump.py); 60 + 30
+sits at its 1 % threshold (docs/performance.md).
 
 Each row is one cold solve in its own process, as ``jumpopt solve`` does it: the NLP built, then
 solved from every guess of the config (``problem.guesses``), the best kept, then verified (replay,
@@ -24,8 +25,9 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-CONFIGS = ("model_a", "model_a_fast", "model_b", "model_b_fast")
-SOLVERS = ("ipopt", "fatrop")
+#: config -> the solvers run on it (FATROP's compiled path is measured on 60 + 30)
+CONFIGS = {"model_a": ("ipopt", "fatrop"), "model_a_compiled": ("ipopt",), "model_a_fast": ("ipopt", "fatrop"),
+           "model_b": ("ipopt", "fatrop"), "model_b_compiled": ("ipopt",), "model_b_fast": ("ipopt", "fatrop")}
 
 
 def _config(name: str, solver: str, cache: str):
@@ -45,8 +47,7 @@ def one(name: str, solver: str, cache: str, compile_only: bool) -> dict:
     t0 = time.perf_counter()
     jp = JumpProblem(cfg)
     if compile_only:
-        jp.ocp.build()
-        jp.ocp._get_solver(cfg.solver.options)
+        jp.ocp.create_solver(cfg.solver.options)
         return {"compile_s": time.perf_counter() - t0}
     js = jp.solve()
     wall = time.perf_counter() - t0
@@ -102,7 +103,7 @@ def main() -> None:
     rows = []
     with tempfile.TemporaryDirectory(prefix="jumpopt-codegen-") as cache:
         for name in a.configs:
-            for solver in SOLVERS:
+            for solver in CONFIGS.get(name, ("ipopt", "fatrop")):
                 rows.append(run(name, solver, cache))
                 r = rows[-1]
                 print(name, solver, r.get("solve_s"), r.get("apex_mm"), r.get("verified"), r.get("error", ""),

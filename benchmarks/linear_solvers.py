@@ -84,7 +84,7 @@ def one(problem: str, options: dict) -> dict:
            "n_w": sol.n_variables, "n_g": sol.n_constraints, "build_s": sol.build_time,
            "wall_s": time.perf_counter() - t_build}
     if fatrop:      # FATROP's own timers: its search direction (the Riccati recursion) and the evaluations
-        ft = prob._solver.stats()["fatrop"]
+        ft = sol.info["ipopt_stats"]["fatrop"]      # the solver's stats (FATROP's own timers among them)
         ev = sum(ft[k] for k in ("eval_hess_time", "eval_jac_time", "eval_cv_time", "eval_grad_time",
                                  "eval_obj_time"))
         out.update(fatrop={"overall": ft["time_total"], "kkt": ft["compute_sd_time"], "evaluations": ev})

@@ -407,3 +407,23 @@ def test_singular_arc_linear_controls_replay_what_they_report(scheme_name):
         assert rep.objective_error < 1e-6 and rep.end_state_error < 1e-6
     free, rep_free = _goddard(scheme_name, linear=False)
     assert rep_free.objective_error > 1e-4
+
+
+def test_the_stage_wise_emission_refuses_what_has_no_stage_form():
+    """FATROP needs every row inside one stage: an integral constraint (a sum over all intervals) and a
+    boundary row reading both ends of a phase are refused with a message naming them, not solved wrong."""
+    def problem(setup):
+        ph = Phase("p", DOUBLE_INTEGRATOR, 8, (0.1, 10.0), scheme="hermite-simpson")
+        ph.bound_controls(-1.0, 1.0)
+        setup(ph)
+        prob = MultiPhaseProblem(solver="fatrop")
+        prob.add_phase(ph)
+        prob.set_objective(lambda ends: ends[0].T)
+        return prob
+    with pytest.raises(ValueError, match="integral constraints"):
+        problem(lambda ph: ph.add_integral(lambda x, u, z: u ** 2, 0.0, 5.0, name="effort")).stage_nlp()
+    with pytest.raises(ValueError, match="reads both ends"):
+        problem(lambda ph: ph.add_boundary(lambda e: e.xf - e.x0 - ca.vertcat(1, 0), 0.0, 0.0,
+                                           name="displacement")).stage_nlp()
+    with pytest.raises(ValueError, match="solver 'snopt'"):
+        MultiPhaseProblem(solver="snopt")

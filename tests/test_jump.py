@@ -259,39 +259,30 @@ def _with_solver(cfg, name):
     return dataclasses.replace(cfg, solver=dataclasses.replace(cfg.solver, name=name))
 
 
-def test_the_jump_under_fatrop_meets_ipopt_on_a_coarse_mesh(cfg_a):
+@pytest.mark.slow
+def test_the_jump_under_fatrop_reaches_ipopt_optimum_and_verifies(cfg_b):
     """``solver.name: fatrop`` (the same transcription in stage order, :mod:`jumpopt.collocation.stagewise`)
-    on 30 + 15 from the deep guess: FATROP converges to IPOPT's optimum (apex within 0.1 %, measured
-    1e-7) and the verification gives both the same verdict on every check (this mesh is too coarse
-    to pass them all: the default mesh is the slow test below)."""
+    on the fast configs' mesh (60 + 30 with the joint ranges held between the points, which meets the
+    doubled-mesh criterion), Model B from the deep guess: FATROP converges to IPOPT's optimum (apex
+    within 0.1 %; measured 1e-10) and both optima pass the same verification (replay, cone, envelope,
+    energy, tracked flight). Model A on the default mesh does too (docs/fastest-path.md, a 100 s solve)."""
+    import dataclasses
+
     from jumpopt.verify import verify
     out = {}
     for name in ("ipopt", "fatrop"):
-        cfg = _with_solver(cfg_a, name)
-        jp = JumpProblem(cfg, stance_intervals=30, flight_intervals=15)
+        cfg = dataclasses.replace(_with_solver(cfg_b, name),
+                                  problem=dataclasses.replace(cfg_b.problem, joint_ranges_between_points=True))
+        jp = JumpProblem(cfg, stance_intervals=60, flight_intervals=30)
         js = jp.solve("deep")
         assert js.success, js.collocation.status
         out[name] = (jp, js, verify(js.trajectory, cfg.verification, config=cfg))
     (_, ji, vi), (jp, jf, vf) = out["ipopt"], out["fatrop"]
     assert jf.collocation.status.startswith("FATROP 0")
     assert jf.apex_height_m == pytest.approx(ji.apex_height_m, rel=1e-3)
-    assert [(c.name, c.passed) for c in vf.checks] == [(c.name, c.passed) for c in vi.checks]
+    assert vi.passed and vf.passed, (vi.failed_checks, vf.failed_checks)
     # the stage-ordered NLP holds every row of the point-ordered one once, and maps w there and back
     st = jp.ocp.stage_nlp()
     assert np.array_equal(np.sort(st.g_src[st.g_src >= 0]), np.arange(jp.ocp.layout.n_g))
     w = np.random.default_rng(0).random(jp.ocp.layout.n_w)
     assert np.array_equal(st.from_stage(st.to_stage(w)), w)
-
-
-@pytest.mark.slow
-def test_the_jump_under_fatrop_at_the_default_mesh_verifies(cfg_a):
-    """At the default mesh (80 + 40) from the deep guess FATROP converges to IPOPT's optimum within
-    0.1 % and the optimum passes the same verification (replay, cone, envelope, energy, tracked flight)."""
-    from jumpopt.verify import verify
-    cfg = _with_solver(cfg_a, "fatrop")
-    js = JumpProblem(cfg).solve("deep")
-    assert js.success and js.collocation.status.startswith("FATROP 0"), js.collocation.status
-    ref = JumpProblem(cfg_a).solve("deep")
-    assert js.apex_height_m == pytest.approx(ref.apex_height_m, rel=1e-3)
-    v = verify(js.trajectory, cfg.verification, config=cfg)
-    assert v.passed, v.failed_checks

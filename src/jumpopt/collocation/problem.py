@@ -188,7 +188,7 @@ class MultiPhaseProblem:
         self.codegen_dir = None       # cache of compiled NLPs (None: ~/.cache/jumpopt/codegen)
         self.codegen_info = None
 
-    def _stale(self) -> bool:
+    def stale(self) -> bool:
         """True when the NLP must be (re)built: never built, or a phase changed since."""
         return self._nlp is None or self._built_versions != [ph.version for ph in self.phases]
 
@@ -259,7 +259,7 @@ class MultiPhaseProblem:
     # ------------------------------------------------------------------------------------------
     # transcription
     # ------------------------------------------------------------------------------------------
-    def _point_functions(self, ph: Phase):
+    def point_functions(self, ph: Phase):
         """Per-point constraint functions of a phase on its scaled point vector v = [x; u; z]/scale.
 
         Three variants (first point, interior points, last point) differ only in which rows are
@@ -296,7 +296,7 @@ class MultiPhaseProblem:
         return ca.SX.sym("x", ph.nx), ca.SX.sym("u", ph.nu), ca.SX.sym("z", ph.nz), ca.SX.sym("t"), \
             ca.SX.sym("p", self.n_p)
 
-    def _interval_function(self, ph: Phase, sch):
+    def interval_function(self, ph: Phase, sch):
         """Defects (differential states only) and running-cost quadrature of one interval, on the
         scaled vectors of its s + 1 points and the interval length h."""
         nx, nu = ph.nx, ph.nu
@@ -418,7 +418,7 @@ class MultiPhaseProblem:
                     hi[kind][index] = ub_
                 lbw += [lo["x"] / ph.x_scale, lo["u"] / ph.u_scale, lo["z"] / ph.z_scale]
                 ubw += [hi["x"] / ph.x_scale, hi["u"] / ph.u_scale, hi["z"] / ph.z_scale]
-            fns = self._point_functions(ph)
+            fns = self.point_functions(ph)
             tau = point_times(sch, ph.intervals, ph.fractions)
             tpts = t0 + T * ca.DM(tau).T                   # 1 x P times of the points
             pts = add_g(fns["first"][0](V[:, 0], tpts[0], p_phys), fns["first"][1], 1)
@@ -426,7 +426,7 @@ class MultiPhaseProblem:
                 pts += add_g(fns["mid"][0].map(P - 2)(V[:, 1:P - 1], tpts[1:P - 1], p_phys), fns["mid"][1], P - 2)
             pts += add_g(fns["last"][0](V[:, P - 1], tpts[P - 1], p_phys), fns["last"][1], 1)
             h = T * ca.DM(ph.fractions).T          # 1 x N interval lengths
-            ivf, (blb, bub) = self._interval_function(ph, sch)
+            ivf, (blb, bub) = self.interval_function(ph, sch)
             cols = [V[:, i:P - 1:s] if i < s else V[:, s::s] for i in range(s + 1)]
             d, c, b, qi = ivf.map(ph.intervals)(*cols, h, tpts[0:P - 1:s], p_phys)
             nd, nb = d.shape[0], b.shape[0]
@@ -542,9 +542,16 @@ class MultiPhaseProblem:
             self.build_time += time.perf_counter() - t
         return self._solver
 
+    def create_solver(self, options: dict | None = None):
+        """The ``nlpsol`` object for the solver's ``options`` (building the NLP first if needed; with
+        ``codegen`` this compiles or loads the library): what :meth:`solve` would call."""
+        if self.stale():
+            self.build()
+        return self._get_solver(dict(options or {}))
+
     def stage_nlp(self):
         """The stage-ordered form of this NLP (:func:`.stagewise.build_stagewise`), built once per build."""
-        if self._stale():
+        if self.stale():
             self.build()
         if self._stage is None:
             t = time.perf_counter()
@@ -560,7 +567,7 @@ class MultiPhaseProblem:
 
         Static parameters start at ``parameters[name]`` if given, else at a :class:`Solution` guess's
         own values (where it has the same parameter), else at their declared guess."""
-        if self._stale():
+        if self.stale():
             self.build()
         w0 = np.zeros(self.layout.n_w)
         known = dict(guesses.parameters) if isinstance(guesses, Solution) else {}
@@ -613,7 +620,7 @@ class MultiPhaseProblem:
         (an interrupt). ``multipliers``: an earlier :class:`Solution` of this same NLP layout whose
         Lagrange multipliers (``lam_g``, ``lam_x``) start IPOPT's (with ``warm_start_init_point``).
         """
-        if self._stale():
+        if self.stale():
             self.build()
         solver = self._get_solver(dict(ipopt_options or {}))
         w0 = guess if isinstance(guess, np.ndarray) else self.guess_vector(guess, parameters)

@@ -30,14 +30,17 @@ Stage layout (phases end to end, one stage per interval plus one per phase end):
         gap     s' = [c ; G]
         rows    point rows of P-1, phase p's boundary constraints on its end, the linkages (p, p+1)
 
-    G = [T_0, ..., T_{n-1}, p_free (scaled), t_start (if free)]: every stage carries a copy with the
-    gap G' = G, so the durations and free parameters enter each stage through its own state.
+    G = the free ones of [T_0, ..., T_{n-1}, p_free (scaled), t_start]: every stage carries a copy with
+    the gap G' = G, so the durations and free parameters enter each stage through its own state. A
+    fixed duration is a constant of the stages (carried, with an equality row at stage 0, FATROP
+    stalled at a dual infeasibility of 1e-2 on an LQ problem). Fixed parameters stay nlpsol's ``p``.
     Bounds sit on one copy of each variable (the stage state that holds the point, stage 0's G);
     the copies in the controls are free. The Mayer term sees the last stage's G.
 
 Structure is given to FATROP explicitly (``structure_detection: manual`` with nx, nu, ng per stage),
 since this module knows it; auto-detection would have to rediscover the stages from the Jacobian's
-sparsity, where a row that happens to miss a variable could split or merge them.
+sparsity, where a row that happens to miss a variable could split or merge them (on the two-phase
+minimum-time problem it finds the same 42 stages and optimum).
 
 Not expressible stage-wise (a ValueError says which): integral constraints (a sum over all
 intervals), boundary constraints over several phases, linkages between non-consecutive phases, a
@@ -124,7 +127,7 @@ def build_stagewise(prob, node_rows: str = "state") -> StageNLP:
     if node_rows not in ("control", "state"):
         raise ValueError(f"node_rows = {node_rows!r}: expected control or state")
     on_state = node_rows == "state"
-    if prob._stale():
+    if prob.stale():
         prob.build()
     lay, sym = prob.layout, prob.sym
     if prob.multiphase_boundaries:
@@ -188,8 +191,8 @@ def build_stagewise(prob, node_rows: str = "state") -> StageNLP:
         if ph.integrals:
             _refuse(f"phase {ph.name}'s integral constraints (a sum over every interval)")
         iV = np.column_stack([pl.x, pl.u, pl.z]).astype(int)          # (P, nv): point j's entries of w
-        fns = prob._point_functions(ph)
-        ivf, (blb, bub) = prob._interval_function(ph, sch)
+        fns = prob.point_functions(ph)
+        ivf, _ = prob.interval_function(ph, sch)          # (its bounds are the rows' own, via src)
         tau = point_times(sch, N, ph.fractions)
         sc = {k: ca.DM(getattr(ph, k + "_scale")) for k in ("x", "u", "z")}
         sl = {"x": slice(0, ph.nx), "u": slice(ph.nx, ph.nx + ph.nu), "z": slice(ph.nx + ph.nu, nv)}
