@@ -427,3 +427,20 @@ def test_the_stage_wise_emission_refuses_what_has_no_stage_form():
                                            name="displacement")).stage_nlp()
     with pytest.raises(ValueError, match="solver 'snopt'"):
         MultiPhaseProblem(solver="snopt")
+
+
+def test_fatrop_keeps_multipliers_in_the_point_layout_and_restarts_from_them():
+    """Under FATROP the solution's multipliers are mapped back onto the point-ordered rows and bounds
+    (the same lengths as IPOPT's, the state defects' multipliers IPOPT's), and a restart from the
+    optimum with them stays there."""
+    prob, sol = _di_problem("hermite-simpson", 20)
+    prob_f, _ = _di_problem("hermite-simpson", 20)
+    prob_f.solver = "fatrop"
+    sol_f = prob_f.solve(sol, {"tol": 1e-10, "print_level": 0})
+    assert sol_f.success and sol_f.phases[0].T == pytest.approx(sol.phases[0].T, abs=1e-7)
+    assert len(sol_f.lam_g) == prob.layout.n_g and len(sol_f.lam_x) == prob.layout.n_w
+    d = prob.layout.phases[0].g_defect[:, :4].ravel()   # the state defects (the linear-control rows' share
+    # with the active control bounds is not unique on a bang-bang arc)
+    assert np.abs(sol_f.lam_g[d] - sol.lam_g[d]).max() < 1e-6 * (1 + np.abs(sol.lam_g[d]).max())
+    again = prob_f.solve(sol_f, {"tol": 1e-10, "print_level": 0, "mu_init": 1e-8}, multipliers=sol_f)
+    assert again.success and again.phases[0].T == pytest.approx(sol_f.phases[0].T, abs=1e-8)

@@ -276,11 +276,13 @@ def test_the_jump_under_fatrop_reaches_ipopt_optimum_and_verifies(cfg_b):
         jp = JumpProblem(cfg, stance_intervals=60, flight_intervals=30)
         js = jp.solve("deep")
         assert js.success, js.collocation.status
-        out[name] = (jp, js, verify(js.trajectory, cfg.verification, config=cfg))
-    (_, ji, vi), (jp, jf, vf) = out["ipopt"], out["fatrop"]
+        out[name] = (jp, js)
+    (_, ji), (jp, jf) = out["ipopt"], out["fatrop"]
     assert jf.collocation.status.startswith("FATROP 0")
     assert jf.apex_height_m == pytest.approx(ji.apex_height_m, rel=1e-3)
-    assert vi.passed and vf.passed, (vi.failed_checks, vf.failed_checks)
+    # IPOPT's optimum on this mesh passes (test_default_config_meets_the_issue_checks[model_b_fast]); FATROP's:
+    v = verify(jf.trajectory, cfg.verification, config=cfg)
+    assert v.passed, v.failed_checks
     # the stage-ordered NLP holds every row of the point-ordered one once, and maps w there and back
     st = jp.ocp.stage_nlp()
     assert np.array_equal(np.sort(st.g_src[st.g_src >= 0]), np.arange(jp.ocp.layout.n_g))

@@ -265,7 +265,8 @@ class Solver:
                                 factory=lambda: {"mu_init": 1e-6, "bound_push": 1e-8, "bound_frac": 1e-8},
                                 doc="added to ipopt when a solve starts from an earlier optimum")
     # FATROP (CasADi's plugin) solves the same transcription emitted stage by stage with a Riccati
-    # recursion (jumpopt.collocation.stagewise); measured against IPOPT in docs/fatrop.md
+    # recursion (jumpopt.collocation.stagewise); measured against IPOPT in docs/linear-solvers.md and
+    # docs/fastest-path.md (slower on the jump, faster on small-state problems)
     name: str = _f("name", default="ipopt", doc="NLP solver: ipopt, or fatrop (the stage-ordered NLP)")
     fatrop: dict = _f("fatrop", factory=lambda: {"tol": 1e-8, "max_iter": 3000},
                       doc="options passed to FATROP when solver.name is fatrop (checked against FATROP)")

@@ -520,6 +520,7 @@ class MultiPhaseProblem:
     def _get_solver(self, ipopt_options: dict):
         key = tuple(sorted((k, repr(v)) for k, v in {**ipopt_options, **{"nlpsol." + k: v for k, v in
                                                                          self.solver_options.items()}}.items()))
+        key += (("solver", self.solver), ("stage_options", repr(sorted(self.stage_options.items()))))
         if self._solver is None or self._solver_opts != key:
             t = time.perf_counter()
             nlp = self._nlp
@@ -553,8 +554,9 @@ class MultiPhaseProblem:
         """The stage-ordered form of this NLP (:func:`.stagewise.build_stagewise`), built once per build."""
         if self.stale():
             self.build()
-        if self._stage is None:
+        if self._stage is None or self._stage_key != repr(sorted(self.stage_options.items())):
             t = time.perf_counter()
+            self._stage_key = repr(sorted(self.stage_options.items()))
             self._stage = build_stagewise(self, **self.stage_options)
             self.build_time += time.perf_counter() - t
         return self._stage
@@ -646,7 +648,8 @@ class MultiPhaseProblem:
             if st is None:
                 args.update(lam_g0=multipliers.lam_g, lam_x0=multipliers.lam_x)
             else:
-                lam_x0 = np.where(st.lbx > -np.inf, 1.0, 0.0) * np.asarray(multipliers.lam_x)[st.w_src]
+                held = (st.lbx > -np.inf) | (st.ubx < np.inf)       # bounds sit on one copy of each entry
+                lam_x0 = np.where(held, np.asarray(multipliers.lam_x)[st.w_src], 0.0)
                 args.update(lam_g0=st.lam_g_to_stage(multipliers.lam_g), lam_x0=lam_x0)
         res = solver(**args)
         wall = time.perf_counter() - t
