@@ -343,6 +343,19 @@ class MultiPhaseProblem:
         q = ca.vertcat(*integ) if integ else ca.SX(0, 1)
         return ca.Function(f"interval_{ph.name}", vs + [h, tk, p], [d, cost, b, q]), bounds
 
+    def parameter_column(self, Pw, Pf):
+        """The column ``p`` (physical units, declaration order) from the scaled free parameters ``Pw``
+        (w's last block) and the fixed ones ``Pf`` (the NLP's parameter)."""
+        pieces, kw, kf = [], 0, 0
+        for pa in self.parameters:
+            if pa.fixed:
+                pieces.append(Pf[kf:kf + pa.size])
+                kf += pa.size
+            else:
+                pieces.append(ca.DM(pa.scale) * Pw[kw:kw + pa.size])
+                kw += pa.size
+        return ca.vertcat(*pieces) if pieces else self.sym(0, 1)
+
     def build(self):
         """Transcribe into one NLP; sets :attr:`layout` and bounds. Returns the build time [s].
 
@@ -364,15 +377,7 @@ class MultiPhaseProblem:
         n_free, n_fixed = sum(pa.size for pa in free), sum(pa.size for pa in fixed)
         Pw = self.sym.sym("p", n_free)                   # scaled free parameters (w's last block)
         Pf = self.sym.sym("p_fixed", n_fixed)            # the fixed ones: the NLP's parameter
-        pieces, kw, kf = [], 0, 0                        # the column p in declaration order
-        for pa in self.parameters:
-            if pa.fixed:
-                pieces.append(Pf[kf:kf + pa.size])
-                kf += pa.size
-            else:
-                pieces.append(ca.DM(pa.scale) * Pw[kw:kw + pa.size])
-                kw += pa.size
-        p_phys = ca.vertcat(*pieces) if pieces else self.sym(0, 1)
+        p_phys = self.parameter_column(Pw, Pf)
 
         def add_g(expr, rows_meta, count):
             """Append mapped point rows: expr has the rows of one point stacked ``count`` times."""

@@ -161,16 +161,7 @@ def build_stagewise(prob, node_rows: str = "state") -> StageNLP:
         for i in range(n_ph):
             t0.append(t)
             t = t + T[i]
-        pieces, kw, kf = [], 0, 0
-        Pw = G[n_ph:n_ph + n_free]
-        for pa in prob.parameters:
-            if pa.fixed:
-                pieces.append(Pf[kf:kf + pa.size])
-                kf += pa.size
-            else:
-                pieces.append(ca.DM(pa.scale) * Pw[kw:kw + pa.size])
-                kw += pa.size
-        return T, t0, (ca.vertcat(*pieces) if pieces else sym(0, 1))
+        return T, t0, prob.parameter_column(ca.vertcat(*G[n_ph:n_ph + n_free]) if n_free else sym(0, 1), Pf)
 
     stages: list[_Stage] = []
 
