@@ -54,6 +54,7 @@ def one(problem: str, options: dict) -> dict:
     import casadi as ca
     import numpy as np
     fatrop = options.get("solver") == "fatrop"
+    stage_options = {k: options[k] for k in ("node_rows",) if k in options}     # build_stagewise's keywords
     opts = {"print_level": 3, "print_timing_statistics": "yes", "max_wall_time": MAX_WALL_S, **options}
     if fatrop:
         opts = {"print_level": 0}
@@ -69,7 +70,7 @@ def one(problem: str, options: dict) -> dict:
             cfg = load_config_dict(d, cfg.source)
         jp = JumpProblem(cfg)
         prob = jp.ocp
-        prob.stage_options = {k: options[k] for k in ("node_rows",) if k in options}
+        prob.stage_options = stage_options
         js = jp.solve("deep", ipopt_options=opts)
         sol, value = js.collocation, js.apex_height_m
     else:
@@ -77,7 +78,7 @@ def one(problem: str, options: dict) -> dict:
         from rockit_side_by_side import jumpopt_problem
         prob, guess = jumpopt_problem(problem, 400 if problem == "minimum-time" else 200, "hermite-simpson")
         prob.solver = "fatrop" if fatrop else "ipopt"
-        prob.stage_options = {k: options[k] for k in ("node_rows",) if k in options}
+        prob.stage_options = stage_options
         sol = prob.solve(guess, dict(opts, tol=1e-8, max_iter=3000))
         value = sol.phases[0].T if problem == "minimum-time" else -sol.objective
     out = {"iterations": sol.iterations, "solve_s": sol.solve_time, "status": sol.status, "value": float(value),

@@ -104,9 +104,11 @@ class StageNLP:
 
 
 class _Stage:
-    def __init__(self, label, state, state_src, primary_state):
-        self.label = label
-        self.s, self.s_src, self.s_primary = state, np.asarray(state_src, int), np.asarray(primary_state, bool)
+    """One stage while it is assembled: state s = [v; G], control c, rows, next state, cost."""
+    def __init__(self, label, v, G, state_src, primary_state):
+        self.label, self.v, self.G = label, v, G
+        self.s, self.s_src, self.s_primary = ca.vertcat(v, G), np.asarray(state_src, int), \
+            np.asarray(primary_state, bool)
         self.c, self.c_src, self.c_primary = None, np.zeros(0, int), np.zeros(0, bool)
         self.rows, self.next, self.cost = [], None, 0
 
@@ -167,13 +169,12 @@ def build_stagewise(prob, node_rows: str = "state") -> StageNLP:
 
     def new_stage(label, v, v_src):
         G = sym.sym(f"G{len(stages)}", nG)
-        st = _Stage(label, ca.vertcat(v, G), np.concatenate([v_src, G_src]),
+        st = _Stage(label, v, G, np.concatenate([v_src, G_src]),
                     np.concatenate([np.ones(len(v_src), bool), np.full(nG, not stages)]))
-        st.v, st.G = v, G
         stages.append(st)
         return st
 
-    ends_first, ends_last = [], []          # per phase: (stage, v) at its first and last point
+    v_first, end_stages = [], []            # per phase: its first point's v, its end stage
     ends_fns = []                           # per phase: its Ends builder
     for pi, (ph, pl) in enumerate(zip(prob.phases, lay.phases)):
         sch = scheme(ph.scheme)
@@ -237,7 +238,6 @@ def build_stagewise(prob, node_rows: str = "state") -> StageNLP:
             v0 = sym.sym(f"v0_{ph.name}", nv)
             prev.c, prev.c_src, prev.c_primary = v0, iV[0], np.zeros(nv, bool)
             prev.next = ca.vertcat(v0, prev.G)
-            prev.link_to = v0
             if not on_state:                        # phase pi's first point, on its copy
                 point_rows(prev, v0, 0, prev.G)
                 add_boundary(prev, v0, "start")
@@ -246,7 +246,7 @@ def build_stagewise(prob, node_rows: str = "state") -> StageNLP:
             j = s * k
             st = new_stage((pi, k), Vn, iV[j])
             if k == 0:
-                ends_first.append((st, Vn))
+                v_first.append(Vn)
             T, t0, p = globals_of(st.G)
             inner = [sym.sym(f"v_{ph.name}_{j + i}", nv) for i in range(1, s + 1)]
             st.c = ca.vertcat(*inner)
@@ -284,16 +284,16 @@ def build_stagewise(prob, node_rows: str = "state") -> StageNLP:
             st.next = ca.vertcat(inner[-1], st.G)
             Vn = sym.sym(f"v_{ph.name}_{j + s}", nv)
         end = new_stage((pi, "end"), Vn, iV[P - 1])
-        ends_last.append((end, Vn))
+        end_stages.append(end)
         if on_state:
             point_rows(end, Vn, P - 1, end.G)
             add_boundary(end, Vn, "end")
 
     # linkages, at the end stage of the earlier phase (its state: that phase's end; its control: the next's start)
     for (i, j, fn, _lb, _ub, name), src in zip(prob.linkages, lay.g_linkage):
-        st = ends_last[i][0]
+        st = end_stages[i]
         ea, da = ends_fns[i](st.v, st.G, "end")
-        eb, db = ends_fns[j](st.link_to, st.G, "start")
+        eb, db = ends_fns[j](st.c, st.G, "start")           # its control: phase j's first point
         expr = ca.vec(fn(ea, eb))
         if ca.depends_on(expr, ca.vertcat(da, db)):
             _refuse(f"the linkage {name!r}: it reads the far end of a phase")
@@ -306,8 +306,8 @@ def build_stagewise(prob, node_rows: str = "state") -> StageNLP:
         Glast = stages[-1].G
         ends_all = []
         for pi in range(n_ph):
-            e, _ = ends_fns[pi](ends_first[pi][1], Glast, "start")
-            f, _ = ends_fns[pi](ends_last[pi][1], Glast, "end")
+            e, _ = ends_fns[pi](v_first[pi], Glast, "start")
+            f, _ = ends_fns[pi](end_stages[pi].v, Glast, "end")
             ends_all.append(Ends(x0=e.x0, xf=f.xf, u0=e.u0, uf=f.uf, z0=e.z0, zf=f.zf, t0=e.t0, T=e.T, p=e.p))
         cost = cost + prob.objective_fn(ends_all)
 
