@@ -7,6 +7,10 @@ Writes docs/shooting-families.md.
 2. Local solves (L-BFGS-B, exact gradient) from the config's guesses as torques
    (ShootingProblem.guess_start), with the joint-range penalty off (the paper's problem) and on
    (w = 100, 1000: the collocation's class), each fed to the B-spline collocation as its guess.
+3. From the collocation's side: the B-spline collocation's optimum (its default guesses) shot by
+   the exact evaluator, and the shooting's local solve from it (each w). And starts that follow the
+   guess's motion (control points fitted by least squares to the guess's stance joint angles and
+   rates through the simulation, not to its inverse-dynamics torques), each fed to the collocation.
 
 Run: python benchmarks/shooting_families.py [--samples 512] [--budget 300] [--workers 2] [--weights 0 100 1000]
 """
@@ -22,12 +26,17 @@ from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
+from scipy.optimize import least_squares
 
 from jumpopt import load_config
-from jumpopt.bspline_jump import BSplineJumpProblem
+from jumpopt.bspline_jump import PARAMETER, BSplineJumpProblem
+from jumpopt.guesses import structured_guess
+from jumpopt.layout import X
 from jumpopt.metrics import jump_metrics
 from jumpopt.shooting import ShootingProblem, sobol_starts
+from jumpopt.shooting_exact import ShootingDAE
 from jumpopt.verify import verify
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -65,28 +74,102 @@ def shoot(args):
     return e.status, e.height, e.takeoff_time, excursion
 
 
+def collocation_from(jp, z, traj) -> dict:
+    """The B-spline collocation from a shot trial of control points z: height, takeoff, verified."""
+    try:
+        guesses, params = jp.guess_from_trajectory(z, traj)
+    except ValueError as e:                 # e.g. a replay whose flight lasts 0 s: no guess to start from
+        return {"col_mm": None, "col_note": str(e)}
+    js = jp.solve(guesses, parameters=params)
+    v = verify(js.trajectory, jp.cfg.verification, config=jp.cfg)
+    return {"col_mm": 1e3 * js.apex_height_m, "col_success": js.success, "col_verified": v.passed,
+            "col_takeoff_s": js.takeoff_time_s}
+
+
+def shot(prob, z) -> dict:
+    traj, jumps = prob.replay(z)
+    m = jump_metrics(traj, prob.cfg)
+    return {"replay_jumps": jumps, "replay_mm": 1e3 * m["jump_height_m"], "takeoff_s": m["takeoff_time_s"],
+            "apex_s": traj.t_end, "excursion_deg": m["max_joint_range_excursion_deg"]}, traj
+
+
 def local(args):
     kind, w, budget = args
     cfg = config(penalty=w, budget=budget)
     prob = ShootingProblem(cfg)
     r = prob.local_solve(prob.guess_start(kind))
-    traj, jumps = prob.replay(r["z"])
-    m = jump_metrics(traj, cfg)
-    out = {"kind": kind, "w": w, "shot_mm": None if r["jump_height_m"] is None else 1e3 * r["jump_height_m"],
-           "replay_jumps": jumps, "replay_mm": 1e3 * m["jump_height_m"], "takeoff_s": m["takeoff_time_s"],
-           "excursion_deg": m["max_joint_range_excursion_deg"], "stop": r["stop_reason"],
-           "simulations": r["simulations"], "seconds": r["wall_time_s"]}
-    jp = BSplineJumpProblem(load_config(ROOT / "configs" / "model_a.yaml"))
-    try:
-        guesses, params = jp.guess_from_trajectory(r["z"], traj)
-    except ValueError as e:                 # e.g. a replay whose flight lasts 0 s: no guess to start from
-        out.update(col_mm=None, col_note=str(e))
-        return out
-    js = jp.solve(guesses, parameters=params)
-    v = verify(js.trajectory, jp.cfg.verification, config=jp.cfg)
-    out.update(col_mm=1e3 * js.apex_height_m, col_success=js.success, col_verified=v.passed,
-               col_takeoff_s=js.takeoff_time_s)
+    out, traj = shot(prob, r["z"])
+    out.update(kind=kind, w=w, shot_mm=None if r["jump_height_m"] is None else 1e3 * r["jump_height_m"],
+               stop=r["stop_reason"], simulations=r["simulations"], seconds=r["wall_time_s"], z=r["z"])
+    out.update(collocation_from(BSplineJumpProblem(load_config(ROOT / "configs" / "model_a.yaml")), r["z"], traj))
     return out
+
+
+def from_collocation(args):
+    """The shooting's local solve (penalty w) from the collocation's optimum z_star."""
+    z_star, w, budget = args
+    prob = ShootingProblem(config(penalty=w, budget=budget))
+    e = prob.exact.evaluate(np.asarray(z_star))
+    r = prob.local_solve(z_star)
+    out, _ = shot(prob, r["z"])
+    out.update(w=w, start_mm=1e3 * e.height, start_gradient=e.gradient_kind,
+               shot_mm=None if r["jump_height_m"] is None else 1e3 * r["jump_height_m"], stop=r["stop_reason"],
+               simulations=r["simulations"], moved=float(np.max(np.abs(np.asarray(r["z"]) - z_star))))
+    return out
+
+
+def constrained(args):
+    """The constrained shooting (SLSQP, benchmarks/constrained_shooting.py) from control points z0 and
+    times (T1, T2); its result replayed with the stops (DOP853) and fed to the collocation."""
+    label, z0, times, iterations = args
+    from constrained_shooting import ConstrainedShooting
+    cfg = config()
+    r = ConstrainedShooting(cfg).solve(np.asarray(z0, float), times, max_iterations=iterations)
+    prob = ShootingProblem(cfg)
+    out, traj = shot(prob, r["z"])
+    out.update(label=label, shot_mm=1e3 * r["jump_height_m"], shot_takeoff_s=r["takeoff_time_s"],
+               violation=r["max_violation"], iterations=r["iterations"], seconds=r["seconds"], message=r["message"])
+    out.update(collocation_from(BSplineJumpProblem(load_config(ROOT / "configs" / "model_a.yaml")), r["z"], traj))
+    return out
+
+
+def tracking_start(prob, kind) -> tuple[np.ndarray, float]:
+    """Control points whose simulated stance follows the structured guess's joint angles (and rates,
+    weighted by 0.03 s): scipy's least_squares (trf, within the points' bounds) from guess_start, the
+    residual's Jacobian by CVODES's sensitivities over the guess's stance time. Returns z and the
+    largest angle residual [rad]."""
+    g = structured_guess(prob.cfg, prob.robot, kind)[0]
+    integ = ca.integrator("track", "cvodes", ShootingDAE(prob).dae["stance"], 0.0, list(g.tau[1:]),
+                          {"abstol": 1e-8, "reltol": 1e-8, "max_num_steps": 100000})
+    Z = ca.MX.sym("z", prob.dimension)
+    xs = integ(x0=ca.DM(np.concatenate([prob.q0, np.zeros(len(prob.q0))])), p=ca.vertcat(Z, 0, g.T))["xf"]
+    ref = np.asarray(g.x)[1:].T
+    rates = [X[f"d{j}"] for j in ("theta1", "theta2")]
+    res = ca.vertcat(ca.vec(xs[X.joints, :] - ref[X.joints, :]), 0.03 * ca.vec(xs[rates, :] - ref[rates, :]))
+    F = ca.Function("residual", [Z], [res, ca.jacobian(res, Z)])
+    sol = least_squares(lambda z: np.array(F(z)[0]).ravel(), prob.guess_start(kind),
+                        jac=lambda z: np.array(F(z)[1]), bounds=(-prob.tau_max, prob.tau_max), method="trf",
+                        max_nfev=200)
+    n = 2 * ref.shape[1]
+    return sol.x, float(np.max(np.abs(sol.fun[:n])))
+
+
+def tracked(kind):
+    prob = ShootingProblem(config())
+    t = time.perf_counter()
+    z, residual = tracking_start(prob, kind)
+    e = prob.exact.evaluate(z, gradient=False)
+    out, traj = shot(prob, z)
+    out.update(kind=kind, shot_mm=None if e.height is None else 1e3 * e.height, residual_deg=np.rad2deg(residual),
+               seconds=time.perf_counter() - t)
+    out.update(collocation_from(BSplineJumpProblem(load_config(ROOT / "configs" / "model_a.yaml")), z, traj))
+    return out
+
+
+def col_cell(r) -> str:
+    return (f"no guess: {r['col_note']}" if r["col_mm"] is None else
+            f"{r['col_mm']:.1f} ({r['col_takeoff_s']:.3f}, {'yes' if r['col_verified'] else 'no'}"
+            f"{'' if r['col_success'] else ', IPOPT did not converge'})")
 
 
 def main(argv=None) -> None:
@@ -96,19 +179,31 @@ def main(argv=None) -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--weights", type=float, nargs="+", default=[0.0, 100.0, 1000.0],
                     help="joint-range penalty weights of the local solves")
+    ap.add_argument("--sqp-iterations", type=int, default=200, help="SLSQP iterations of the constrained shooting")
     a = ap.parse_args(argv)
     commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
                             text=True).stdout.strip()
     prob = ShootingProblem(config())
     Z = sobol_starts(prob.dimension, a.samples, 1, prob.tau_max)
     t0 = time.perf_counter()
+    spline = BSplineJumpProblem(load_config(ROOT / "configs" / "model_a.yaml")).solve()     # its default guesses
+    z_star = np.asarray(spline.collocation.parameters[PARAMETER], float)
     with ProcessPoolExecutor(a.workers) as ex:
         scatter = {w: list(ex.map(shoot, [(w, list(z)) for z in Z], chunksize=8)) for w in (False, True)}
         runs = list(ex.map(local, [(k, w, a.budget) for w in a.weights for k in prob.cfg.problem.guesses]))
+        back = list(ex.map(from_collocation, [(z_star, w, a.budget) for w in a.weights]))
+        tracks = list(ex.map(tracked, prob.cfg.problem.guesses))
+        paper = max((r for r in runs if r["w"] == 0 and r["replay_jumps"]), key=lambda r: r["replay_mm"], default=None)
+        starts = [("the collocation's optimum", z_star, (spline.takeoff_time_s,
+                                                         spline.apex_time_s - spline.takeoff_time_s))]
+        if paper is not None:
+            starts.append((f"the shooting's best of section 2 (guess {paper['kind']}, w 0)", paper["z"],
+                           (paper["takeoff_s"], paper["apex_s"] - paper["takeoff_s"])))
+        cons = list(ex.map(constrained, [(*st, a.sqp_iterations) for st in starts]))
     wall = time.perf_counter() - t0
     L = ["# The shooting's families of jumps, and why it does not meet the collocation", "",
          f"Generated by `python benchmarks/shooting_families.py --samples {a.samples} --budget {a.budget} --weights "
-         f"{' '.join(format(w, 'g') for w in a.weights)}` at commit "
+         f"{' '.join(format(w, 'g') for w in a.weights)} --sqp-iterations {a.sqp_iterations}` at commit "
          f"{commit}, {datetime.date.today().isoformat()}, on this project's 2-core machine ({wall:.0f} s). "
          "Model A, the paper's B-spline class (16 free control points within +-3.22 Nm).", "",
          f"## 1. {a.samples} random control points, shot once each", "",
@@ -136,14 +231,46 @@ def main(argv=None) -> None:
           "(replayed by DOP853 at 1e-9) is then the B-spline collocation's guess.", "",
           "| start | w | shot [mm] | replay [mm] | takeoff [s] | beyond the ranges [deg] | stop | simulations | "
           "collocation from it [mm] (takeoff [s], verified) |", "|---|---|---|---|---|---|---|---|---|"]
+    def mm(v):
+        return "–" if v is None else f"{v:.1f}"
+
+    def replay(r):
+        return (f"{r['replay_mm']:.1f}{'' if r['replay_jumps'] else ' (no jump)'} | {r['takeoff_s']:.3f} | "
+                f"{r['excursion_deg']:.1f}")
     for r in runs:
-        shot = "–" if r["shot_mm"] is None else f"{r['shot_mm']:.1f}"
-        col = (f"no guess: {r['col_note']}" if r["col_mm"] is None else
-               f"{r['col_mm']:.1f} ({r['col_takeoff_s']:.3f}, {'yes' if r['col_verified'] else 'no'}"
-               f"{'' if r['col_success'] else ', IPOPT did not converge'})")
-        L.append(f"| guess {r['kind']} | {r['w']:g} | {shot} | {r['replay_mm']:.1f}"
-                 f"{'' if r['replay_jumps'] else ' (no jump)'} | {r['takeoff_s']:.3f} | {r['excursion_deg']:.1f} | "
-                 f"{r['stop']} | {r['simulations']} | {col} |")
+        L.append(f"| guess {r['kind']} | {r['w']:g} | {mm(r['shot_mm'])} | {replay(r)} | "
+                 f"{r['stop']} | {r['simulations']} | {col_cell(r)} |")
+    L += ["", "## 3. From the collocation's side", "",
+          "The B-spline collocation's optimum (its default guesses, the default mesh): "
+          f"{1e3 * spline.apex_height_m:.1f} mm, "
+          f"takeoff {spline.takeoff_time_s:.3f} s. Its control points shot by the exact evaluator, then the "
+          f"shooting's local solve from them (at most {a.budget} simulations):", "",
+          "| w | shot at the collocation's points [mm] (gradient) | after the local solve [mm] | replay [mm] | "
+          "takeoff [s] | beyond the ranges [deg] | stop | simulations | largest change of a point [Nm] |",
+          "|---|---|---|---|---|---|---|---|---|"]
+    for r in back:
+        L.append(f"| {r['w']:g} | {r['start_mm']:.1f} ({r['start_gradient']}) | {mm(r['shot_mm'])} | {replay(r)} | "
+                 f"{r['stop']} | {r['simulations']} | {r['moved']:.3f} |")
+    L += ["", "Starts that follow the guess's motion: the control points fitted by least squares to the "
+          "structured guess's stance joint angles (and rates) through the simulation "
+          "(`tracking_start` in this script), instead of `ShootingProblem.guess_start`'s fit to its "
+          "inverse-dynamics torques, shot once and fed to the collocation:", "",
+          "| start | largest angle residual [deg] | shot [mm] | replay [mm] | takeoff [s] | beyond the ranges [deg] | "
+          "fit [s] | collocation from it [mm] (takeoff [s], verified) |", "|---|---|---|---|---|---|---|---|"]
+    for r in tracks:
+        L.append(f"| tracking guess {r['kind']} | {r['residual_deg']:.1f} | {mm(r['shot_mm'])} | {replay(r)} | "
+                 f"{r['seconds']:.0f} | {col_cell(r)} |")
+    L += ["", "The shooting with the jump's ranges, contact and cone as constraints (SLSQP on the NLP of "
+          "`benchmarks/constrained_shooting.py`: the collocation's class by simulation), from the "
+          "collocation's optimum and from the paper-problem shooting's best, each replayed with the "
+          "stops and fed to the collocation:", "",
+          "| start | constrained shooting [mm] (takeoff [s]) | largest violation | iterations | seconds | "
+          "replay with the stops [mm] | beyond the ranges [deg] | collocation from it [mm] (takeoff [s], verified) |",
+          "|---|---|---|---|---|---|---|---|"]
+    for r in cons:
+        L.append(f"| {r['label']} | {r['shot_mm']:.1f} ({r['shot_takeoff_s']:.3f}) | {r['violation']:.1e} | "
+                 f"{r['iterations']} | {r['seconds']:.0f} | {r['replay_mm']:.1f}"
+                 f"{'' if r['replay_jumps'] else ' (no jump)'} | {r['excursion_deg']:.1f} | {col_cell(r)} |")
     (ROOT / "docs" / "shooting-families.md").write_text("\n".join(L) + "\n")
     print("\n".join(L))
 

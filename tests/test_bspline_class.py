@@ -11,6 +11,7 @@ from jumpopt.bspline import ControlPoints, basis_matrix, symbolic_basis
 from jumpopt.bspline_jump import PARAMETER, BSplineJumpProblem
 from jumpopt.config import ConfigError
 from jumpopt.jump import JumpProblem
+from jumpopt.layout import Q
 from jumpopt.motor import control_point_bound, saturate, smooth_saturate, stall_joint_torque
 from jumpopt.shooting import ShootingProblem, sobol_starts, stop_reason
 from jumpopt.verify import verify
@@ -103,31 +104,48 @@ def test_the_spline_class_solves_verifies_and_is_a_subset_of_free_torques(model,
     assert js.apex_height_m <= free.apex_height_m * (1 + 1e-6)
 
 
+def _enters_a_stop(prob, z) -> bool:
+    """Whether the trial of z, replayed (DOP853 at 1e-9) and sampled every 0.1 ms up to its apex, has
+    a joint beyond its mechanical range (in a stop of eq. 31)."""
+    tr = prob.trajectory(z)
+    q = tr.sample(np.arange(0.0, tr.t_end, 1e-4))["q"][:, Q.joints]
+    r = prob.robot
+    return bool(np.any(q > r.joint_max + 1e-6) or np.any(q < r.joint_min - 1e-6))
+
+
 def test_exact_shooting_gradient_matches_central_differences(cfg_a, spline_a):
     """The exact gradient (CVODES sensitivities, implicit switching times) against central
-    differences of the same evaluator: at a jump (the collocation optimum's control points, moved
-    inside the bounds; its open-loop flight enters a joint stop, so its gradient is the documented
-    differences fallback) and at starts whose apex leaves the toe too low (scored by their apex,
-    exact). The failures scored at a fixed time (slip, fall) have an approximate slope, documented,
-    not tested."""
+    differences of the same evaluator: at jumps (the collocation optimum's control points, and
+    scaled by 0.99 and 0.98) and at starts whose apex leaves the toe too low (scored by their apex).
+
+    The gradient is the differences fallback exactly where the trial's joints enter a stop before
+    its apex: at 0.98 the knee enters both stops by 0.03-0.04 deg between two 1 ms samples (the
+    Hermite path between them sees it; the exact gradient there was off by 20 %); the optimum itself
+    stays 2.4 deg from them (its flight continued past the apex reached the knee's stop: those
+    samples used to count, and cost 32 integrations per gradient). The failures scored at a fixed
+    time (slip, fall) have an approximate slope, documented, not tested."""
     prob = ShootingProblem(cfg_a)
     ex = prob.exact
-    z_jump = 0.98 * np.asarray(spline_a[1].collocation.parameters[PARAMETER])
-    Z = [z_jump, *sobol_starts(prob.dimension, 12, 0, prob.tau_max)]
+    z_opt = np.asarray(spline_a[1].collocation.parameters[PARAMETER])
+    Z = [z_opt, 0.99 * z_opt, 0.98 * z_opt, *sobol_starts(prob.dimension, 12, 0, prob.tau_max)]
     rng = np.random.default_rng(0)
     checked = {"apex": 0, "no clearance": 0}
     kinds = set()
     for z in Z:
-        e = ex.evaluate(z)
-        if e.status not in checked or checked[e.status] >= 1:
+        if (status := ex.evaluate(z, gradient=False).status) not in checked or checked[status] >= 3:
             continue
+        e = ex.evaluate(z)
         checked[e.status] += 1
         d = rng.standard_normal(len(z)) * 1e-5
         fd = (ex.evaluate(z + d, gradient=False).objective - ex.evaluate(z - d, gradient=False).objective) / 2
         assert e.gradient @ d == pytest.approx(fd, rel=0.02, abs=1e-11), (e.status, e.gradient_kind)
+        # the differences fallback exactly where the trial enters a stop before its apex
+        assert e.gradient_kind == ("differences" if _enters_a_stop(prob, z) else "exact"), e.status
         kinds.add(e.gradient_kind)
-    assert checked["apex"] >= 1 and checked["no clearance"] >= 1
-    assert "exact" in kinds
+        if checked["apex"] >= 3 and checked["no clearance"] >= 1:
+            break
+    assert checked["apex"] >= 3 and checked["no clearance"] >= 1
+    assert kinds == {"exact", "differences"}
 
 
 def test_the_event_driven_simulator_agrees_with_the_exact_evaluator(cfg_a, spline_a):

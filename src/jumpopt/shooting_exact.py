@@ -24,7 +24,9 @@ ranges (:func:`jumpopt.constraints.joint_ranges`), integrated by CVODES as a qua
 sensitivities come with the states': the shooting then solves the collocation's class, where the
 joints stay in their ranges (w = 0, the default, leaves them to the stops, as the paper does).
 
-**Joint stops.** Where a joint enters a stop of eq. (31) (seen on the grid), the stop's damping
+**Joint stops.** Where a joint enters a stop of eq. (31) before the trial's event (between grid
+points too: the path between two is the cubic Hermite of the joints' angles and rates; a chunk's
+samples past the takeoff or the apex are not the trial's), the stop's damping
 switches on at once: the right-hand side jumps, and the sensitivities miss the flow's kink there
 (an apex-beta derivative off by a factor of 5 was measured). Such a trial's gradient is taken by
 central differences (step ``fd_step``) of the same evaluator instead: 32 more integrations, value
@@ -60,8 +62,8 @@ FALL_HEIGHT_M = 0.03      #: as the event-driven simulator's default (jumpopt.si
 class ShootingDAE:
     """The shooting's ODE per phase on a normalised time s in [0, 1] of a phase that starts at t0 and
     lasts T: x' = T (v, a(x, tau)), tau the spline of the free points z (eq. 35) saturated at the
-    envelope exactly as :func:`jumpopt.motor.saturate` (min/max). Shared by the exact-gradient
-    evaluator and the constrained shooting NLP (:mod:`jumpopt.shooting_nlp`)."""
+    envelope exactly as :func:`jumpopt.motor.saturate` (min/max): the ODE of the exact-gradient
+    evaluator's integrators, whole phases and chunks alike."""
 
     def __init__(self, prob):
         b, m, robot = prob.cfg.baseline, prob.cfg.robot.motor, prob.robot
@@ -127,8 +129,6 @@ class ExactShooting:
         from .model import POINTS
         hip_z, toe_z = pos[POINTS.index("hip")][1], pos[POINTS.index("toe")][1]
         self._int, self._chunk, self._watch = {}, {}, {}
-        th = x[X.joints]
-        in_stop = ca.mmax(ca.fmax(th - ca.DM(robot.joint_max), ca.DM(robot.joint_min) - th))   # > 0: in a stop
         for ph in ("stance", "flight"):
             dae, ddq, f = sd.dae[ph], sd.ddq[ph], sd.f[ph]
             # one grid step (1 ms) may take max_steps steps; a whole phase at once, that per millisecond
@@ -143,13 +143,14 @@ class ExactShooting:
                     ca.substitute(ca.vertcat(f[FZ], ca.jtimes(f[FZ], x, xdot) + ca.jacobian(f[FZ], s) / T),
                                   ca.vertcat(s, T), ca.vertcat(0, 1))])
                 self._watch[ph] = ca.Function("watch_stance", [x, z, t0, T, s],
-                                              [ca.vertcat(f[FZ], f[FX], hip_z, x[X["z_G"]], in_stop)]).map(n_grid)
+                                              [ca.vertcat(f[FZ], f[FX], hip_z, x[X["z_G"]])]).map(n_grid)
             else:
                 self._dz_rate = ca.Function("dz_rate", [x, z, t0], [
                     ca.substitute(ca.vertcat(x[X["dz_G"]], xdot[X["dz_G"]]), ca.vertcat(s, T), ca.vertcat(0, 1))])
                 self._watch[ph] = ca.Function("watch_flight", [x, z, t0, T, s],
-                                              [ca.vertcat(x[X["dz_G"]], toe_z, x[X["z_G"]], in_stop)]).map(n_grid)
+                                              [ca.vertcat(x[X["dz_G"]], toe_z, x[X["z_G"]])]).map(n_grid)
         self._grid = np.array(grid)
+        self._hermite_points = np.linspace(0.0, 1.0, 10)     # both ends and 8 inner points per interval
         self._toe_z = ca.Function("toe_z", [x], [toe_z])
         # (z, T1, T2) -> c = (f_z at takeoff, dz_G at the apex), h, beta [deg]; and the Jacobian
         Z, T1, T2 = ca.MX.sym("z", nz), ca.MX.sym("T1"), ca.MX.sym("T2")
@@ -199,20 +200,21 @@ class ExactShooting:
                 return "timeout", t, None, best
             ts = t + self._grid * T
             wv = np.array(self._watch[phase](xs, z, t, T, self._grid))
-            if wv[-1].max() > 0:
-                self._touched = True
             if phase == "stance":
-                fz, fx, hip, zg, _ = wv
+                fz, fx, hip, zg = wv
                 ev = {"takeoff": fz < 0, "slip": (fz >= self.slip_min) & (np.abs(fx) > self.mu * fz),
                       "fell": hip < FALL_HEIGHT_M}
             else:
-                dz, toe, zg, _ = wv
+                dz, toe, zg = wv
                 ev = {"apex": dz < 0, "fell": toe < -1e-6}
             k_max = int(np.argmax(zg))
             first = {k: int(np.argmax(v)) for k, v in ev.items() if v.any()}
+            entered = self._entered_a_stop(x, xs, T / len(ts))      # per grid interval of this chunk
             if first:
                 kind = min(first, key=first.get)
                 k = first[kind]
+                # a stop entered up to the event (the chunk's samples past it are not the trial's)
+                self._touched |= bool(entered[:k + 1].any())
                 if zg[:k + 1].max() > best[1]:
                     j = int(np.argmax(zg[:k + 1]))
                     best = (float(ts[j]), float(zg[j]))
@@ -221,8 +223,24 @@ class ExactShooting:
                 return kind, (t_prev, float(ts[k])), x_prev, best
             if zg[k_max] > best[1]:
                 best = (float(ts[k_max]), float(zg[k_max]))
+            self._touched |= bool(entered.any())
             x, t = xs[:, -1], float(ts[-1])
         return "timeout", t, None, best
+
+    def _entered_a_stop(self, x, xs, h) -> np.ndarray:
+        """Per grid interval (from the chunk's start x through its samples xs, h apart): whether a
+        joint's path left its mechanical range, the path between two samples the cubic Hermite of the
+        joint's angles and rates there (sampled at 8 inner points): a brief entry into a stop, between
+        two samples, counts (the 1 ms samples alone miss one of 0.03 deg)."""
+        X_ = np.column_stack([x, xs])
+        th, dth = X_[X.joints], X_[X.joint_rates]
+        p0, p1, m0, m1 = th[:, :-1, None], th[:, 1:, None], h * dth[:, :-1, None], h * dth[:, 1:, None]
+        u = self._hermite_points
+        path = ((2 * u**3 - 3 * u**2 + 1) * p0 + (u**3 - 2 * u**2 + u) * m0 + (-2 * u**3 + 3 * u**2) * p1
+                + (u**3 - u**2) * m1)
+        lo, hi = self.robot.joint_min[:, None, None], self.robot.joint_max[:, None, None]
+        out = (path > hi) | (path < lo)
+        return out.any(axis=(0, 2))
 
     def _x_at_takeoff(self, z, T1) -> np.ndarray:
         return np.array(self._int["stance"](x0=self.x0, p=np.concatenate([z, [0.0, T1]]))["xf"]).ravel()
