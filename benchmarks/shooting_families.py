@@ -11,8 +11,12 @@ Writes docs/shooting-families.md.
    the exact evaluator, and the shooting's local solve from it (each w). And starts that follow the
    guess's motion (control points fitted by least squares to the guess's stance joint angles and
    rates through the simulation, not to its inverse-dynamics torques), each fed to the collocation.
+   And the constrained shooting (benchmarks/constrained_shooting.py, SLSQP: the jump's ranges,
+   contact and cone as constraints) from the collocation's optimum and from the paper problem's
+   best local solve of section 2, each replayed with the stops and fed to the collocation.
 
 Run: python benchmarks/shooting_families.py [--samples 512] [--budget 300] [--workers 2] [--weights 0 100 1000]
+     [--sqp-iterations 200]
 """
 
 from __future__ import annotations
@@ -74,6 +78,11 @@ def shoot(args):
     return e.status, e.height, e.takeoff_time, excursion
 
 
+def spline_problem() -> BSplineJumpProblem:
+    """The B-spline collocation of Model A's default config (section 1's class)."""
+    return BSplineJumpProblem(load_config(ROOT / "configs" / "model_a.yaml"))
+
+
 def collocation_from(jp, z, traj) -> dict:
     """The B-spline collocation from a shot trial of control points z: height, takeoff, verified."""
     try:
@@ -101,7 +110,7 @@ def local(args):
     out, traj = shot(prob, r["z"])
     out.update(kind=kind, w=w, shot_mm=None if r["jump_height_m"] is None else 1e3 * r["jump_height_m"],
                stop=r["stop_reason"], simulations=r["simulations"], seconds=r["wall_time_s"], z=r["z"])
-    out.update(collocation_from(BSplineJumpProblem(load_config(ROOT / "configs" / "model_a.yaml")), r["z"], traj))
+    out.update(collocation_from(spline_problem(), r["z"], traj))
     return out
 
 
@@ -129,7 +138,7 @@ def constrained(args):
     out, traj = shot(prob, r["z"])
     out.update(label=label, shot_mm=1e3 * r["jump_height_m"], shot_takeoff_s=r["takeoff_time_s"],
                violation=r["max_violation"], iterations=r["iterations"], seconds=r["seconds"], message=r["message"])
-    out.update(collocation_from(BSplineJumpProblem(load_config(ROOT / "configs" / "model_a.yaml")), r["z"], traj))
+    out.update(collocation_from(spline_problem(), r["z"], traj))
     return out
 
 
@@ -144,8 +153,8 @@ def tracking_start(prob, kind) -> tuple[np.ndarray, float]:
     Z = ca.MX.sym("z", prob.dimension)
     xs = integ(x0=ca.DM(np.concatenate([prob.q0, np.zeros(len(prob.q0))])), p=ca.vertcat(Z, 0, g.T))["xf"]
     ref = np.asarray(g.x)[1:].T
-    rates = [X[f"d{j}"] for j in ("theta1", "theta2")]
-    res = ca.vertcat(ca.vec(xs[X.joints, :] - ref[X.joints, :]), 0.03 * ca.vec(xs[rates, :] - ref[rates, :]))
+    res = ca.vertcat(ca.vec(xs[X.joints, :] - ref[X.joints, :]),
+                     0.03 * ca.vec(xs[X.joint_rates, :] - ref[X.joint_rates, :]))
     F = ca.Function("residual", [Z], [res, ca.jacobian(res, Z)])
     sol = least_squares(lambda z: np.array(F(z)[0]).ravel(), prob.guess_start(kind),
                         jac=lambda z: np.array(F(z)[1]), bounds=(-prob.tau_max, prob.tau_max), method="trf",
@@ -162,7 +171,7 @@ def tracked(kind):
     out, traj = shot(prob, z)
     out.update(kind=kind, shot_mm=None if e.height is None else 1e3 * e.height, residual_deg=np.rad2deg(residual),
                seconds=time.perf_counter() - t)
-    out.update(collocation_from(BSplineJumpProblem(load_config(ROOT / "configs" / "model_a.yaml")), z, traj))
+    out.update(collocation_from(spline_problem(), z, traj))
     return out
 
 
@@ -186,7 +195,7 @@ def main(argv=None) -> None:
     prob = ShootingProblem(config())
     Z = sobol_starts(prob.dimension, a.samples, 1, prob.tau_max)
     t0 = time.perf_counter()
-    spline = BSplineJumpProblem(load_config(ROOT / "configs" / "model_a.yaml")).solve()     # its default guesses
+    spline = spline_problem().solve()     # its default guesses
     z_star = np.asarray(spline.collocation.parameters[PARAMETER], float)
     with ProcessPoolExecutor(a.workers) as ex:
         scatter = {w: list(ex.map(shoot, [(w, list(z)) for z in Z], chunksize=8)) for w in (False, True)}
