@@ -3,17 +3,21 @@ Writes docs/shooting-families.md.
 
 1. Scatter: n scrambled-Sobol control points (seed 1) shot once each (CVODES, no optimisation),
    Model A: how the trials end, when the jumps take off, how far their joints leave the jump's
-   ranges (into the stops of eq. 31); the same with the mechanical stops moved 40 deg outwards.
+   ranges (into the stops of eq. 31); the same with the mechanical stops moved 40 deg outwards; and
+   n points of the nested coarse class (the spline of index N' = 8, whose knots are among the
+   paper's N = 13: an exact subset in 6 dimensions, nested_points), where late (squat) jumps appear.
 2. Local solves (L-BFGS-B, exact gradient) from the config's guesses as torques
-   (ShootingProblem.guess_start), with the joint-range penalty off (the paper's problem) and on
-   (w = 100, 1000: the collocation's class), each fed to the B-spline collocation as its guess.
+   (ShootingProblem.guess_start) and from the nested class's latest jump, with the joint-range
+   penalty off (the paper's problem) and on (w = 100, 1000: the collocation's class), each fed to
+   the B-spline collocation as its guess.
 3. From the collocation's side: the B-spline collocation's optimum (its default guesses) shot by
    the exact evaluator, and the shooting's local solve from it (each w). And starts that follow the
    guess's motion (control points fitted by least squares to the guess's stance joint angles and
    rates through the simulation, not to its inverse-dynamics torques), each fed to the collocation.
    And the constrained shooting (benchmarks/constrained_shooting.py, SLSQP: the jump's ranges,
-   contact and cone as constraints) from the collocation's optimum and from the paper problem's
-   best local solve of section 2, each replayed with the stops and fed to the collocation.
+   contact and cone as constraints) from the collocation's optimum, from the paper problem's
+   best local solve of section 2 and from the nested class's latest jump, each replayed with the
+   stops and fed to the collocation. docs/shooting-families.md is rewritten as each section ends.
 
 Run: python benchmarks/shooting_families.py [--samples 512] [--budget 300] [--workers 2] [--weights 0 100 1000]
      [--sqp-iterations 200]
@@ -35,6 +39,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from jumpopt import load_config
+from jumpopt.bspline import basis_matrix
 from jumpopt.bspline_jump import PARAMETER, BSplineJumpProblem
 from jumpopt.guesses import structured_guess
 from jumpopt.layout import X
@@ -45,6 +50,8 @@ from jumpopt.verify import verify
 
 ROOT = Path(__file__).resolve().parents[1]
 WIDEN_DEG = 40.0
+NESTED_INDEX = 8          #: N' of the nested coarse class (section 1)
+LATE_TAKEOFF_S = 0.3      #: a jump taking off later than this squatted first (the optimum: 0.41 s)
 
 
 def config(widen: bool = False, penalty: float = 0.0, budget: int | None = None):
@@ -66,11 +73,43 @@ def config(widen: bool = False, penalty: float = 0.0, budget: int | None = None)
 _PROBLEMS: dict = {}
 
 
+def nested_points(prob, w) -> np.ndarray:
+    """The free points z of the N = 13 spline that equal the coarser open uniform spline of index
+    N' = NESTED_INDEX with the same fixed first and last points and free points w (2 x 3 = 6 at the
+    defaults). Its interior knots i/5 are among N = 13's i/10 (N - n = 10 is a multiple of
+    N' - n = 5), so the coarse class is an exact subset of the paper's: knot insertion, done here as
+    the least-squares fit on 400 times (exact, residual at round-off), and the refined points are
+    convex combinations of the coarse ones, so they keep the bounds."""
+    b, pts = prob.cfg.baseline, prob.points
+    n_free = NESTED_INDEX + 1 - b.fixed_start - b.fixed_end
+    P = np.zeros((len(pts.hold), NESTED_INDEX + 1))
+    P[:, :b.fixed_start] = pts.hold[:, None]
+    if b.end_value == "holding":
+        P[:, NESTED_INDEX + 1 - b.fixed_end:] = pts.hold[:, None]
+    P[:, b.fixed_start:b.fixed_start + n_free] = np.asarray(w, float).reshape(len(pts.hold), n_free)
+    t = np.linspace(0.0, b.control_time, 400)
+    tau = basis_matrix(b.degree, NESTED_INDEX, t / b.control_time) @ P.T
+    z = pts.fit(t, tau, b.degree, b.control_time)
+    fitted = basis_matrix(b.degree, b.last_index, t / b.control_time) @ pts.matrix(z).T
+    assert np.max(np.abs(fitted - tau)) < 1e-9, "the coarse spline is not nested in the paper's"
+    return np.clip(z, -prob.tau_max, prob.tau_max)
+
+
+def nested_dimension(prob) -> int:
+    b = prob.cfg.baseline
+    return len(prob.points.hold) * (NESTED_INDEX + 1 - b.fixed_start - b.fixed_end)
+
+
 def shoot(args):
-    widen, z = args
+    """One trial, shot once: ``setting`` "built" (the stops of eq. 31 as built), "widened" (moved
+    WIDEN_DEG outwards) or "nested" (w the free points of the nested coarse class, :func:`nested_points`)."""
+    setting, z = args
+    widen = setting == "widened"
     if widen not in _PROBLEMS:
         _PROBLEMS[widen] = ShootingProblem(config(widen))
     prob = _PROBLEMS[widen]
+    if setting == "nested":
+        z = nested_points(prob, z)
     e = prob.exact.evaluate(np.asarray(z), gradient=False)
     excursion = None
     if e.status == "apex":
@@ -103,12 +142,15 @@ def shot(prob, z) -> dict:
 
 
 def local(args):
-    kind, w, budget = args
+    """The shooting's local solve (penalty w) from a config's guess (``start`` its kind, by
+    ShootingProblem.guess_start) or from given points (``start`` = (label, z0))."""
+    start, w, budget = args
     cfg = config(penalty=w, budget=budget)
     prob = ShootingProblem(cfg)
-    r = prob.local_solve(prob.guess_start(kind))
+    label, z0 = (f"guess {start}", prob.guess_start(start)) if isinstance(start, str) else start
+    r = prob.local_solve(np.asarray(z0, float))
     out, traj = shot(prob, r["z"])
-    out.update(kind=kind, w=w, shot_mm=None if r["jump_height_m"] is None else 1e3 * r["jump_height_m"],
+    out.update(label=label, w=w, shot_mm=None if r["jump_height_m"] is None else 1e3 * r["jump_height_m"],
                stop=r["stop_reason"], simulations=r["simulations"], seconds=r["wall_time_s"], z=r["z"])
     out.update(collocation_from(spline_problem(), r["z"], traj))
     return out
@@ -197,90 +239,129 @@ def main(argv=None) -> None:
     t0 = time.perf_counter()
     spline = spline_problem().solve()     # its default guesses
     z_star = np.asarray(spline.collocation.parameters[PARAMETER], float)
+    out = ROOT / "docs" / "shooting-families.md"
+
+    def write(L, running=True):
+        """Each section as soon as it is done: a long run that stops still leaves the finished ones."""
+        note = ["", f"(still running: {time.perf_counter() - t0:.0f} s so far)"] if running else []
+        tmp = out.with_suffix(".tmp")
+        tmp.write_text("\n".join([L[0], L[1], L[2].replace("WALL", "running")] + L[3:] + note) + "\n")
+        tmp.replace(out)
+
     with ProcessPoolExecutor(a.workers) as ex:
-        scatter = {w: list(ex.map(shoot, [(w, list(z)) for z in Z], chunksize=8)) for w in (False, True)}
-        runs = list(ex.map(local, [(k, w, a.budget) for w in a.weights for k in prob.cfg.problem.guesses]))
+        W = sobol_starts(nested_dimension(prob), a.samples, 1, prob.tau_max)
+        samples = {"built": Z, "widened": Z, "nested": W}
+        scatter = {k: list(ex.map(shoot, [(k, list(z)) for z in V], chunksize=8)) for k, V in samples.items()}
+        setting_name = {"built": "as built (eq. 31)", "widened": f"moved {WIDEN_DEG:g} deg outwards",
+                        "nested": f"as built, the nested class N' = {NESTED_INDEX} "
+                                  f"({nested_dimension(prob)} free points)"}
+        L = ["# The shooting's families of jumps, and why it does not meet the collocation", "",
+             f"Generated by `python benchmarks/shooting_families.py --samples {a.samples} --budget {a.budget} "
+             f"--weights "
+             f"{' '.join(format(w, 'g') for w in a.weights)} --sqp-iterations {a.sqp_iterations}` at commit "
+             f"{commit}, {datetime.date.today().isoformat()}, on this project's 2-core machine (WALL). "
+             "Model A, the paper's B-spline class (16 free control points within +-3.22 Nm).", "",
+             f"## 1. {a.samples} random control points, shot once each", "",
+             f"Scrambled Sobol points (seed 1) within the bounds. The last row samples the nested coarse class: "
+             f"the open uniform spline of index N' = {NESTED_INDEX} with the same fixed points, whose knots are "
+             f"among the paper's (N = 13), so each of its trials is one of the paper's class (knot insertion, "
+             f"`nested_points` in this script) in {nested_dimension(prob)} dimensions instead of {prob.dimension}. "
+             f"A late jump takes off after {LATE_TAKEOFF_S:g} s (the collocation's optimum: "
+             f"{spline.takeoff_time_s:.2f} s, after a squat).", "",
+             "| joint stops, class | trials ending | jumps: takeoff [s] | late jumps | best jump [mm] | "
+             "jumps beyond the jump's ranges (into the stops) |", "|---|---|---|---|---|---|"]
+        for setting, rows in scatter.items():
+            counts = Counter(r[0] for r in rows)
+            jumps = [r for r in rows if r[0] == "apex"]
+            tk = [r[2] for r in jumps]
+            exc = [r[3] for r in jumps]
+            L.append(f"| {setting_name[setting]} | "
+                     f"{', '.join(f'{k} {v}' for k, v in counts.most_common())} | "
+                     + (f"{min(tk):.3f} ... {max(tk):.3f} | {sum(t > LATE_TAKEOFF_S for t in tk)} | "
+                        f"{1e3 * max(r[1] for r in jumps):.1f} | "
+                        f"{sum(e > 0.5 for e in exc)} of {len(jumps)} by more than 0.5 deg "
+                        f"(median {np.median(exc):.1f} deg)"
+                        if jumps else "– | – | – | –") + " |")
+        # the nested class's latest jump: a start from the squat side, for sections 2 and 3
+        late = [(r[2], i) for i, r in enumerate(scatter["nested"]) if r[0] == "apex"]
+        nested_start = None
+        if late:
+            t_late, i_late = max(late)
+            nested_start = (f"the nested class's latest jump (takeoff {t_late:.3f} s)", nested_points(prob, W[i_late]))
+        L += ["", "Random points in the paper's 16 dimensions give quick hops only: they take off within a few "
+              "tenths of a second of the start, never after a squat (the collocation's optimum of this class "
+              "takes off at 0.41 s after a squat that stores 3.2 J in the spring). Moving the stops outwards "
+              "makes the same hops higher: they lean on the stops. Late jumps appear only in the nested class; "
+              "its latest is a start of sections 2 and 3."]
+        write(L)
+        starts2 = list(prob.cfg.problem.guesses) + ([nested_start] if nested_start else [])
+        runs = list(ex.map(local, [(k, w, a.budget) for w in a.weights for k in starts2]))
+        L += ["", "## 2. Local solves from the config's guesses, and the collocation from each", "",
+              f"L-BFGS-B with the exact gradient, at most {a.budget} simulations; w is "
+              "`baseline.joint_range_penalty_per_rad2_s` (0: the paper's problem, the stops hold the joints; > 0: "
+              "the collocation's class, the joints penalised beyond the jump's ranges). The shooting's optimum "
+              "(replayed by DOP853 at 1e-9) is then the B-spline collocation's guess.", "",
+              "| start | w | shot [mm] | replay [mm] | takeoff [s] | beyond the ranges [deg] | stop | simulations | "
+              "collocation from it [mm] (takeoff [s], verified) |", "|---|---|---|---|---|---|---|---|---|"]
+        def mm(v):
+            return "–" if v is None else f"{v:.1f}"
+
+        def replay(r):
+            return (f"{r['replay_mm']:.1f}{'' if r['replay_jumps'] else ' (no jump)'} | {r['takeoff_s']:.3f} | "
+                    f"{r['excursion_deg']:.1f}")
+        for r in runs:
+            L.append(f"| {r['label']} | {r['w']:g} | {mm(r['shot_mm'])} | {replay(r)} | "
+                     f"{r['stop']} | {r['simulations']} | {col_cell(r)} |")
+        write(L)
         back = list(ex.map(from_collocation, [(z_star, w, a.budget) for w in a.weights]))
+        L += ["", "## 3. From the collocation's side", "",
+              "The B-spline collocation's optimum (its default guesses, the default mesh): "
+              f"{1e3 * spline.apex_height_m:.1f} mm, "
+              f"takeoff {spline.takeoff_time_s:.3f} s. Its control points shot by the exact evaluator, then the "
+              f"shooting's local solve from them (at most {a.budget} simulations):", "",
+              "| w | shot at the collocation's points [mm] (gradient) | after the local solve [mm] | replay [mm] | "
+              "takeoff [s] | beyond the ranges [deg] | stop | simulations | largest change of a point [Nm] |",
+              "|---|---|---|---|---|---|---|---|---|"]
+        for r in back:
+            L.append(f"| {r['w']:g} | {r['start_mm']:.1f} ({r['start_gradient']}) | {mm(r['shot_mm'])} | {replay(r)} | "
+                     f"{r['stop']} | {r['simulations']} | {r['moved']:.2e} |")
+        write(L)
         tracks = list(ex.map(tracked, prob.cfg.problem.guesses))
+        L += ["", "Starts that follow the guess's motion: the control points fitted by least squares to the "
+              "structured guess's stance joint angles (and rates) through the simulation "
+              "(`tracking_start` in this script), instead of `ShootingProblem.guess_start`'s fit to its "
+              "inverse-dynamics torques, shot once and fed to the collocation:", "",
+              "| start | largest angle residual [deg] | shot [mm] | replay [mm] | takeoff [s] | "
+              "beyond the ranges [deg] | "
+              "fit [s] | collocation from it [mm] (takeoff [s], verified) |", "|---|---|---|---|---|---|---|---|"]
+        for r in tracks:
+            L.append(f"| tracking guess {r['kind']} | {r['residual_deg']:.1f} | {mm(r['shot_mm'])} | {replay(r)} | "
+                     f"{r['seconds']:.0f} | {col_cell(r)} |")
+        write(L)
         paper = max((r for r in runs if r["w"] == 0 and r["replay_jumps"]), key=lambda r: r["replay_mm"], default=None)
         starts = [("the collocation's optimum", z_star, (spline.takeoff_time_s,
                                                          spline.apex_time_s - spline.takeoff_time_s))]
         if paper is not None:
-            starts.append((f"the shooting's best of section 2 (guess {paper['kind']}, w 0)", paper["z"],
+            starts.append((f"the shooting's best of section 2 ({paper['label']}, w 0)", paper["z"],
                            (paper["takeoff_s"], paper["apex_s"] - paper["takeoff_s"])))
+        if nested_start is not None:
+            o, _ = shot(prob, nested_start[1])
+            starts.append((*nested_start, (o["takeoff_s"], o["apex_s"] - o["takeoff_s"])))
         cons = list(ex.map(constrained, [(*st, a.sqp_iterations) for st in starts]))
-    wall = time.perf_counter() - t0
-    L = ["# The shooting's families of jumps, and why it does not meet the collocation", "",
-         f"Generated by `python benchmarks/shooting_families.py --samples {a.samples} --budget {a.budget} --weights "
-         f"{' '.join(format(w, 'g') for w in a.weights)} --sqp-iterations {a.sqp_iterations}` at commit "
-         f"{commit}, {datetime.date.today().isoformat()}, on this project's 2-core machine ({wall:.0f} s). "
-         "Model A, the paper's B-spline class (16 free control points within +-3.22 Nm).", "",
-         f"## 1. {a.samples} random control points, shot once each", "",
-         "| joint stops | trials ending | jumps: takeoff [s] | best jump [mm] | jumps beyond the jump's ranges "
-         "(into the stops) |", "|---|---|---|---|---|"]
-    for widen, rows in scatter.items():
-        counts = Counter(r[0] for r in rows)
-        jumps = [r for r in rows if r[0] == "apex"]
-        tk = [r[2] for r in jumps]
-        exc = [r[3] for r in jumps]
-        L.append(f"| {'moved ' + format(WIDEN_DEG, 'g') + ' deg outwards' if widen else 'as built (eq. 31)'} | "
-                 f"{', '.join(f'{k} {v}' for k, v in counts.most_common())} | "
-                 + (f"{min(tk):.3f} ... {max(tk):.3f} | {1e3 * max(r[1] for r in jumps):.1f} | "
-                    f"{sum(e > 0.5 for e in exc)} of {len(jumps)} by more than 0.5 deg "
-                    f"(median {np.median(exc):.1f} deg)"
-                    if jumps else "– | – | –") + " |")
-    L += ["", "Every random jump is a quick hop: it takes off within a few tenths of a second of the start, "
-          "never after a squat (the collocation's optimum of this class takes off at 0.41 s after a squat "
-          "that stores 3.2 J in the spring). Moving the stops outwards makes the same hops higher: they "
-          "lean on the stops.", "",
-          "## 2. Local solves from the config's guesses, and the collocation from each", "",
-          f"L-BFGS-B with the exact gradient, at most {a.budget} simulations; w is "
-          "`baseline.joint_range_penalty_per_rad2_s` (0: the paper's problem, the stops hold the joints; > 0: "
-          "the collocation's class, the joints penalised beyond the jump's ranges). The shooting's optimum "
-          "(replayed by DOP853 at 1e-9) is then the B-spline collocation's guess.", "",
-          "| start | w | shot [mm] | replay [mm] | takeoff [s] | beyond the ranges [deg] | stop | simulations | "
-          "collocation from it [mm] (takeoff [s], verified) |", "|---|---|---|---|---|---|---|---|---|"]
-    def mm(v):
-        return "–" if v is None else f"{v:.1f}"
-
-    def replay(r):
-        return (f"{r['replay_mm']:.1f}{'' if r['replay_jumps'] else ' (no jump)'} | {r['takeoff_s']:.3f} | "
-                f"{r['excursion_deg']:.1f}")
-    for r in runs:
-        L.append(f"| guess {r['kind']} | {r['w']:g} | {mm(r['shot_mm'])} | {replay(r)} | "
-                 f"{r['stop']} | {r['simulations']} | {col_cell(r)} |")
-    L += ["", "## 3. From the collocation's side", "",
-          "The B-spline collocation's optimum (its default guesses, the default mesh): "
-          f"{1e3 * spline.apex_height_m:.1f} mm, "
-          f"takeoff {spline.takeoff_time_s:.3f} s. Its control points shot by the exact evaluator, then the "
-          f"shooting's local solve from them (at most {a.budget} simulations):", "",
-          "| w | shot at the collocation's points [mm] (gradient) | after the local solve [mm] | replay [mm] | "
-          "takeoff [s] | beyond the ranges [deg] | stop | simulations | largest change of a point [Nm] |",
-          "|---|---|---|---|---|---|---|---|---|"]
-    for r in back:
-        L.append(f"| {r['w']:g} | {r['start_mm']:.1f} ({r['start_gradient']}) | {mm(r['shot_mm'])} | {replay(r)} | "
-                 f"{r['stop']} | {r['simulations']} | {r['moved']:.3f} |")
-    L += ["", "Starts that follow the guess's motion: the control points fitted by least squares to the "
-          "structured guess's stance joint angles (and rates) through the simulation "
-          "(`tracking_start` in this script), instead of `ShootingProblem.guess_start`'s fit to its "
-          "inverse-dynamics torques, shot once and fed to the collocation:", "",
-          "| start | largest angle residual [deg] | shot [mm] | replay [mm] | takeoff [s] | beyond the ranges [deg] | "
-          "fit [s] | collocation from it [mm] (takeoff [s], verified) |", "|---|---|---|---|---|---|---|---|"]
-    for r in tracks:
-        L.append(f"| tracking guess {r['kind']} | {r['residual_deg']:.1f} | {mm(r['shot_mm'])} | {replay(r)} | "
-                 f"{r['seconds']:.0f} | {col_cell(r)} |")
-    L += ["", "The shooting with the jump's ranges, contact and cone as constraints (SLSQP on the NLP of "
-          "`benchmarks/constrained_shooting.py`: the collocation's class by simulation), from the "
-          "collocation's optimum and from the paper-problem shooting's best, each replayed with the "
-          "stops and fed to the collocation:", "",
-          "| start | constrained shooting [mm] (takeoff [s]) | largest violation | iterations | seconds | "
-          "replay with the stops [mm] | beyond the ranges [deg] | collocation from it [mm] (takeoff [s], verified) |",
-          "|---|---|---|---|---|---|---|---|"]
-    for r in cons:
-        L.append(f"| {r['label']} | {r['shot_mm']:.1f} ({r['shot_takeoff_s']:.3f}) | {r['violation']:.1e} | "
-                 f"{r['iterations']} | {r['seconds']:.0f} | {r['replay_mm']:.1f}"
-                 f"{'' if r['replay_jumps'] else ' (no jump)'} | {r['excursion_deg']:.1f} | {col_cell(r)} |")
-    (ROOT / "docs" / "shooting-families.md").write_text("\n".join(L) + "\n")
+        L += ["", "The shooting with the jump's ranges, contact and cone as constraints (SLSQP on the NLP of "
+              "`benchmarks/constrained_shooting.py`: the collocation's class by simulation), from the "
+              "collocation's optimum, from the paper-problem shooting's best and from the nested class's "
+              "latest jump, each replayed with the stops and fed to the collocation:", "",
+              "| start | constrained shooting [mm] (takeoff [s]) | largest violation | iterations | seconds | "
+              "replay with the stops [mm] | beyond the ranges [deg] | "
+              "collocation from it [mm] (takeoff [s], verified) |",
+              "|---|---|---|---|---|---|---|---|"]
+        for r in cons:
+            L.append(f"| {r['label']} | {r['shot_mm']:.1f} ({r['shot_takeoff_s']:.3f}) | {r['violation']:.1e} | "
+                     f"{r['iterations']} | {r['seconds']:.0f} | {r['replay_mm']:.1f}"
+                     f"{'' if r['replay_jumps'] else ' (no jump)'} | {r['excursion_deg']:.1f} | {col_cell(r)} |")
+    L[2] = L[2].replace("WALL", f"{time.perf_counter() - t0:.0f} s")
+    write(L, running=False)
     print("\n".join(L))
 
 
