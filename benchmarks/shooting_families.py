@@ -268,7 +268,7 @@ def main(argv=None) -> None:
              f"`nested_points` in this script) in {nested_dimension(prob)} dimensions instead of {prob.dimension}. "
              f"A late jump takes off after {LATE_TAKEOFF_S:g} s (the collocation's optimum: "
              f"{spline.takeoff_time_s:.2f} s, after a squat).", "",
-             "| joint stops, class | trials ending | jumps: takeoff [s] | late jumps | best jump [mm] | "
+             "| joint stops, class | trials ending | jumps: takeoff [s] | late jumps | highest jump [mm] (any beta) | "
              "jumps beyond the jump's ranges (into the stops) |", "|---|---|---|---|---|---|"]
         for setting, rows in scatter.items():
             counts = Counter(r[0] for r in rows)
