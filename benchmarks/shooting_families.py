@@ -81,7 +81,7 @@ def nested_points(prob, w) -> np.ndarray:
     the least-squares fit on 400 times (exact, residual at round-off), and the refined points are
     convex combinations of the coarse ones, so they keep the bounds."""
     b, pts = prob.cfg.baseline, prob.points
-    n_free = NESTED_INDEX + 1 - b.fixed_start - b.fixed_end
+    n_free = nested_dimension(prob) // len(pts.hold)
     P = np.zeros((len(pts.hold), NESTED_INDEX + 1))
     P[:, :b.fixed_start] = pts.hold[:, None]
     if b.end_value == "holding":
