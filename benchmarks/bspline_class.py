@@ -29,11 +29,11 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from jumpopt import load_config  # noqa: E402
-from jumpopt.bspline_jump import BSplineJumpProblem  # noqa: E402
-from jumpopt.jump import JumpProblem  # noqa: E402
-from jumpopt.metrics import jump_metrics  # noqa: E402
-from jumpopt.shooting import ShootingProblem, multistart  # noqa: E402
-from jumpopt.verify import verify  # noqa: E402
+from jumpopt.baseline.shooting import ShootingProblem, multistart  # noqa: E402
+from jumpopt.baseline.spline_collocation import BSplineJumpProblem  # noqa: E402
+from jumpopt.check.metrics import jump_metrics  # noqa: E402
+from jumpopt.check.verify import verify  # noqa: E402
+from jumpopt.jump.problem import JumpProblem  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER_MM = {"model_a": 584.0, "model_b": 450.0}          # Table 3 of the paper
@@ -170,7 +170,7 @@ def main(argv=None) -> None:
             L.append(f"- {meth}: {ra['jump_height_m'] / rb['jump_height_m']:.3f}")
     L += ["", "## Shooting's time to height (Model A)", "",
           f"{a.starts} starts (the config's guesses as torques, then scrambled Sobol), L-BFGS-B with the exact "
-          "gradient (jumpopt.shooting_exact), at most "
+          "gradient (jumpopt.baseline.exact_gradient), at most "
           f"{cfgs['model_a'].baseline.max_simulations_per_start} simulations per start. Wall time of the multistart "
           f"on {a.workers} processes: {shoot['model_a'][1]:.0f} s; mean CPU time per start {mean_start_s:.1f} s. "
           f"Stop reasons: {rows.get(('model_a', 'bspline-shooting'), {}).get('stops')}.", "",

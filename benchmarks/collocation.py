@@ -15,7 +15,7 @@ from pathlib import Path
 import casadi as ca
 
 from jumpopt import load_config
-from jumpopt.jump import JumpProblem
+from jumpopt.jump.problem import JumpProblem
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -17,9 +17,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from jumpopt import load_config  # noqa: E402
-from jumpopt.jump import JumpProblem  # noqa: E402
-from jumpopt.metrics import jump_metrics  # noqa: E402
-from jumpopt.shooting import multistart  # noqa: E402
+from jumpopt.baseline.shooting import multistart  # noqa: E402
+from jumpopt.check.metrics import jump_metrics  # noqa: E402
+from jumpopt.jump.problem import JumpProblem  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -1,18 +1,18 @@
 """The B-spline single shooting with the joint ranges, contact and cone as constraints: the shooting
 of the collocation's class (issue 14), a probe for benchmarks/shooting_families.py.
 
-The library's shooting (:meth:`jumpopt.shooting.ShootingProblem.local_solve`) has bounds only: the
+The library's shooting (:meth:`jumpopt.baseline.shooting.ShootingProblem.local_solve`) has bounds only: the
 paper's problem, the stops of eq. (31) holding the joints, or the jump's ranges as a penalty. Here
 one trial is an NLP in w = (z, T1, T2): z the free control points (within +-tau_max), T1 the
 takeoff time, T2 the flight time to the apex. The motion is integrated by CVODES (the ODE of
-:class:`jumpopt.shooting_exact.ShootingDAE`: the spline saturated at the envelope; rtol = atol =
+:class:`jumpopt.baseline.exact_gradient.ShootingDAE`: the spline saturated at the envelope; rtol = atol =
 ``baseline.sensitivity_tolerance``) over the stance [0, T1] and the flight [T1, T1 + T2], each
 sampled at ``stance_samples`` / ``flight_samples`` points evenly spaced in its normalised time (so
 the samples move with T1, T2). Rows, in order:
 
 - takeoff: f_z at T1 = 0;  apex: dz_G at T1 + T2 = 0;
 - contact: f_z >= 0 and the cone mu f_z -+ f_x >= 0 at the inner stance samples;
-- ranges: theta1, theta2 within the jump's ranges (:func:`jumpopt.constraints.joint_ranges`) at
+- ranges: theta1, theta2 within the jump's ranges (:func:`jumpopt.jump.constraints.joint_ranges`) at
   every sample of both phases;
 - clearance: the toe at least ``baseline.min_toe_clearance_mm`` high at the apex;
 - rising: dz_G >= 0 at the inner flight samples.
@@ -34,12 +34,12 @@ import casadi as ca
 import numpy as np
 from scipy.optimize import minimize
 
-from jumpopt.constraints import joint_ranges
-from jumpopt.layout import FORCE_NAMES, X
-from jumpopt.model import POINTS
-from jumpopt.objective import objective_function
-from jumpopt.shooting import ShootingProblem
-from jumpopt.shooting_exact import ShootingDAE
+from jumpopt.baseline.exact_gradient import ShootingDAE
+from jumpopt.baseline.shooting import ShootingProblem
+from jumpopt.jump.constraints import joint_ranges
+from jumpopt.jump.objective import objective_function
+from jumpopt.robot.layout import FORCE_NAMES, X
+from jumpopt.robot.model import POINTS
 
 FX, FZ = (FORCE_NAMES["stance"].index(n) for n in ("f_x", "f_z"))
 

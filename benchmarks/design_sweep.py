@@ -2,7 +2,7 @@
 (issue 15). One run, one machine:
 
 1. A stiffness sweep of Model A (``robot.spring.stiffness_N_per_mm=0:5:11``, the config's mesh, verified)
-   through :func:`jumpopt.sweep.run_sweep`: one build, each point warm-started from its neighbour.
+   through :func:`jumpopt.app.sweep.run_sweep`: one build, each point warm-started from its neighbour.
 2. Cold independent solves (a fresh config, build and the config's guesses, as ``jumpopt solve``) at
    three of its points: heights against the sweep's.
 3. ``jumpopt design`` with the stiffness alone free in [0, 5] N/mm: its height against the sweep's best.
@@ -24,10 +24,10 @@ import time
 from pathlib import Path
 
 from jumpopt import load_config
-from jumpopt.codesign import design_into
-from jumpopt.design import with_design
-from jumpopt.jump import JumpProblem
-from jumpopt.sweep import run_sweep
+from jumpopt.app.design import design_into
+from jumpopt.app.sweep import run_sweep
+from jumpopt.jump.problem import JumpProblem
+from jumpopt.robot.design import with_design
 
 ROOT = Path(__file__).resolve().parents[1]
 KEY = "robot.spring.stiffness_N_per_mm"

@@ -12,7 +12,7 @@ import casadi as ca
 import numpy as np
 
 from jumpopt import Robot, load_config
-from jumpopt.simulate import Simulator
+from jumpopt.sim.simulator import Simulator
 
 ROOT = Path(__file__).resolve().parents[1]
 

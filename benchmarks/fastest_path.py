@@ -6,7 +6,7 @@ sits at its 1 % threshold (docs/performance.md).
 
 Each row is one cold solve in its own process, as ``jumpopt solve`` does it: the NLP built, then
 solved from every guess of the config (``problem.guesses``), the best kept, then verified (replay,
-friction cone, envelope, energy, tracked flight; ``jumpopt.verify``). For the compiled configs a
+friction cone, envelope, energy, tracked flight; ``jumpopt.check.verify``). For the compiled configs a
 first process compiles the library into this run's cache, so the timed one loads it ("library
 cached"). Per row: build time, the solver's time over all guesses, iterations and time per
 iteration of each guess, the apex and the verdict. One run, this machine, one core per solve.
@@ -32,7 +32,7 @@ CONFIGS = {"model_a": ("ipopt", "fatrop"), "model_a_compiled": ("ipopt",), "mode
 
 def _config(name: str, solver: str, cache: str):
     from jumpopt import load_config
-    from jumpopt.config import load_config_dict, to_yaml_dict
+    from jumpopt.config.schema import load_config_dict, to_yaml_dict
     cfg = load_config(ROOT / "configs" / f"{name}.yaml")
     d = to_yaml_dict(cfg)
     d["solver"]["name"] = solver
@@ -41,8 +41,8 @@ def _config(name: str, solver: str, cache: str):
 
 
 def one(name: str, solver: str, cache: str, compile_only: bool) -> dict:
-    from jumpopt.jump import JumpProblem
-    from jumpopt.verify import verify
+    from jumpopt.check.verify import verify
+    from jumpopt.jump.problem import JumpProblem
     cfg = _config(name, solver, cache)
     t0 = time.perf_counter()
     jp = JumpProblem(cfg)
@@ -114,7 +114,7 @@ def main() -> None:
         import casadi as ca
         head = (f"# The fastest verified jump, per model and solver\n\nGenerated {time.strftime('%Y-%m-%d')} by "
                 f"`python benchmarks/fastest_path.py --markdown {a.markdown}` (CasADi {ca.__version__}; one cold "
-                "solve per row in its own process, every guess of the config, then `jumpopt.verify`; compiled "
+                "solve per row in its own process, every guess of the config, then `jumpopt.check.verify`; compiled "
                 "rows load a library compiled by an earlier process of the same run). *build*: the NLP and "
                 "the solver object (for FATROP also the stage-ordered NLP); *solver*: the sum over the "
                 "guesses of the solver's own time.\n\n")

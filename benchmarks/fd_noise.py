@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 
 from jumpopt import load_config
-from jumpopt.shooting import ShootingProblem, sobol_starts
-from jumpopt.simulate import Simulator
+from jumpopt.baseline.shooting import ShootingProblem, sobol_starts
+from jumpopt.sim.simulator import Simulator
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -16,9 +16,9 @@ import dataclasses
 import time
 from pathlib import Path
 
-from jumpopt.config import load_config
-from jumpopt.jump import JumpProblem
-from jumpopt.metrics import smoothness
+from jumpopt.check.metrics import smoothness
+from jumpopt.config.schema import load_config
+from jumpopt.jump.problem import JumpProblem
 
 ROOT = Path(__file__).resolve().parents[1]
 SETTINGS = [  # (label, stance weight, flight weight, lexicographic)

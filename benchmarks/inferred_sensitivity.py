@@ -19,10 +19,10 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from jumpopt import load_config
-from jumpopt.bspline_jump import BSplineJumpProblem
-from jumpopt.commands import solve_jump
-from jumpopt.jump import JumpProblem
-from jumpopt.verify import verify
+from jumpopt.app.solve import solve_jump
+from jumpopt.baseline.spline_collocation import BSplineJumpProblem
+from jumpopt.check.verify import verify
+from jumpopt.jump.problem import JumpProblem
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER_RATIO = 584.0 / 450.0          # Table 3

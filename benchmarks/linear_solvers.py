@@ -61,8 +61,8 @@ def one(problem: str, options: dict) -> dict:
     t_build = time.perf_counter()
     if problem.startswith("model"):
         from jumpopt import load_config
-        from jumpopt.config import load_config_dict, to_yaml_dict
-        from jumpopt.jump import JumpProblem
+        from jumpopt.config.schema import load_config_dict, to_yaml_dict
+        from jumpopt.jump.problem import JumpProblem
         cfg = load_config(ROOT / "configs" / f"{problem}.yaml")
         if fatrop:
             d = to_yaml_dict(cfg)

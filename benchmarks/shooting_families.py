@@ -39,14 +39,14 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from jumpopt import load_config
-from jumpopt.bspline import basis_matrix
-from jumpopt.bspline_jump import PARAMETER, BSplineJumpProblem
-from jumpopt.guesses import structured_guess
-from jumpopt.layout import X
-from jumpopt.metrics import jump_metrics
-from jumpopt.shooting import ShootingProblem, sobol_starts
-from jumpopt.shooting_exact import ShootingDAE
-from jumpopt.verify import verify
+from jumpopt.baseline.exact_gradient import ShootingDAE
+from jumpopt.baseline.shooting import ShootingProblem, sobol_starts
+from jumpopt.baseline.spline_collocation import PARAMETER, BSplineJumpProblem
+from jumpopt.baseline.splines import basis_matrix
+from jumpopt.check.metrics import jump_metrics
+from jumpopt.check.verify import verify
+from jumpopt.jump.guesses import structured_guess
+from jumpopt.robot.layout import X
 
 ROOT = Path(__file__).resolve().parents[1]
 WIDEN_DEG = 40.0

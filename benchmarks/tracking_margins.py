@@ -19,9 +19,10 @@ import dataclasses
 import time
 from pathlib import Path
 
-from jumpopt.config import DEG, load_config
-from jumpopt.jump import JumpProblem
-from jumpopt.track import TRIAL_COLUMNS, track_plan
+from jumpopt.app.track import TRIAL_COLUMNS
+from jumpopt.check.tracking import track_plan
+from jumpopt.config.schema import DEG, load_config
+from jumpopt.jump.problem import JumpProblem
 from tracking_sensitivity import markdown as sensitivity_markdown
 from tracking_sensitivity import sensitivity_rows
 
@@ -55,7 +56,7 @@ def run(model: str, label, margin_deg, fz, apex_speed, cone, trials: int, worker
             "failures": t["failures"], "heights": t["apex_height_m"], "rows": res["_rows"]}
 
 
-NARRATIVE = """A trial succeeds when the robot reaches an apex with none of the failure kinds of `jumpopt.tracking`:
+NARRATIVE = """A trial succeeds when the robot reaches an apex with none of the failure kinds of `jumpopt.sim.controller`:
 *slip* (|f_x| > μ f_z while f_z ≥ 5 N), *early liftoff* (the toe leaves more than 10 ms before the plan's
 takeoff, or while the CoG descends), *fall* (the toe touches down before the apex or clears the ground by
 less than 10 mm; an early liftoff is always followed by one), *stop impact* (the joint stops of eq. (31)

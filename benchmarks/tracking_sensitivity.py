@@ -41,7 +41,7 @@ def markdown(effects, r2, median, title: str, top: int = 8) -> str:
 
 
 if __name__ == "__main__":
-    from jumpopt.track import TRIAL_COLUMNS
+    from jumpopt.app.track import TRIAL_COLUMNS
     for p in sys.argv[1:]:
         with open(p, newline="") as fh:
             rows = list(csv.DictReader(fh))

@@ -14,8 +14,8 @@ import numpy as np
 from scipy.integrate import trapezoid
 
 from jumpopt import Robot, load_config
-from jumpopt.layout import X
-from jumpopt.result_files import read_trajectory_csv
+from jumpopt.app.jump_files import read_trajectory_csv
+from jumpopt.robot.layout import X
 
 
 def audit(folder) -> dict:

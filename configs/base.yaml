@@ -2,7 +2,7 @@
 # Every number from the paper names its table or equation; numbers the paper lacks are marked
 # "inferred" with the reason (docs/modelling.md). Units are in the key names; the loader converts to
 # SI once. The problem, solver, verification, baseline and statics settings have their defaults in
-# one place, src/jumpopt/config.py (reference: docs/config-reference.md); set them here only to change them.
+# one place, src/jumpopt/config/schema.py (reference: docs/config-reference.md); set them here only to change them.
 name: base
 robot:
   # Table 1. CoG offsets (x_g, z_g) relative to each link's proximal joint (eq. 9: arctan, not atan2).

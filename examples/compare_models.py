@@ -15,9 +15,9 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 
 from jumpopt import load_config
-from jumpopt.jump import JumpProblem
-from jumpopt.plot_jump import plot_comparison, plot_strips
-from jumpopt.verify import verify
+from jumpopt.check.verify import verify
+from jumpopt.jump.problem import JumpProblem
+from jumpopt.plots.jump import plot_comparison, plot_strips
 
 ROOT = Path(__file__).resolve().parents[1]
 

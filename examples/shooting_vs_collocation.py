@@ -2,7 +2,7 @@
 Model A, same metrics.
 
 Shows: (1) the shooting multistart (eqs 35-38, the saturating actuator, L-BFGS-B with the exact
-gradient of jumpopt.shooting_exact); (2) the same B-spline class solved by collocation
+gradient of jumpopt.baseline.exact_gradient); (2) the same B-spline class solved by collocation
 (BSplineJumpProblem: the 16 free control points are NLP parameters), which is a subset of (3) free
 torques by collocation, so (3) jumps at least as high as (2); (3)'s torques, replayed open loop,
 reach its apex. Prints heights, objectives and wall times.
@@ -17,11 +17,11 @@ import time
 from pathlib import Path
 
 from jumpopt import load_config
-from jumpopt.bspline_jump import BSplineJumpProblem
-from jumpopt.jump import JumpProblem
-from jumpopt.metrics import jump_metrics
-from jumpopt.shooting import multistart
-from jumpopt.verify import resimulate
+from jumpopt.baseline.shooting import multistart
+from jumpopt.baseline.spline_collocation import BSplineJumpProblem
+from jumpopt.check.metrics import jump_metrics
+from jumpopt.check.verify import resimulate
+from jumpopt.jump.problem import JumpProblem
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -17,7 +17,7 @@ import numpy as np
 from tqdm import tqdm
 
 from jumpopt import load_config
-from jumpopt.jump import JumpProblem
+from jumpopt.jump.problem import JumpProblem
 
 ROOT = Path(__file__).resolve().parents[1]
 

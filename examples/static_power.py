@@ -13,8 +13,8 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 
 from jumpopt import load_config
-from jumpopt.plot_statics import plot_statics
-from jumpopt.statics import static_power_analysis
+from jumpopt.plots.statics import plot_statics
+from jumpopt.robot.statics import static_power_analysis
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -17,9 +17,9 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 
 from jumpopt import load_config
-from jumpopt.jump import JumpProblem
-from jumpopt.plot_tracking import plot_heights
-from jumpopt.track import track_plan
+from jumpopt.check.tracking import track_plan
+from jumpopt.jump.problem import JumpProblem
+from jumpopt.plots.tracking import plot_heights
 
 ROOT = Path(__file__).resolve().parents[1]
 

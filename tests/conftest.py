@@ -3,7 +3,7 @@ from pathlib import Path
 import pytest
 
 from jumpopt import Robot, load_config
-from jumpopt.jump import JumpProblem
+from jumpopt.jump.problem import JumpProblem
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"

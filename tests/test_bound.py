@@ -1,14 +1,14 @@
-"""The physical bound on the jump height (jumpopt.bound): its parts, and that solved jumps obey it."""
+"""The physical bound on the jump height (jumpopt.jump.bound): its parts, and that solved jumps obey it."""
 
 import dataclasses
 
 import numpy as np
 import pytest
 
-from jumpopt.bound import height_bound
-from jumpopt.constraints import joint_ranges
-from jumpopt.metrics import jump_metrics
-from jumpopt.model import Robot
+from jumpopt.check.metrics import jump_metrics
+from jumpopt.jump.bound import height_bound
+from jumpopt.jump.constraints import joint_ranges
+from jumpopt.robot.model import Robot
 
 
 def test_the_bound_is_its_energy_budget_over_m_g(cfg_a, cfg_b):

@@ -7,14 +7,14 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from jumpopt.bspline import ControlPoints, basis_matrix, symbolic_basis
-from jumpopt.bspline_jump import PARAMETER, BSplineJumpProblem
-from jumpopt.config import ConfigError
-from jumpopt.jump import JumpProblem
-from jumpopt.layout import Q
-from jumpopt.motor import control_point_bound, saturate, smooth_saturate, stall_joint_torque
-from jumpopt.shooting import ShootingProblem, sobol_starts, stop_reason
-from jumpopt.verify import verify
+from jumpopt.baseline.shooting import ShootingProblem, sobol_starts, stop_reason
+from jumpopt.baseline.spline_collocation import PARAMETER, BSplineJumpProblem
+from jumpopt.baseline.splines import ControlPoints, basis_matrix, symbolic_basis
+from jumpopt.check.verify import verify
+from jumpopt.config.schema import ConfigError
+from jumpopt.jump.problem import JumpProblem
+from jumpopt.robot.layout import Q
+from jumpopt.robot.motor import control_point_bound, saturate, smooth_saturate, stall_joint_torque
 
 from .conftest import COARSE
 
@@ -195,7 +195,7 @@ def test_baseline_command_solves_the_class_by_collocation(tmp_path):
 
 def test_inverse_dynamics_recovers_the_torques(cfg_a):
     """Forward dynamics of a torque, then inverse dynamics of its accelerations: the same torque."""
-    from jumpopt.model import Robot
+    from jumpopt.robot.model import Robot
     r = Robot(cfg_a.robot)
     q = r.initial_q(cfg_a.initial_posture)
     rng = np.random.default_rng(1)
@@ -229,7 +229,7 @@ def test_joint_range_penalty_is_the_excursion_integral_and_its_gradient(cfg_a):
     central differences. The jump's ranges are narrowed by a 20 deg margin so the trial leaves them
     in stance, where no stop acts (its flight runs into a stop, as every jump of the class sampled
     here does: there the sensitivities miss the kink, and the evaluator falls back on differences)."""
-    from jumpopt.shooting import range_excursion
+    from jumpopt.baseline.shooting import range_excursion
     narrow = dataclasses.replace(cfg_a, problem=dataclasses.replace(cfg_a.problem, joint_limit_margin=np.deg2rad(20)))
     w = 50.0
     pen = dataclasses.replace(narrow, baseline=dataclasses.replace(narrow.baseline, range_penalty=w))
@@ -239,7 +239,7 @@ def test_joint_range_penalty_is_the_excursion_integral_and_its_gradient(cfg_a):
     assert e.status == e0.status == "apex" and e.range_excursion > 1e-3
     assert e1.range_excursion == pytest.approx(e.range_excursion, rel=1e-9)
     assert e1.objective == pytest.approx(e0.objective + w * e1.range_excursion, rel=1e-9)
-    from jumpopt.simulate import Simulator
+    from jumpopt.sim.simulator import Simulator
     sim = Simulator(prob.robot, rtol=1e-9, atol=1e-9, method="DOP853", saturating=True,
                     slip_force_min=pen.baseline.slip_force_min)
     res = sim.run(prob.spline(z), prob.q0, t_max=pen.baseline.max_time, max_rhs=None)

@@ -13,10 +13,10 @@ import pytest
 import yaml
 
 from jumpopt import Robot, load_config
-from jumpopt.config import Config, ConfigError, load_config_dict
-from jumpopt.layout import DIFFERENTIAL, STATE_NAMES, X, Z
-from jumpopt.model import cog_polar
-from jumpopt.objective import failed_trial_objective, objective_function, objective_value, worst_jump_objective
+from jumpopt.config.schema import Config, ConfigError, load_config_dict
+from jumpopt.jump.objective import failed_trial_objective, objective_function, objective_value, worst_jump_objective
+from jumpopt.robot.layout import DIFFERENTIAL, STATE_NAMES, X, Z
+from jumpopt.robot.model import cog_polar
 
 ROOT = Path(__file__).resolve().parents[1]
 SRC = ROOT / "src" / "jumpopt"
@@ -127,7 +127,7 @@ def test_base_yaml_sets_no_key_that_has_a_default():
     the robot. A key in base.yaml that also has a default could drift from it."""
     import dataclasses
 
-    from jumpopt import config as C
+    from jumpopt.config import schema as C
     raw = yaml.safe_load((CONFIGS / "base.yaml").read_text())
 
     def walk(cls, data, path):
@@ -157,7 +157,7 @@ def test_a_partial_mapping_gives_the_yaml_problem():
 
 
 def test_config_reference_is_generated_and_current():
-    from jumpopt.config_reference import reference_markdown
+    from jumpopt.config.reference import reference_markdown
     doc = (ROOT / "docs" / "config-reference.md").read_text()
     assert doc == reference_markdown()
     assert "flight_torque_regularization_per_Nm2_s" in doc and "max_replay_height_error_percent" in doc
@@ -182,9 +182,9 @@ def test_energy_balance_trapezoidal_branch(robot_a):
     """The branch for a trajectory without a collocation solution (shooting) integrates the actuator
     power by the trapezoidal rule (scipy's, on NumPy 1 and 2): on a known power history it gives the
     known work, split at takeoff. tau = (1, 2) Nm, joint rates (t, 3t): W = int (t + 6 t) dt = 3.5 T^2."""
-    from jumpopt.layout import Q, U
-    from jumpopt.trajectory import JumpTrajectory
-    from jumpopt.verify import _power_quadrature
+    from jumpopt.check.verify import _power_quadrature
+    from jumpopt.jump.trajectory import JumpTrajectory
+    from jumpopt.robot.layout import Q, U
 
     def sampler(ts, phases):
         n = len(ts)
@@ -216,8 +216,8 @@ def test_cog_angle_at_zero_x_follows_the_sign_of_z():
 
 
 def test_library_leaves_the_matplotlib_backend_alone():
-    code = ("import matplotlib; matplotlib.use('svg'); import jumpopt.plot_jump, jumpopt.plot_statics, "
-            "jumpopt.commands, jumpopt.compare; print(matplotlib.get_backend())")
+    code = ("import matplotlib; matplotlib.use('svg'); import jumpopt.plots.jump, jumpopt.plots.statics, "
+            "jumpopt.app.solve, jumpopt.app.compare; print(matplotlib.get_backend())")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.stdout.strip() == "svg", r.stderr[-500:]
 
@@ -225,7 +225,7 @@ def test_library_leaves_the_matplotlib_backend_alone():
 def test_multistart_leaves_sigint_alone_and_stops_on_request(cfg_a):
     import dataclasses
 
-    from jumpopt.shooting import multistart
+    from jumpopt.baseline.shooting import multistart
     cfg = dataclasses.replace(cfg_a, baseline=dataclasses.replace(cfg_a.baseline, max_simulations_per_start=3))
     seen = []
     before = signal.getsignal(signal.SIGINT)
@@ -234,7 +234,7 @@ def test_multistart_leaves_sigint_alone_and_stops_on_request(cfg_a):
                                   should_stop=lambda: len(seen) >= 2)
     assert interrupted and len(res) == 2 and all(h is before for h in seen)
     assert signal.getsignal(signal.SIGINT) is before
-    import jumpopt.shooting as S
+    import jumpopt.baseline.shooting as S
     assert not hasattr(S, "_STOP")
 
 
@@ -318,14 +318,14 @@ def test_path_constraint_where_is_one_choice():
 
 
 def test_non_finite_values_are_written_explicitly(tmp_path):
-    from jumpopt.results import write_json
+    from jumpopt.app.atomic_files import write_json
     write_json(tmp_path / "a.json", {"ratio": float("inf"), "n": float("nan"), "ok": 1.0, "m": -np.inf})
     d = json.loads((tmp_path / "a.json").read_text())
     assert d == {"ratio": "inf", "n": "nan", "ok": 1.0, "m": "-inf"}
 
 
 def test_an_infinite_torque_ratio_fails_its_check():
-    from jumpopt.verify import _at_most
+    from jumpopt.check.verify import _at_most
     assert not _at_most("torque_ratio", float("inf"), 1.001).passed
     assert _at_most("torque_ratio", 1.0, 1.001).passed
 
@@ -339,8 +339,8 @@ def test_robot_model_knows_nothing_about_nlps():
 def test_a_guess_that_fails_verification_yields_to_one_that_passes(coarse_a, tmp_path, monkeypatch):
     """The best objective whose verification fails is no result: solve_into takes the best guess
     that passes, and the summary names the one it rejected (the verdict forced here)."""
-    import jumpopt.commands as cmd
-    from jumpopt.verify import Check, Verification
+    import jumpopt.app.solve as cmd
+    from jumpopt.check.verify import Check, Verification
     jp, js = coarse_a
     other = jp.solve("medium")
     js.runners_up = [other]

@@ -60,7 +60,7 @@ def test_compare_writes_tables_figures_and_gif(tmp_path):
 def test_decomposition_table_from_a_comparison():
     """The decomposition's cells come from each method's summary: heights, the ratio to the first
     model per method, a dash where a method did not run or failed; no table without a B-spline run."""
-    from jumpopt.compare import decomposition_lines
+    from jumpopt.app.compare import decomposition_lines
 
     def figures(h, beta=1.0, hip=1.0, knee=2.0, spring=0.0, ok=True):
         return {"success": ok, "verified": ok, "jump_height_m": h, "inclination_deg": beta, "peak_hip_torque_Nm": hip,

@@ -112,7 +112,7 @@ def test_cli_missing_file_exit_2(tmp_path):
 
 
 def test_resolved_config_round_trip(tmp_path, cfg_a):
-    from jumpopt.config import dump_config
+    from jumpopt.config.schema import dump_config
     p = tmp_path / "resolved.yaml"
     p.write_text(dump_config(cfg_a))
     again = load_config(p)

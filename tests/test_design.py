@@ -6,11 +6,12 @@ import json
 import numpy as np
 import pytest
 
-from jumpopt.cli import main
-from jumpopt.codesign import design_into
-from jumpopt.config import load_config
-from jumpopt.design import SPRING_DESIGN, free_bounds, nominal, with_design
-from jumpopt.jump import JumpProblem
+from jumpopt.app.cli import main
+from jumpopt.app.design import design_into
+from jumpopt.config.design_space import SPRING_DESIGN
+from jumpopt.config.schema import free_bounds, load_config
+from jumpopt.jump.problem import JumpProblem
+from jumpopt.robot.design import nominal, with_design
 
 from .conftest import COARSE
 from .helpers import quick_config

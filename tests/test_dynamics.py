@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from jumpopt import Robot
-from jumpopt.layout import F, Q
-from jumpopt.model import LINKS
-from jumpopt.motor import joint_torque_limits, motor_speeds, saturate
-from jumpopt.simulate import Simulator
-from jumpopt.statics import static_torques
+from jumpopt.robot.layout import F, Q
+from jumpopt.robot.model import LINKS
+from jumpopt.robot.motor import joint_torque_limits, motor_speeds, saturate
+from jumpopt.robot.statics import static_torques
+from jumpopt.sim.simulator import Simulator
 
 RNG = np.random.default_rng(7)
 

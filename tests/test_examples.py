@@ -48,7 +48,7 @@ def test_spring_sweep_example(tmp_path):
     h = mod.main(quick=True, out=tmp_path)
     assert len(h) == 2 and np.all(np.isfinite(h)) and (tmp_path / "spring_sweep.png").exists()
     from jumpopt import load_config
-    from jumpopt.jump import JumpProblem
+    from jumpopt.jump.problem import JumpProblem
     cfg = load_config(mod.ROOT / "configs" / "model_a.yaml")
     cold = JumpProblem(cfg, stance_intervals=30, flight_intervals=15).solve("deep")
     assert h[1] == pytest.approx(cold.apex_height_m, rel=5e-3)

@@ -10,12 +10,12 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from jumpopt import constraints as C
 from jumpopt import load_config
-from jumpopt.jump import JumpProblem
-from jumpopt.layout import X, Z
-from jumpopt.motor import joint_torque_limits, motor_speeds
-from jumpopt.verify import check_resampled, energy_balance
+from jumpopt.check.verify import check_resampled, energy_balance
+from jumpopt.jump import constraints as C
+from jumpopt.jump.problem import JumpProblem
+from jumpopt.robot.layout import X, Z
+from jumpopt.robot.motor import joint_torque_limits, motor_speeds
 
 from .conftest import COARSE, CONFIGS
 from .helpers import quick_config
@@ -213,8 +213,8 @@ def test_default_config_meets_the_issue_checks(model, tmp_path):
     the height by under 1 % (the fast configs' doubled mesh is in docs/performance.md)."""
     import dataclasses
 
-    from jumpopt.commands import refine
-    from jumpopt.verify import verify
+    from jumpopt.app.solve import refine
+    from jumpopt.check.verify import verify
     cfg = load_config(CONFIGS / f"{model}.yaml")
     if cfg.solver.codegen:
         if shutil.which(os.environ.get("CC", "gcc")) is None:
@@ -230,8 +230,8 @@ def test_default_config_meets_the_issue_checks(model, tmp_path):
     assert v["energy_residual_rel"] < 0.01, v
     assert v["joint_range_violation_rad"] == 0.0, v
     # an independent trapezoidal work-energy audit on trajectory.csv's rows closes within 1.5 %
-    from jumpopt.result_files import CSV_COLUMNS, trajectory_rows
-    from jumpopt.results import write_csv
+    from jumpopt.app.atomic_files import write_csv
+    from jumpopt.app.jump_files import CSV_COLUMNS, trajectory_rows
 
     from .test_trajectory_file import _read, work_energy_audit
     write_csv(tmp_path / "trajectory.csv", CSV_COLUMNS, trajectory_rows(js.trajectory))
@@ -268,7 +268,7 @@ def test_the_jump_under_fatrop_reaches_ipopt_optimum_and_verifies(cfg_b):
     energy, tracked flight). Model A on the default mesh does too (docs/fastest-path.md, a 100 s solve)."""
     import dataclasses
 
-    from jumpopt.verify import verify
+    from jumpopt.check.verify import verify
     out = {}
     for name in ("ipopt", "fatrop"):
         cfg = dataclasses.replace(_with_solver(cfg_b, name),

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from jumpopt.model import LINKS
-from jumpopt.statics import toe_under_hip_posture
+from jumpopt.robot.model import LINKS
+from jumpopt.robot.statics import toe_under_hip_posture
 
 RNG = np.random.default_rng(1)
 

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 from jumpopt import Robot
-from jumpopt.layout import Q, X
+from jumpopt.robot.layout import Q, X
 
 mujoco = pytest.importorskip("mujoco")
 
-from jumpopt.mujoco_model import TIMESTEP, pretension_force  # noqa: E402
-from jumpopt.mujoco_run import MujocoLeg, agreement  # noqa: E402
+from jumpopt.sim.mujoco_runner import MujocoLeg, agreement  # noqa: E402
+from jumpopt.sim.mujoco_scene import TIMESTEP, pretension_force  # noqa: E402
 
 
 def _postures(robot, cfg):
@@ -52,7 +52,7 @@ def test_the_mass_matrix_check_can_fail(cfg_a):
 def test_free_flight_of_the_leg_agrees(cfg_a):
     """The leg on its guide, high above the ground, with zero motor torque: 50 ms of MuJoCo against the
     project's flight dynamics (spring and pretension included), inside the joint ranges."""
-    from jumpopt.simulate import Simulator
+    from jumpopt.sim.simulator import Simulator
     robot = Robot(cfg_a.robot, spring_width=0.0)
     q = robot.posture_q(0.3, 0.2, 1.2)
     q[Q["z_G"]] += 0.5

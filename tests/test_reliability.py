@@ -230,7 +230,7 @@ def test_baseline_counts_only_real_jumps_and_keeps_its_budget(tmp_path):
     import csv
     rows = list(csv.DictReader(open(out / "starts.csv")))
     # no evaluation starts past the budget; one evaluation is at most 1 + 2 x 16 runs (the differences
-    # fallback of a trial that enters a joint stop, jumpopt.shooting_exact)
+    # fallback of a trial that enters a joint stop, jumpopt.baseline.exact_gradient)
     assert all(int(row["simulations"]) <= budget + 32 for row in rows), [row["simulations"] for row in rows]
     assert all(row["stop_reason"] in ("converged", "budget", "line search", "abnormal") for row in rows)
     for row in rows:
@@ -283,8 +283,8 @@ def test_animation_has_axis_labels_and_says_its_speed(cfg_a):
     import matplotlib
     matplotlib.use("Agg")
     from jumpopt import Robot
-    from jumpopt.plot_jump import animation_frames
-    from jumpopt.shooting import ShootingProblem
+    from jumpopt.baseline.shooting import ShootingProblem
+    from jumpopt.plots.jump import animation_frames
     prob = ShootingProblem(cfg_a)
     traj = prob.trajectory([0.0] * prob.dimension)
     assert isinstance(traj.robot, Robot)

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from jumpopt import load_config
-from jumpopt.bspline import TorqueSpline, basis_matrix, open_uniform_knots
-from jumpopt.shooting import ShootingProblem, multistart, run_start, sobol_starts
+from jumpopt.baseline.shooting import ShootingProblem, multistart, run_start, sobol_starts
+from jumpopt.baseline.splines import TorqueSpline, basis_matrix, open_uniform_knots
 
 from .helpers import quick_config
 

@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from jumpopt.statics import static_power_analysis, static_torques, toe_under_hip_posture
+from jumpopt.robot.statics import static_power_analysis, static_torques, toe_under_hip_posture
 
 from .conftest import CONFIGS
 

@@ -7,10 +7,11 @@ import pytest
 from scipy.optimize import fsolve
 
 from jumpopt import Robot
-from jumpopt.layout import Q, X
-from jumpopt.mismatch import draw, nominal
-from jumpopt.simulate import Simulator
-from jumpopt.tracking import classify, design_gains, joint_inertias
+from jumpopt.robot.layout import Q, X
+from jumpopt.sim.controller import design_gains, joint_inertias
+from jumpopt.sim.mismatch import draw, nominal
+from jumpopt.sim.simulator import Simulator
+from jumpopt.sim.trials import classify
 
 
 def _held_posture_run(robot, q0, gains, ff, t_max=1.5, sample_time=2e-3, delay=0.0):
@@ -139,8 +140,8 @@ def test_guide_friction_takes_energy_out(cfg_a):
 
 
 def test_classify_names_the_failures(cfg_a):
-    from jumpopt.simulate import SimResult
-    from jumpopt.tracking import Reference
+    from jumpopt.sim.controller import Reference
+    from jumpopt.sim.simulator import SimResult
     robot = Robot(cfg_a.robot)
     q = robot.initial_q(cfg_a.initial_posture)
     tk = np.arange(0.0, 0.1, 2e-3)
@@ -215,7 +216,8 @@ def test_track_same_seed_same_trials_whatever_the_workers(coarse_result, tmp_pat
 def test_tracked_nominal_jump_follows_its_plan(coarse_result):
     """The plan tracked on the model itself: the stance follows the plan to a fraction of a degree and
     the takeoff comes within a control period of the plan's."""
-    from jumpopt.track import load_plan, track_plan
+    from jumpopt.app.track import load_plan
+    from jumpopt.check.tracking import track_plan
     cfg, plan = load_plan(coarse_result)
     res = track_plan(cfg, plan, trials=0, progress=False)
     n = res["nominal"]

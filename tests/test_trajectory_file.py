@@ -7,9 +7,9 @@ import io
 import numpy as np
 import pytest
 
-from jumpopt.layout import CONTROL_NAMES, STATE_NAMES, X
-from jumpopt.result_files import CSV_COLUMNS, read_trajectory_csv, trajectory_rows
-from jumpopt.results import write_csv
+from jumpopt.app.atomic_files import write_csv
+from jumpopt.app.jump_files import CSV_COLUMNS, read_trajectory_csv, trajectory_rows
+from jumpopt.robot.layout import CONTROL_NAMES, STATE_NAMES, X
 
 
 def _rows_as_csv(tmp_path, rows):
@@ -92,7 +92,7 @@ def test_replay_report_plan_against_replay(coarse_a, cfg_a):
     is judged and shown, and gates it only when the config says so."""
     import dataclasses
 
-    from jumpopt.verify import verify
+    from jumpopt.check.verify import verify
     _, js = coarse_a
     v = verify(js.trajectory, cfg_a.verification)
     r = v["replay"]
@@ -120,9 +120,9 @@ def test_stop_energy_matches_the_replays_own_energy_balance(cfg_b):
     the replay's work-energy balance misses (actuator work minus the change of K + U)."""
     from scipy.integrate import trapezoid
 
-    from jumpopt.jump import JumpProblem
-    from jumpopt.layout import Q
-    from jumpopt.verify import replay_report, resimulate
+    from jumpopt.check.verify import replay_report, resimulate
+    from jumpopt.jump.problem import JumpProblem
+    from jumpopt.robot.layout import Q
 
     from .conftest import COARSE
     js = JumpProblem(cfg_b, **COARSE).solve("deep")
@@ -138,9 +138,9 @@ def test_stop_energy_matches_the_replays_own_energy_balance(cfg_b):
 def test_smoothness_metrics_on_a_known_history(robot_a):
     """Per phase: tau1 = 1 + 2t (rate 2 Nm/s), tau2 steps from 0 to 1 at takeoff (not counted: the
     phases are measured apart), joint rates (t, 3t): peak speed 3 x 0.5 s, total variation 2 x span."""
-    from jumpopt.layout import Q, U
-    from jumpopt.metrics import smoothness
-    from jumpopt.trajectory import JumpTrajectory
+    from jumpopt.check.metrics import smoothness
+    from jumpopt.jump.trajectory import JumpTrajectory
+    from jumpopt.robot.layout import Q, U
 
     def sampler(ts, phases):
         n = len(ts)

@@ -1,0 +1,314 @@
+"""``jumpopt compare``: several configs (Model A against Model B), solved, verified and set side by side."""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+import subprocess
+import time
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+
+from jumpopt.app.atomic_files import atomic_write_text, save_figure, write_json
+from jumpopt.app.baseline import baseline_into
+from jumpopt.app.mujoco import mujoco_available, mujoco_into
+from jumpopt.app.result_folder import write_result
+from jumpopt.app.solve import solve_into
+from jumpopt.app.track import track_into
+from jumpopt.config.schema import DEG, Config, ConfigError
+from jumpopt.plots.jump import animate, plot_comparison, plot_strips
+from jumpopt.robot.statics import static_power_analysis
+
+#: the paper's figures, by model name: Table 3 (simulation), Table 4 (experiment), §III-C (statics)
+PAPER = {
+    "Model A": {"jump_height_m": 0.584, "inclination_deg": -0.516, "experiment_jump_height_m": 0.550},
+    "Model B": {"jump_height_m": 0.450, "inclination_deg": 1.71, "experiment_jump_height_m": 0.419},
+}
+PAPER_STATIC_REDUCTION = 0.48       # §III-C: maximum reduction of the static power, 48 %
+
+def slug(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9]+", "_", name).strip("_").lower() or "model"
+
+
+def _fmt(v, scale=1.0, digits=1):
+    return "–" if v is None else f"{v * scale:.{digits}f}"
+
+
+def comparison_markdown(result: dict) -> str:
+    models = result["models"]
+    lines = ["| | " + " | ".join(m["name"] for m in models) + " |", "|---|" + "---|" * len(models)]
+
+    def row(label, fn):
+        lines.append(f"| {label} | " + " | ".join(fn(m) for m in models) + " |")
+
+    row("jump height, CoG at apex [mm] (ours)", lambda m: _fmt(m["jump_height_m"], 1e3))
+    if any("height_bound_m" in m for m in models):
+        row("upper bound, any controller [mm] (the optimum's share)", lambda m: "–" if "height_bound_m" not in m
+            else f"{_fmt(m['height_bound_m'], 1e3)} ({100 * m['height_to_bound_ratio']:.0f} %)")
+    row("jump height [mm] (paper Table 3, simulation)",
+        lambda m: _fmt(PAPER.get(m["name"], {}).get("jump_height_m"), 1e3, 0))
+    row("jump height [mm] (paper Table 4, experiment)",
+        lambda m: _fmt(PAPER.get(m["name"], {}).get("experiment_jump_height_m"), 1e3, 0))
+    row(f"height ratio to {models[0]['name']} (ours)", lambda m: f"{m['height_ratio_to_first']:.3f}"
+        + ("" if m.get("verified") and models[0].get("verified") else " (not verified)"))
+    pa = PAPER.get(models[0]["name"], {}).get("jump_height_m")
+    row(f"height ratio to {models[0]['name']} (paper)",
+        lambda m: "–" if pa is None or m["name"] not in PAPER else f"{PAPER[m['name']]['jump_height_m'] / pa:.3f}")
+    row("inclination β at apex [deg] (ours)", lambda m: _fmt(m["inclination_deg"], 1, 2))
+    row("inclination β [deg] (paper Table 3)", lambda m: _fmt(PAPER.get(m["name"], {}).get("inclination_deg"), 1, 3))
+    row("CoG rise [mm]", lambda m: _fmt(m["com_rise_m"], 1e3))
+    row("toe clearance at apex [mm]", lambda m: _fmt(m["toe_clearance_m"], 1e3))
+    row("body angle range [deg]", lambda m: f"{m['body_angle_range_deg'][0]:.0f} … {m['body_angle_range_deg'][1]:.0f}")
+    row("peak knee torque, actuator [Nm]", lambda m: _fmt(m["peak_knee_torque_Nm"], 1, 2))
+    row("peak knee torque, actuator + spring [Nm]", lambda m: _fmt(m["peak_knee_total_torque_Nm"], 1, 2))
+    row("spring energy at start / peak [J]",
+        lambda m: f"{m['initial_spring_energy_J']:.3f} / {m['peak_spring_energy_J']:.3f}")
+    row("takeoff / apex time [s]", lambda m: f"{m['takeoff_time_s']:.3f} / {m['apex_time_s']:.3f}")
+    def resim(m):
+        v = m.get("verification")
+        return "–" if not v else f"{v['resim_jump_height_m'] * 1e3:.1f} ({100 * v['resim_height_error_rel']:.1f} %)"
+    row("re-simulated height [mm] (error)", resim)
+
+    def flight(m):
+        r = (m.get("verification") or {}).get("replay")
+        if not r:
+            return "–"
+        stops = round(r["replay_stop_energy_J"], 3) + 0.0         # + 0.0: no "-0.000" for round-off
+        return f"{r['replay_apex_inclination_deg']:.1f} / {stops:.3f}"
+    row("open-loop replay: β at apex [deg] / energy into the stops [J]", flight)
+    if any("tracking" in m for m in models):
+        def tracked(m):
+            t = m.get("tracking")
+            if not t:
+                return "–"
+            h = t["nominal_apex_height_m"]
+            return f"{_fmt(h, 1e3)} ({t['nominal_outcome'].replace(';', ', ')})"
+        row("tracked by eq. (26), nominal robot: height [mm] (outcome)", tracked)
+
+        def success(m):
+            t = m.get("tracking")
+            if not t or not t["trials"]:
+                return "–"
+            kinds = ", ".join(f"{k.replace('_', ' ')} {v}" for k, v in t["failures"].items() if v)
+            return f"{100 * t['success_rate']:.0f} % of {t['trials']}" + (f" ({kinds})" if kinds else "")
+        row("tracked under mismatch: success (failures)", success)
+    if any("mujoco" in m for m in models):
+        row("tracked in MuJoCo: height [mm], its soft / a stiff contact", lambda m: "–" if "mujoco" not in m else
+            f"{_fmt(m['mujoco']['default_contact_apex_height_m'], 1e3)} / "
+            f"{_fmt(m['mujoco']['stiff_contact_apex_height_m'], 1e3)}")
+    if any("body_band" in m for m in models):
+        band = next(m["body_band"]["band_deg"] for m in models if "body_band" in m)
+        row(f"height with the body held within ±{band:g}° [mm]", lambda m: "–" if "body_band" not in m else
+            _fmt(m["body_band"]["jump_height_m"], 1e3) + ("" if m["body_band"]["verified"] else " (not verified)"))
+        b0 = models[0].get("body_band", {}).get("jump_height_m")
+        row(f"height ratio to {models[0]['name']}, body within ±{band:g}°", lambda m: "–" if not b0 or
+            "body_band" not in m else f"{m['body_band']['jump_height_m'] / b0:.3f}")
+    row("verification", lambda m: "passed" if m.get("verified") else
+        ("FAILED: " + ", ".join(m.get("verification", {}).get("failed_checks", [])) if m.get("verification")
+         else ("solve failed" if not m.get("success") else "not run")))
+    row("IPOPT time, all guesses [s] (winner's iterations)",
+        lambda m: f"{m['solve_time_s']:.1f} ({m['iterations']})")
+    lines += decomposition_lines(result)
+    prov = result.get("provenance")
+    if prov:
+        lines.append("")
+        lines.append(f"Configs {', '.join(prov['configs'])}; mesh {prov['mesh']}; commit {prov['commit']}; "
+                     f"{prov['date']}. A model whose optimum fails its verification is marked, and its "
+                     "height ratio is not a result.")
+    st = result.get("statics")
+    if st:
+        lines.append("")
+        lines.append(f"Static power reduction by the thigh spring ({st['config']}, §III): max "
+                     f"{100 * st['max_reduction']:.1f} % at knee {st['max_reduction_knee_deg']:.0f}° (paper: "
+                     f"{100 * PAPER_STATIC_REDUCTION:.0f} %), min {100 * st['min_reduction']:.1f} %.")
+    return "\n".join(lines) + "\n"
+
+
+#: the methods of the decomposition table, in its column order: (key in a model's entry, heading);
+#: "" is the model's own (free-torque) optimum
+DECOMPOSITION = (("baseline", "B-spline class, shooting"), ("bspline_collocation", "B-spline class, collocation"),
+                 ("", "free torques, collocation"))
+
+#: the figures of merit the decomposition shows per model, from each method's summary
+METHOD_FIGURES = ("success", "verified", "jump_height_m", "inclination_deg", "peak_hip_torque_Nm",
+                  "peak_knee_torque_Nm", "peak_spring_energy_J", "takeoff_time_s", "max_joint_range_excursion_deg")
+
+
+def decomposition_lines(result: dict) -> list[str]:
+    """The gap to the paper decomposed (issue 14): per model the paper's Table 3, the paper's B-spline
+    class by shooting (``--baseline-starts``) and by collocation (``--paper-class``), and free torques
+    by collocation; heights, the height ratio to the first model, beta at the apex, peak torques, peak
+    spring energy, takeoff time and how far the joints left the jump's ranges. Empty when neither
+    B-spline run was made."""
+    models = result["models"]
+    cols = [k for k, _ in DECOMPOSITION if not k or any(k in m for m in models)]
+    if len(cols) == 1:
+        return []
+    heads = ["paper, Table 3"]
+    for k, h in DECOMPOSITION:
+        if k in cols:
+            b = models[0].get("baseline") if k == "baseline" else None
+            heads.append(h + (f" ({b['starts']} starts, {b['budget']} simulations each)" if b else ""))
+    lines = ["", "The gap to the paper, decomposed: the paper's control class (16 B-spline coefficients) solved "
+             "two ways, against free torques.", "", "| | " + " | ".join(heads) + " |", "|---|" + "---|" * len(heads)]
+
+    def run(m, k):
+        d = m if not k else m.get(k)
+        return d if d and d.get("success", True) and d.get("jump_height_m") is not None else None
+
+    def row(label, m, paper, fmt):
+        cells = [paper] + ["–" if run(m, k) is None else fmt(run(m, k)) for k in cols]
+        lines.append(f"| {m['name']}: {label} | " + " | ".join(cells) + " |")
+
+    def height(d):
+        return _fmt(d["jump_height_m"], 1e3) + ("" if d.get("verified") in (True, None) else " (not verified)")
+    for m in models:
+        row("CoG apex [mm]", m, _fmt(PAPER.get(m["name"], {}).get("jump_height_m"), 1e3, 0), height)
+    first = models[0]
+    for m in models[1:]:
+        pa, pb = (PAPER.get(x["name"], {}).get("jump_height_m") for x in (first, m))
+        cells = ["–" if not pa or not pb else f"{pa / pb:.2f}"]
+        for k in cols:
+            a, b = run(first, k), run(m, k)
+            cells.append("–" if a is None or b is None else f"{a['jump_height_m'] / b['jump_height_m']:.3f}")
+        lines.append(f"| height ratio {first['name']} / {m['name']} | " + " | ".join(cells) + " |")
+    for m in models:
+        row("β at apex [deg]", m, _fmt(PAPER.get(m["name"], {}).get("inclination_deg"), 1, 2),
+            lambda d: _fmt(d["inclination_deg"], 1, 2))
+    for m in models:
+        row("peak hip / knee torque [Nm]", m, "–",
+            lambda d: f"{d['peak_hip_torque_Nm']:.2f} / {d['peak_knee_torque_Nm']:.2f}")
+    for m in models:
+        if m.get("peak_spring_energy_J"):
+            row("peak spring energy [J]", m, "–", lambda d: f"{d['peak_spring_energy_J']:.3f}")
+    for m in models:
+        row("takeoff [s] / joints beyond the jump's ranges [deg]", m, "–",
+            lambda d: f"{d['takeoff_time_s']:.3f} / {d.get('max_joint_range_excursion_deg', 0.0):.1f}")
+    return lines
+
+
+def _commit_id() -> str:
+    here = Path(__file__).resolve().parent
+    try:
+        r = subprocess.run(["git", "-C", str(here), "rev-parse", "--short", "HEAD"], capture_output=True,
+                           text=True, timeout=10)
+        dirty = subprocess.run(["git", "-C", str(here), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=10).stdout.strip()
+        return (r.stdout.strip() + ("+changes" if dirty else "")) if r.returncode == 0 else "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def with_method(cfg: Config, method: str) -> Config:
+    """``cfg`` with ``baseline.method`` set (how the paper's class is solved)."""
+    return dataclasses.replace(cfg, baseline=dataclasses.replace(cfg.baseline, method=method))
+
+
+def compare(cfgs: list[Config], paths: list, out, force: bool = False, baseline_starts=None,
+            progress: bool = True, gif: bool = True, track_trials: int | None = None,
+            body_band_deg: float = 30.0, should_stop=None, paper_class: bool = False) -> dict:
+    """``jumpopt compare``: each config solved and verified into ``out/<name>``, its optimum tracked by
+    the controller of eq. (26) (nominal and ``track_trials`` mismatched trials, default the config's
+    ``tracking.trials``; 0: no tracking) into ``out/<name>/tracking``, and re-solved with the body
+    angle held within +-``body_band_deg`` (0: not) into ``out/<name>/body_band``, and tracked in MuJoCo
+    where the ``mujoco`` package is installed (``out/<name>/mujoco``); with ``paper_class`` the paper's
+    B-spline class solved by collocation (``out/<name>/bspline_collocation``) and with
+    ``baseline_starts`` by the shooting multistart (``out/<name>/baseline``), for the decomposition
+    table (:func:`decomposition_lines`); then the tables, the figures and the GIF. The whole folder
+    is written at once (nothing on Ctrl-C).
+
+    ``result["ok"]`` is True only when every model solved and passed its verification."""
+    slugs = [slug(c.name) for c in cfgs]
+    dup = next((s for s in slugs if slugs.count(s) > 1), None)
+    if dup is not None:
+        names = [c.name for c in cfgs if slug(c.name) == dup]
+        raise ConfigError(f"{paths[slugs.index(dup)]}: name = {names[-1]!r}: expected a name distinct from the "
+                          f"other configs' (two would share the folder {dup}/)")
+    result = write_result(out, force, lambda folder: _compare_into(folder, cfgs, paths, baseline_starts, progress, gif,
+                                                                   track_trials, body_band_deg, should_stop,
+                                                                   paper_class))
+    if progress:
+        print(f"-> {out}/comparison.json, comparison.md, motion_strips.png, fig11_comparison.png, jumps.gif")
+    return result
+
+
+def _compare_into(root: Path, cfgs, paths, baseline_starts, progress, gif, track_trials=None, body_band_deg=30.0,
+                  should_stop=None, paper_class=False) -> dict:
+    models, trajs = [], []
+    for cfg, path in zip(cfgs, paths):
+        sub = root / slug(cfg.name)
+        sub.mkdir()
+        run = solve_into(sub, cfg, progress=progress)
+        entry = {"name": cfg.name, "config": str(path), **run.summary, "exit_status": run.exit_status}
+        trials = cfg.tracking.trials if track_trials is None else track_trials
+        if run.solution.success:
+            (sub / "tracking").mkdir()
+            tr = track_into(sub / "tracking", cfg, run.trajectory, trials=trials, progress=progress,
+                            should_stop=should_stop)
+            entry["tracking"] = {"passed": tr["passed"], "nominal_passed": tr["nominal"]["passed"],
+                                 "nominal_outcome": tr["nominal"]["failures"] or "success",
+                                 "nominal_apex_height_m": tr["nominal"]["apex_height_m"],
+                                 "nominal_apex_inclination_deg": tr["nominal"]["apex_inclination_deg"],
+                                 "nominal_stop_energy_J": tr["nominal"]["stop_energy_J"],
+                                 "trials": tr["trials"]["finished"], "success_rate": tr["trials"]["success_rate"],
+                                 "failures": tr["trials"]["failures"], "interrupted": tr["interrupted"]}
+        if run.solution.success and mujoco_available():
+            (sub / "mujoco").mkdir()
+            mj = mujoco_into(sub / "mujoco", cfg, run.trajectory, progress=progress)
+            entry["mujoco"] = {"passed": mj["passed"], "plan_apex_height_m": mj["plan"]["apex_height_m"],
+                               "default_contact_apex_height_m": mj["mujoco_default_contact"]["apex_height_m"],
+                               "stiff_contact_apex_height_m": mj["mujoco_stiff_contact"]["apex_height_m"],
+                               "default_contact_inclination_deg": mj["mujoco_default_contact"]["apex_inclination_deg"],
+                               "stiff_contact_inclination_deg": mj["mujoco_stiff_contact"]["apex_inclination_deg"]}
+        if body_band_deg and body_band_deg > 0:
+            band = body_band_deg * DEG
+            held = dataclasses.replace(cfg, problem=dataclasses.replace(cfg.problem, body_angle_min=-band,
+                                                                        body_angle_max=band))
+            (sub / "body_band").mkdir()
+            bb = solve_into(sub / "body_band", held, progress=progress)
+            entry["body_band"] = {"band_deg": body_band_deg, "success": bb.solution.success,
+                                  "verified": bb.summary.get("verified"),
+                                  "jump_height_m": bb.summary["jump_height_m"],
+                                  "inclination_deg": bb.summary["inclination_deg"]}
+        if paper_class:
+            (sub / "bspline_collocation").mkdir()
+            t0 = time.perf_counter()
+            bc = baseline_into(sub / "bspline_collocation", with_method(cfg, "collocation"), progress=progress)
+            entry["bspline_collocation"] = {**{k: bc.get(k) for k in METHOD_FIGURES},
+                                            "wall_time_s": time.perf_counter() - t0}
+        if baseline_starts:
+            (sub / "baseline").mkdir()
+            b = baseline_into(sub / "baseline", with_method(cfg, "shooting"), starts=baseline_starts,
+                              progress=progress, should_stop=should_stop)
+            entry["baseline"] = {**{k: b.get(k) for k in METHOD_FIGURES + (
+                "starts", "successful_starts", "distinct_optima", "stop_reasons", "simulations", "wall_time_s",
+                "gradient")}, "budget": cfg.baseline.max_simulations_per_start}
+        models.append(entry)
+        trajs.append(run.trajectory)
+    h0 = models[0]["jump_height_m"]
+    for m in models:
+        m["height_ratio_to_first"] = m["jump_height_m"] / h0
+    meshes = sorted({f"{m['scheme']} {m['stance_intervals']}+{m['flight_intervals']}" for m in models})
+    result = {"models": models, "ok": all(m["exit_status"] == 0 for m in models),
+              "provenance": {"configs": [str(p) for p in paths], "mesh": ", ".join(meshes), "commit": _commit_id(),
+                             "date": time.strftime("%Y-%m-%d")}}
+    spring_cfg = next((c for c in cfgs if c.robot.spring is not None), None)
+    if spring_cfg is not None:
+        st = static_power_analysis(spring_cfg)
+        result["statics"] = {"config": spring_cfg.name, "max_reduction": st.max_reduction,
+                             "min_reduction": st.min_reduction, "max_reduction_knee_deg": st.max_reduction_knee_deg}
+    write_json(root / "comparison.json", result)
+    atomic_write_text(root / "comparison.md", "# Model comparison\n\n" + comparison_markdown(result))
+    labels = [c.name for c in cfgs]
+    fig, _ = plot_strips(trajs, labels)
+    save_figure(fig, root / "motion_strips.png")
+    plt.close(fig)
+    fig, _ = plot_comparison(trajs, labels)
+    save_figure(fig, root / "fig11_comparison.png")
+    plt.close(fig)
+    if gif:
+        animate(trajs, labels, root / "jumps.gif")
+    if progress:
+        print(comparison_markdown(result))
+    return result

@@ -1,0 +1,105 @@
+"""``jumpopt track``: a solved jump executed by the tracking controller, nominal and under mismatch.
+
+Reads a result folder of ``jumpopt solve`` (or one model's folder of ``jumpopt compare``): its
+``resolved_config.yaml`` and ``trajectory.csv``. Writes into a fresh folder:
+
+* ``tracking.json``: the controller (gains, period, delay), the mismatch bands, the nominal tracked
+  jump against the plan with its checks, the trials' success rate, median and 5-95 % quantiles of the
+  outcome, the failure kinds and their counts, and the verdict;
+* ``trials.csv``: one row per trial (nominal first), its outcome and its drawn parameters;
+* ``tracking.png`` (plan against tracked joint angles and torques, the nominal trial) and
+  ``heights.png`` (the trials' apex heights against the plan and the paper's experiment).
+
+Exit status (:data:`jumpopt.app.exit_status.EXIT`): 0 when the nominal jump meets its checks and the success
+rate reaches ``tracking.min_success_rate``; 3 otherwise; 130 interrupted (the finished trials are kept,
+marked ``"interrupted": true``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+
+from jumpopt.app.atomic_files import save_figure, write_csv, write_json
+from jumpopt.app.jump_files import read_trajectory_csv, write_config
+from jumpopt.app.result_folder import write_result
+from jumpopt.check.tracking import track_plan
+from jumpopt.config.schema import Config, ConfigError, load_config
+from jumpopt.jump.trajectory import JumpTrajectory
+from jumpopt.plots.tracking import plot_heights, plot_tracking
+from jumpopt.robot.model import Robot
+
+#: trials.csv's leading columns (the drawn parameters follow, by name)
+TRIAL_COLUMNS = ["trial", "success", "failures", "status", "takeoff_time_s", "apex_time_s", "apex_height_m",
+                 "apex_inclination_deg", "apex_toe_clearance_m", "highest_cog_m", "stop_energy_J",
+                 "range_excursion_deg", "stance_joint_error_max_deg", "stance_joint_error_rms_deg",
+                 "flight_joint_error_max_deg", "flight_joint_error_rms_deg", "peak_command_Nm", "saturated_share"]
+
+
+def load_plan(result_dir) -> tuple[Config, JumpTrajectory]:
+    """The config and the planned jump of a result folder."""
+    d = Path(result_dir)
+    cfg_file = d / "resolved_config.yaml"
+    if not cfg_file.is_file():
+        raise ConfigError(f"RESULT_DIR = {str(result_dir)!r}: expected a result folder of jumpopt solve "
+                          "(resolved_config.yaml and trajectory.csv)")
+    cfg = load_config(cfg_file)
+    data = read_trajectory_csv(d, what="RESULT_DIR")
+    return cfg, JumpTrajectory.from_table(data, Robot(cfg.robot))
+
+
+def track_into(folder: Path, cfg: Config, plan: JumpTrajectory, trials=None, seed=None, workers=None,
+               scheduler=None, progress: bool = True, should_stop=None) -> dict:
+    """:func:`track_plan`, its files written into ``folder`` (which exists)."""
+    res = track_plan(cfg, plan, trials, seed, workers, scheduler, progress, should_stop)
+    nom, rows, ref = res.pop("_nominal"), res.pop("_rows"), res.pop("_reference")
+    extra = sorted({k for r in [nom.row, *rows] for k in r} - set(TRIAL_COLUMNS))
+    cols = TRIAL_COLUMNS + extra
+    write_csv(folder / "trials.csv", cols, [[r.get(k) for k in cols] for r in [nom.row, *rows]])
+    write_json(folder / "tracking.json", res)
+    fig, _ = plot_tracking(plan, nom, ref, title=f"{cfg.name}: plan against the tracked jump (nominal robot)")
+    save_figure(fig, folder / "tracking.png")
+    plt.close(fig)
+    fig, _ = plot_heights(res, rows, cfg.name)
+    save_figure(fig, folder / "heights.png")
+    plt.close(fig)
+    write_config(folder, cfg)
+    if progress:
+        print_tracking(res)
+    return res
+
+
+def run_track(result_dir, out=None, force: bool = False, trials=None, seed=None, workers=None, scheduler=None,
+              progress: bool = True, should_stop=None) -> dict:
+    """``jumpopt track``: the plan of ``result_dir`` tracked, into ``out`` (default ``result_dir/tracking``)."""
+    cfg, plan = load_plan(result_dir)
+    out = Path(out) if out else Path(result_dir) / "tracking"
+    res = write_result(out, force, lambda folder: track_into(folder, cfg, plan, trials, seed, workers, scheduler,
+                                                             progress, should_stop))
+    if progress:
+        print(f"  -> {out}/tracking.json, trials.csv, tracking.png, heights.png")
+    return res
+
+
+def _mm(v):
+    return "-" if v is None else f"{v * 1e3:.1f}"
+
+
+def print_tracking(res: dict) -> None:
+    n, p = res["nominal"], res["plan"]
+    print(f"  {res['config']}: tracked (eq. 26, {res['controller']['sample_time_s'] * 1e3:g} ms, Kp "
+          f"{res['controller']['hip_kp_Nm_per_rad']:.2f}/{res['controller']['knee_kp_Nm_per_rad']:.2f} Nm/rad)")
+    beta = "-" if n["apex_inclination_deg"] is None else f"{n['apex_inclination_deg']:.1f}"
+    print(f"  nominal: {n['failures'] or 'success'}; apex {_mm(n['apex_height_m'])} mm (plan "
+          f"{p['apex_height_m'] * 1e3:.1f}), beta {beta} deg (plan {p['apex_inclination_deg']:.1f}), toe "
+          f"{_mm(n['apex_toe_clearance_m'])} mm (plan {p['apex_toe_clearance_m'] * 1e3:.1f}), stops "
+          f"{n['stop_energy_J'] * 1e3:.1f} mJ: {'PASSED' if n['passed'] else 'FAILED'}")
+    t = res["trials"]
+    if t["finished"]:
+        h = t["apex_height_m"]
+        hs = "-" if h is None else f"{h['median'] * 1e3:.1f} mm ({h['q05'] * 1e3:.1f} ... {h['q95'] * 1e3:.1f})"
+        kinds = ", ".join(f"{k} {v}" for k, v in t["failures"].items() if v) or "none"
+        print(f"  mismatch: {t['successes']}/{t['finished']} trials succeed ({100 * t['success_rate']:.0f} %, "
+              f"needed {100 * t['min_success_rate']:.0f} %); apex height {hs}; failures: {kinds}")
+

@@ -1,0 +1,2 @@
+"""Figures (matplotlib, no backend chosen here). Imports: check, jump, robot and below.
+"""

@@ -1,0 +1,207 @@
+"""Figures of a jump in the paper's manner (Figs 10, 11). Each takes a trajectory (or several),
+returns ``(fig, axes)``, accepts ``ax=``, and never calls ``plt.show()``."""
+
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from jumpopt.check.metrics import spring_joint_torques, spring_signals
+from jumpopt.jump.trajectory import JumpTrajectory
+from jumpopt.robot.layout import F, Q, U
+from jumpopt.robot.motor import joint_torque_limits
+
+SEGMENTS = (("hip", "knee"), ("knee", "ankle"), ("ankle", "toe"))
+
+
+def _ax(ax, figsize=(6, 3.5)):
+    if ax is None:
+        fig, ax = plt.subplots(figsize=figsize)
+        return fig, ax
+    return ax.figure, ax
+
+
+def _takeoff(ax, traj):
+    ax.axvline(traj.t_takeoff, color="0.5", ls=":", lw=1)
+
+
+def _torque_panel(ax, traj, t, s, joint: int, curves, title: str, label_limit: bool = True):
+    """Torque curves (list of (values, style kwargs)) of one joint with its envelope (39)-(41)."""
+    lo, hi = joint_torque_limits(traj.robot.params.motor, s["dq"][:, Q.indices(("theta1", "theta2"))[joint]])
+    for values, kw in curves:
+        ax.plot(t, values, **kw)
+    ax.plot(t, lo, color="0.4", lw=0.8, ls="-.", label="envelope" if label_limit else None)
+    ax.plot(t, hi, color="0.4", lw=0.8, ls="-.")
+    _takeoff(ax, traj)
+    ax.set(xlabel="time [s]", ylabel=f"{('hip', 'knee')[joint]} torque [Nm]", title=title)
+    ax.legend(fontsize=7)
+
+
+def plot_joint_angles(traj: JumpTrajectory, ax=None, label: str = ""):
+    fig, ax = _ax(ax)
+    t = traj.grid()
+    s = traj.sample(t)
+    for qn, name, c in (("phi", "φ body", "C7"), ("theta1", "θ1 hip", "C2"), ("theta2", "θ2 knee", "C1")):
+        ax.plot(t, np.rad2deg(s["q"][:, Q[qn]]), color=c, label=f"{label}{name}")
+    r = traj.robot
+    for lim in np.rad2deg(np.concatenate([r.joint_min, r.joint_max])):
+        ax.axhline(lim, color="0.85", lw=0.6)
+    _takeoff(ax, traj)
+    ax.set(xlabel="time [s]", ylabel="angle [deg]", title="joint and body angles")
+    ax.legend(fontsize=7)
+    return fig, ax
+
+
+def plot_knee_torque(traj: JumpTrajectory, ax=None, label: str = "", color="C0"):
+    """Fig. 11(a): the knee's actuator torque and total (actuator + spring) torque, with the limit."""
+    fig, ax = _ax(ax)
+    t = traj.grid()
+    s = traj.sample(t)
+    knee = U["tau2"]
+    curves = [(s["tau"][:, knee], {"color": color, "label": f"{label}actuator"})]
+    if traj.robot.has_spring:
+        curves.append((s["tau"][:, knee] + spring_joint_torques(traj, s["q"])[:, knee],
+                       {"color": color, "ls": "--", "label": f"{label}actuator + spring"}))
+    _torque_panel(ax, traj, t, s, 1, curves, "knee torque (Fig. 11a)", label_limit=not label)
+    return fig, ax
+
+
+def plot_joint_torques(traj: JumpTrajectory, axes=None):
+    """Each joint: actuator, spring and total torque, with the envelope of eqs (39)-(41)."""
+    if axes is None:
+        fig, axes = plt.subplots(1, 2, figsize=(11, 3.5))
+    fig = axes[0].figure
+    t = traj.grid()
+    s = traj.sample(t)
+    Qs = spring_joint_torques(traj, s["q"])
+    for i, (ax, name) in enumerate(zip(axes, ("hip", "knee"))):
+        curves = [(s["tau"][:, i], {"color": "C0", "label": "actuator"}),
+                  (Qs[:, i], {"color": "C2", "label": "spring (−∂U_s/∂θ)"}),
+                  (s["tau"][:, i] + Qs[:, i], {"color": "C3", "ls": "--", "label": "total"})]
+        _torque_panel(ax, traj, t, s, i, curves, f"{name} torque")
+    return fig, axes
+
+
+def plot_forces(traj: JumpTrajectory, ax=None, label: str = "", color="C0"):
+    """Fig. 11(c): f_x against ±mu f_z, and f_z, during stance."""
+    fig, ax = _ax(ax)
+    t = np.linspace(0, traj.t_takeoff, 400)
+    s = traj.sample(t)
+    mu = traj.robot.mu
+    fx, fz = s["f"][:, F["f_x"]], s["f"][:, F["f_z"]]
+    ax.plot(t, fz, color=color, label=f"{label}f_z")
+    ax.plot(t, fx, color=color, ls="--", label=f"{label}f_x")
+    ax.fill_between(t, -mu * fz, mu * fz, color=color, alpha=0.12,
+                    label=f"{label}±μ f_z")
+    ax.set(xlabel="time [s]", ylabel="ground force [N]", title="ground reaction (Fig. 11c)")
+    ax.legend(fontsize=7)
+    return fig, ax
+
+
+def plot_spring(traj: JumpTrajectory, ax=None, label: str = "", color="C0"):
+    """Fig. 11(b): the spring extension (eq. 1)."""
+    fig, ax = _ax(ax)
+    t = traj.grid()
+    ext, _ = spring_signals(traj, traj.sample(t)["q"])
+    ax.plot(t, 1e3 * ext, color=color, label=label or "Δl")
+    ax.axhline(0, color="0.7", lw=0.6)
+    _takeoff(ax, traj)
+    ax.set(xlabel="time [s]", ylabel="spring extension [mm]", title="spring extension (Fig. 11b)")
+    if label:
+        ax.legend(fontsize=7)
+    return fig, ax
+
+
+def draw_robot(ax, robot, q, color="k", alpha=1.0, dx=0.0):
+    p = robot.positions(q)
+    for a, b in SEGMENTS:
+        ax.plot([p[a][0] + dx, p[b][0] + dx], [p[a][1], p[b][1]], color=color, alpha=alpha, lw=2)
+    ax.plot(p["hip"][0] + dx, p["hip"][1], "o", color=color, alpha=alpha, ms=6)
+    ang = q[Q["phi"]] + np.pi / 2
+    ax.plot([p["hip"][0] + dx, p["hip"][0] + dx + 0.04 * np.cos(ang)],
+            [p["hip"][1], p["hip"][1] + 0.04 * np.sin(ang)], color=color, alpha=alpha, lw=3)   # body
+    ax.plot(q[Q["x_G"]] + dx, q[Q["z_G"]], "x", color="C3", alpha=alpha, ms=5)                                 # CoG
+
+
+def plot_snapshots(traj: JumpTrajectory, ax=None, n: int = 9, title: str = ""):
+    """Fig. 10: stick-figure snapshots, spread horizontally, from start to apex."""
+    fig, ax = _ax(ax, figsize=(10, 4))
+    ts = np.linspace(0, traj.t_end, n)
+    s = traj.sample(ts)
+    for i, (t, q) in enumerate(zip(ts, s["q"])):
+        dx = 0.12 * i
+        draw_robot(ax, traj.robot, q, color="C0" if t <= traj.t_takeoff else "C1", dx=dx)
+        ax.text(dx, -0.03, f"{t:.2f}s", ha="center", fontsize=7)
+    ax.axhline(0, color="0.3", lw=1)
+    ax.set_aspect("equal")
+    ax.set(xlabel="x [m] (snapshots shifted)", ylabel="z [m]", title=title or "motion (Fig. 10)")
+    return fig, ax
+
+
+def plot_summary(traj: JumpTrajectory, title: str = ""):
+    fig = plt.figure(figsize=(13, 10))
+    gs = fig.add_gridspec(3, 2)
+    ax_sn = fig.add_subplot(gs[0, :])
+    plot_snapshots(traj, ax=ax_sn, title=title)
+    plot_joint_angles(traj, ax=fig.add_subplot(gs[1, 0]))
+    plot_forces(traj, ax=fig.add_subplot(gs[1, 1]))
+    plot_joint_torques(traj, axes=[fig.add_subplot(gs[2, 0]), fig.add_subplot(gs[2, 1])])
+    fig.tight_layout()
+    return fig, fig.axes
+
+
+def plot_comparison(trajs: list, labels: list):
+    """Fig. 11 for several models: knee torque, spring extension, ground forces."""
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4))
+    for i, (tr, lab) in enumerate(zip(trajs, labels)):
+        c = f"C{i}"
+        plot_knee_torque(tr, ax=axes[0], label=f"{lab}: ", color=c)
+        if tr.robot.has_spring:
+            plot_spring(tr, ax=axes[1], label=lab, color=c)
+        plot_forces(tr, ax=axes[2], label=f"{lab}: ", color=c)
+    fig.tight_layout()
+    return fig, axes
+
+
+def plot_strips(trajs: list, labels: list, n: int = 9):
+    """Fig. 10 side by side: one strip of snapshots per model."""
+    fig, axes = plt.subplots(len(trajs), 1, figsize=(11, 3.6 * len(trajs)), squeeze=False)
+    for ax, tr, lab in zip(axes.ravel(), trajs, labels):
+        plot_snapshots(tr, ax=ax, n=n, title=f"{lab}: apex {tr.sample([tr.t_end])['q'][0, Q['z_G']] * 1e3:.0f} mm")
+    fig.tight_layout()
+    return fig, axes
+
+
+def animation_frames(trajs: list, labels: list, fps: int = 25, slow: float = 4.0):
+    """(fig, ax, draw, frames) of the side-by-side animation: ``draw(k)`` draws frame k."""
+    T = max(tr.t_end for tr in trajs)
+    frames = max(2, int(T * slow * fps))
+    fig, ax = plt.subplots(figsize=(3 * len(trajs), 4))
+    top = max(float(np.max(tr.sample(tr.grid(50, 50))["q"][:, Q["z_G"]])) for tr in trajs) + 0.1
+
+    def draw(k):
+        ax.clear()
+        t = T * k / (frames - 1)
+        for i, (tr, lab) in enumerate(zip(trajs, labels)):
+            q = tr.sample([min(t, tr.t_end)])["q"][0]
+            draw_robot(ax, tr.robot, q, color=f"C{i}", dx=0.3 * i)
+            ax.text(0.3 * i, top - 0.02, lab, ha="center")
+        ax.axhline(0, color="0.3")
+        ax.set_xlim(-0.15, 0.3 * (len(trajs) - 1) + 0.15)
+        ax.set_ylim(-0.02, top)
+        ax.set_aspect("equal")
+        ax.set_title(f"t = {t:.3f} s (played {slow:g}x slower than real time)", fontsize=9)
+        ax.set_xlabel("x [m] (models side by side)")
+        ax.set_ylabel("height z [m]")
+    return fig, ax, draw, frames
+
+
+def animate(trajs: list, labels: list, path, fps: int = 25, slow: float = 4.0):
+    """Both jumps side by side as an animated GIF (Pillow), slowed down ``slow`` times (the title
+    says so), with the axes in metres."""
+    from matplotlib.animation import FuncAnimation, PillowWriter
+    fig, _, draw, frames = animation_frames(trajs, labels, fps, slow)
+    anim = FuncAnimation(fig, draw, frames=frames)
+    anim.save(str(path), writer=PillowWriter(fps=fps))
+    plt.close(fig)
+    return path

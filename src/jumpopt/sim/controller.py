@@ -1,0 +1,155 @@
+"""Closed-loop tracking of a planned jump as the paper's robot runs it (eq. 26, Fig. 7).
+
+Every ``sample_time`` the controller reads the joint encoders (``measurement_delay`` old) and commands
+
+    tau_ref = tau_ff(t) + Kp (theta_ref(t) - theta) + Kd (dtheta_ref(t) - dtheta)       (eq. 26)
+
+with the plan's torque as feed-forward and the plan's joint angles and rates as the reference, on the
+plan's clock (the controller has no contact sensor). The command is held until the next tick (zero-order
+hold) and the motor's full envelope (eqs 39-41 without the plan's 20 % reserve, §IV-C) saturates what
+the joint receives. The robot is simulated by :meth:`jumpopt.sim.simulator.Simulator.run_sampled`: exact
+spring and joint stops, events located by root finding, the phase switching when the physics says so.
+
+A *trial* runs the controller on a robot drawn by :mod:`jumpopt.sim.mismatch` (or on the model itself, the
+*nominal* trial) and classifies the outcome: success, or one or more failure kinds (:data:`FAILURES`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from jumpopt.config.schema import Controller
+from jumpopt.robot.layout import JOINTS, Q, X
+from jumpopt.robot.model import Robot
+
+PHASE_SOURCES = ("contact", "plan")    #: which half of the plan the controller follows (see TrackingController)
+
+
+SUBSAMPLES = 8       #: plan samples per control period averaged into its feed-forward
+
+
+@dataclass(frozen=True)
+class Gains:
+    """PD gains of eq. (26), per joint [hip, knee]: Kp [Nm/rad], Kd [Nm s/rad]."""
+    kp: tuple[float, float]
+    kd: tuple[float, float]
+
+    def to_dict(self) -> dict:
+        return {f"{j}_kp_Nm_per_rad": self.kp[i] for i, j in enumerate(("hip", "knee"))} | \
+               {f"{j}_kd_Nm_s_per_rad": self.kd[i] for i, j in enumerate(("hip", "knee"))}
+
+
+def joint_inertias(robot: Robot, q) -> dict:
+    """The joint-space inertia seen by each joint, per phase [kg m^2]: the diagonal of the inverse of
+    the joints' acceleration response to unit torques at rest (the other coordinates follow the phase's
+    constraints)."""
+    out = {}
+    zero = np.zeros(len(Q))
+    for ph in ("stance", "flight"):
+        base = robot.forward_dynamics(q, zero, np.zeros(len(JOINTS)), ph)[0]
+        resp = np.zeros((len(JOINTS), len(JOINTS)))
+        for i in range(len(JOINTS)):
+            e = np.zeros(len(JOINTS))
+            e[i] = 1.0
+            resp[:, i] = (robot.forward_dynamics(q, zero, e, ph)[0] - base)[Q.joints]
+        out[ph] = np.diag(np.linalg.inv(resp))
+    return out
+
+
+def design_gains(robot: Robot, q, ctrl: Controller) -> Gains:
+    """Kp = I w^2, Kd = 2 zeta I w per joint with w = 2 pi ``bandwidth``, I the joint's smaller inertia of
+    the two phases at ``q`` (so the sampled loop is stable in both); explicit gains in ``ctrl`` win."""
+    inertia = np.minimum(*joint_inertias(robot, q).values())
+    w = 2 * np.pi * ctrl.bandwidth
+    kp = inertia * w ** 2
+    kd = 2 * ctrl.damping_ratio * inertia * w
+    given_kp, given_kd = (ctrl.hip_kp, ctrl.knee_kp), (ctrl.hip_kd, ctrl.knee_kd)
+    kp = tuple(float(g if g is not None else k) for g, k in zip(given_kp, kp))
+    kd = tuple(float(g if g is not None else k) for g, k in zip(given_kd, kd))
+    return Gains(kp, kd)
+
+
+@dataclass(frozen=True)
+class Reference:
+    """The plan as the controller sees it: per phase, its values at the control ticks (numpy only, so it
+    pickles to workers), and the plan's figures at takeoff and apex to judge a tracked jump by.
+
+    The stance rows hold the plan's stance; past the plan's takeoff (a late takeoff) its stance side at
+    takeoff goes on, the angles running on at takeoff's rates. The flight rows hold the flight, clamped
+    at takeoff (an early takeoff starts from the flight side at takeoff) and held at the apex.
+    """
+    sample_time: float
+    t: np.ndarray               # tick times
+    theta: dict                 # phase -> (n, 2) planned joint angles at the ticks
+    dtheta: dict                # phase -> (n, 2) planned joint rates
+    tau_ff: dict                # phase -> (n, 2) planned torques (feed-forward)
+    t_takeoff: float
+    t_end: float
+    apex: dict                  # plan's apex_height_m, apex_inclination_deg, apex_toe_clearance_m
+
+    @classmethod
+    def from_trajectory(cls, traj, sample_time: float, robot: Robot, t_max: float | None = None) -> Reference:
+        """Sample ``traj`` (a :class:`~jumpopt.jump.trajectory.JumpTrajectory`) at the ticks up to ``t_max``
+        (default: the plan's apex + 0.3 s)."""
+        t_max = traj.t_end + 0.3 if t_max is None else t_max
+        t = np.arange(0.0, t_max + 1e-12, sample_time)
+        theta, dtheta, tau = {}, {}, {}
+        sub = (np.arange(SUBSAMPLES) + 0.5) / SUBSAMPLES * sample_time      # midpoints within a period
+        for ph, (a, b) in (("stance", (0.0, traj.t_takeoff)), ("flight", (traj.t_takeoff, traj.t_end))):
+            s = traj.sample(np.clip(t, a, b), ph)
+            theta[ph], dtheta[ph] = s["q"][:, Q.joints], s["dq"][:, Q.joints]
+            # the feed-forward held over a period is the plan's mean torque over it (its impulse), not
+            # the torque at its start: where the plan's torque moves within a period (the last ms of
+            # stance carry ~250 W), a sample-and-hold would add or drop that period's work
+            ts = np.clip((t[:, None] + sub[None, :]).ravel(), a, b)
+            tau[ph] = traj.sample(ts, ph)["tau"].reshape(len(t), SUBSAMPLES, -1).mean(axis=1)
+            if ph == "stance":     # a late takeoff: the push goes on, the angles run on at takeoff's rates
+                late = t > b
+                theta[ph][late] += np.outer(t[late] - b, dtheta[ph][late][0]) if late.any() else 0.0
+            else:                  # past the apex: hold its posture
+                dtheta[ph][t > b] = 0.0
+        q_apex = traj.sample([traj.t_end], "flight")["q"][0]
+        apex = {"apex_height_m": float(q_apex[Q["z_G"]]),
+                "apex_inclination_deg": float(np.rad2deg(robot.inclination(q_apex))),
+                "apex_toe_clearance_m": float(robot.positions(q_apex)["toe"][1])}
+        return cls(float(sample_time), t, theta, dtheta, tau, float(traj.t_takeoff), float(traj.t_end), apex)
+
+
+class TrackingController:
+    """Eq. (26) on the reference's ticks, on the plan of the phase the robot is in: contact tells the
+    controller which half of the plan to follow, so a takeoff that comes a little late (or early) does
+    not apply the flight's torques to a leg still on the ground. Within a phase the plan's clock runs."""
+
+    def __init__(self, reference: Reference, gains: Gains, phase_source: str = "contact",
+                 flight_clock: str = "takeoff"):
+        """``phase_source``: "contact" follows the plan of the phase the robot is in (a contact sensor);
+        "plan" switches to the flight's plan at the plan's takeoff, whatever the toe does (the paper's
+        time-indexed controller). ``flight_clock`` (contact only): "takeoff" runs the flight's plan from the
+        tick at which the controller first sees the robot in flight (a late takeoff shifts it by whole
+        periods); "plan" runs it on the plan's clock. One controller per run (it remembers the takeoff)."""
+        if phase_source not in PHASE_SOURCES:
+            raise ValueError(f"phase_source = {phase_source!r}: expected one of {', '.join(PHASE_SOURCES)}")
+        self.ref = reference
+        self.kp, self.kd = np.asarray(gains.kp), np.asarray(gains.kd)
+        self.phase_source = phase_source
+        self.flight_clock = flight_clock
+        self._shift = None
+        self._plan_first_flight_tick = int(np.ceil(reference.t_takeoff / reference.sample_time - 1e-9))
+
+    def _index(self, t: float) -> int:
+        return int(min(round(t / self.ref.sample_time), len(self.ref.t) - 1))
+
+    def __call__(self, t: float, x_measured, phase: str) -> np.ndarray:
+        k = self._index(t)
+        if self.phase_source == "plan":
+            phase = "stance" if k < self._plan_first_flight_tick else "flight"
+        elif phase == "flight" and self.flight_clock == "takeoff":
+            if self._shift is None:
+                self._shift = k - self._plan_first_flight_tick
+            k = int(np.clip(k - self._shift, 0, len(self.ref.t) - 1))
+        x = np.asarray(x_measured, float)
+        return (self.ref.tau_ff[phase][k] + self.kp * (self.ref.theta[phase][k] - x[X.joints])
+                + self.kd * (self.ref.dtheta[phase][k] - x[X.joint_rates]))
+

@@ -1,0 +1,340 @@
+"""Event-driven forward simulation of the jump (paper §IV-B, IV-C, Fig. 9).
+
+Stance (toe pinned, hip on the guide) is integrated until the vertical ground force turns negative
+(takeoff, f_z < 0), then flight (guide only) until the CoG's apex (dz_G = 0). The paper's slip rule
+applies during stance: while f_z >= 5 N, |f_x| > mu f_z ends the run with status ``"slip"``. Every
+event is located by scipy's root finding on a continuous event function, not by sampling:
+
+* takeoff: f_z(t) = 0 crossing downward;
+* slip: max(f_min - f_z, mu f_z - |f_x|) = 0 crossing downward (positive while no slip);
+* fell: the hip comes within ``fall_height`` of the ground in stance, or the toe touches down in
+  flight before the apex;
+* apex: dz_G = 0 crossing downward in flight.
+
+The right-hand side is one compiled CasADi Function per phase (KKT solve of eqs 32-34 inside), so
+no symbolic work happens per call. Defaults mirror the paper's ode45 settings (RK45, rtol 1e-3,
+atol 1e-3); the same code verifies optimal controls at tight tolerances.
+"""
+
+from __future__ import annotations
+
+import bisect
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from jumpopt.robot.layout import FORCE_NAMES, Q, X
+from jumpopt.robot.layout import F as FORCES
+from jumpopt.robot.model import POINTS, Robot
+from jumpopt.robot.motor import saturate
+
+FX, FZ = FORCES["f_x"], FORCES["f_z"]
+
+STATUSES = ("apex", "slip", "timeout", "fell")     #: SimResult.status values
+
+
+class _Budget(Exception):
+    """The run used up its rhs-evaluation budget."""
+
+
+def _phase_rhs(robot: Robot, phase: str) -> ca.Function:
+    x = ca.SX.sym("x", len(X))
+    tau = ca.SX.sym("tau", robot.B.shape[1])
+    ddq, f = robot.f_forward[phase](x[X.q], x[X.dq], tau)
+    f3 = ca.SX.zeros(len(FORCES))           # [f_x, f_z, f_guide] in both phases
+    for i, name in enumerate(FORCE_NAMES[phase]):
+        f3[FORCES[name]] = f[i]
+    pts = robot.f_positions(x[X.q])
+    hip_z, toe_z = pts[POINTS.index("hip")][1], pts[POINTS.index("toe")][1]
+    # power of the joint stops (eq. 31) on the joints: its integral is the energy they take out
+    stop_power = ca.dot(robot.f_stop(x[X.q], x[X.dq]), x[X.joint_rates])
+    return ca.Function(f"rhs_{phase}", [x, tau], [ca.vertcat(x[X.dq], ddq), f3, ca.vertcat(hip_z, toe_z),
+                                                 stop_power],
+                       ["x", "tau"], ["xdot", "f", "heights", "stop_power"])
+
+
+@dataclass
+class SimResult:
+    """A simulated jump. Arrays are per sample (rows); ``f`` columns are [f_x, f_z, f_guide].
+
+    ``stop_energy`` [J]: the energy the joint stops of eq. (31) took out of the robot, integrated
+    with the state (>= 0 when they absorb). ``command`` (closed loop only): the command held over
+    each sample of ``tau``'s rows, before the actuator's saturation.
+    """
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    tau: np.ndarray
+    f: np.ndarray
+    phase: np.ndarray
+    status: str
+    events: dict = field(default_factory=dict)
+    nfev: int = 0
+    stop_energy: float = 0.0
+    command: np.ndarray | None = None
+    _dense: list = field(default_factory=list, repr=False)
+
+    @property
+    def takeoff_time(self) -> float | None:
+        return self.events.get("takeoff")
+
+    @property
+    def apex_time(self) -> float | None:
+        return self.events.get("apex")
+
+    @property
+    def apex_height(self) -> float:
+        """The CoG's height above the ground at the apex (or at the end of the run)."""
+        return float(self.q[-1, Q["z_G"]])
+
+    def state_at(self, t: float, phase: str | None = None) -> np.ndarray:
+        """Interpolated state [q, dq] from the integrator's dense output (of ``phase``'s segment, if
+        given: at a phase switch both segments hold the instant)."""
+        return _state_at(self._dense, t, phase)
+
+
+def _state_at(dense: list, t: float, phase: str | None = None) -> np.ndarray:
+    starts = [d[1] for d in dense]
+    i = bisect.bisect_right(starts, t + 1e-12) - 1
+    for j in (i, i - 1, i + 1):
+        if 0 <= j < len(dense):
+            ph, t0, t1, sol = dense[j]
+            if t0 - 1e-12 <= t <= t1 + 1e-12 and phase in (None, ph):
+                return sol(t)[: len(X)]
+    for ph, t0, t1, sol in dense:      # a phase asked for away from the search's neighbours
+        if t0 - 1e-12 <= t <= t1 + 1e-12 and phase in (None, ph):
+            return sol(t)[: len(X)]
+    raise ValueError(f"t = {t} outside the simulated interval")
+
+
+class Simulator:
+    """Compiled phase dynamics of one robot, reused across many runs (e.g. a multistart).
+
+    ``torque_gain``: the torque the actuators deliver per commanded torque (a torque constant
+    that differs from the one the controller assumes); ``motor``: the envelope that saturates the
+    delivered torque (default: the robot's, with its config margin).
+    """
+
+    def __init__(self, robot: Robot, rtol: float = 1e-3, atol: float = 1e-3, method: str = "RK45",
+                 slip_force_min: float = 5.0, fall_height: float = 0.03, saturating: bool = True,
+                 max_rhs: int | None = None, torque_gain: float = 1.0, motor=None):
+        """``max_rhs``: default budget of rhs evaluations per run (past it: status "timeout")."""
+        self.robot = robot
+        self.rtol, self.atol, self.method = rtol, atol, method
+        self.slip_force_min = slip_force_min        # §IV-C: slip detected only while f_z >= 5 N
+        self.fall_height = fall_height
+        self.saturating = saturating
+        self.max_rhs = max_rhs
+        self.torque_gain = float(torque_gain)
+        self.rhs = {ph: _phase_rhs(robot, ph) for ph in ("stance", "flight")}
+        self.motor = robot.params.motor if motor is None else motor
+
+    def actuator(self, tau_fn, t, x):
+        """The joint torque the actuators deliver: the command (times the torque gain), saturated if
+        the model says so."""
+        tau = self.torque_gain * np.asarray(tau_fn(t), float).ravel()
+        if self.saturating:
+            tau = saturate(self.motor, tau, x[X.joint_rates])
+        return tau
+
+    def run(self, tau_fn: Callable[[float], np.ndarray], q0, dq0=None, t_max: float = 1.0,
+            max_step: float = np.inf, max_rhs: int | None = -1) -> SimResult:
+        """Simulate from (q0, dq0) under commanded joint torques ``tau_fn(t)`` until apex/slip/fall/t_max.
+
+        ``max_rhs``: this run's rhs budget (None: unlimited; default: the simulator's).
+        """
+        return self._simulate(lambda t, x_meas, phase: tau_fn, q0, dq0, t_max, None, 0.0, max_step, max_rhs)
+
+    def run_sampled(self, policy: Callable, q0, dq0=None, t_max: float = 1.0, sample_time: float = 2e-3,
+                    delay: float = 0.0, max_step: float = np.inf, max_rhs: int | None = -1) -> SimResult:
+        """Simulate under a sampled controller: at each tick t_k = k ``sample_time``, ``policy(t_k,
+        x_measured, phase)`` returns the joint-torque command, held (zero-order hold) until the next
+        tick. ``x_measured`` is the state ``delay`` seconds before the tick (the initial state before
+        t = 0); ``phase`` is the phase the robot is in at the tick. Between ticks the phase dynamics
+        are integrated with the same events as :meth:`run` (takeoff, slip, fall, apex, touchdown):
+        the phase switches when the physics says so.
+        """
+        def command(t, x_meas, phase):
+            tau = np.asarray(policy(t, x_meas, phase), float).ravel()
+            return lambda _t: tau
+        return self._simulate(command, q0, dq0, t_max, float(sample_time), float(delay), max_step, max_rhs)
+
+    def _simulate(self, command, q0, dq0, t_max, sample_time, delay, max_step, max_rhs) -> SimResult:
+        """The event-driven run; ``command(t_k, x_measured, phase)`` gives the torque function of each
+        control period (one period over the whole run when ``sample_time`` is None)."""
+        budget = self.max_rhs if max_rhs == -1 else max_rhs
+        q0 = np.asarray(q0, float)
+        x0 = np.concatenate([q0, np.zeros_like(q0) if dq0 is None else np.asarray(dq0, float), [0.0]])
+        mu = self.robot.mu
+        nfev = [0]
+        memo: dict = {}
+        cur = [None]                         # the torque function of the current control period
+
+        def evaluate(phase, t, x):
+            key = (phase, t, x.tobytes())
+            if key in memo:
+                return memo[key]
+            xs = x[: len(X)]
+            tau = self.actuator(cur[0], t, xs)
+            xdot, f, h, p_stop = self.rhs[phase](xs, tau)
+            nfev[0] += 1
+            if budget is not None and nfev[0] > budget:
+                raise _Budget()
+            out = (np.append(np.asarray(xdot).ravel(), -float(p_stop)), np.asarray(f).ravel(),
+                   np.asarray(h).ravel(), tau)
+            if len(memo) > 64:
+                memo.clear()
+            memo[key] = out
+            return out
+
+        def term(fun, direction=-1):
+            fun.terminal = True
+            fun.direction = direction
+            return fun
+
+        def ev_takeoff(t, x):
+            return evaluate("stance", t, x)[1][FZ]
+
+        def ev_slip(t, x):
+            f = evaluate("stance", t, x)[1]
+            return max(self.slip_force_min - f[FZ], mu * f[FZ] - abs(f[FX]))
+
+        def ev_fall(t, x):
+            return evaluate("stance", t, x)[2][0] - self.fall_height
+
+        def ev_apex(t, x):
+            return x[X["dz_G"]]
+
+        def ev_touchdown(t, x):
+            return evaluate("flight", t, x)[2][1] + 1e-6
+
+        events_of = {"stance": [term(ev_takeoff), term(ev_slip), term(ev_fall)],
+                     "flight": [term(ev_apex), term(ev_touchdown)]}
+        outcome_of = {"stance": ("takeoff", "slip", "fell"), "flight": ("apex", "fell")}
+
+        def integrate(phase, t0, x0, t1):
+            memo.clear()
+            return solve_ivp(lambda t, x: evaluate(phase, t, x)[0], (t0, t1), x0, method=self.method,
+                             rtol=self.rtol, atol=self.atol, events=events_of[phase], dense_output=True,
+                             max_step=max_step)
+
+        segs: list = []          # (phase, sol, torque function)
+        dense: list = []
+        events: dict = {}
+
+        def measured(t):
+            if t <= 0 or not dense:
+                return x0[: len(X)].copy()
+            return _state_at(dense, min(t, dense[-1][2]))
+
+        def body():
+            phase, t, x = "stance", 0.0, x0
+            ticks = [0.0] if sample_time is None else list(np.arange(0.0, t_max, sample_time))
+            cur[0] = command(0.0, measured(-delay), phase)
+            f_start = evaluate("stance", 0.0, x0)[1]
+            if f_start[FZ] >= self.slip_force_min and abs(f_start[FX]) > mu * f_start[FZ]:
+                sol = integrate("stance", 0.0, x0, 0.0)
+                segs.append(("stance", sol, cur[0]))
+                events["slip"] = 0.0
+                return "slip"
+            for k, tk in enumerate(ticks):
+                if k > 0:
+                    cur[0] = command(tk, measured(tk - delay), phase)
+                    memo.clear()
+                    if phase == "stance":
+                        # a new command changes the contact forces at once: a toe unloaded (or slipping)
+                        # by the step itself leaves (slips) at the tick, with no crossing to locate
+                        f = evaluate("stance", tk, x)[1]
+                        if f[FZ] < 0:
+                            events["takeoff"] = tk
+                            if x[X["dz_G"]] <= 0:
+                                events["apex"] = tk
+                                return "apex"
+                            phase = "flight"
+                        elif f[FZ] >= self.slip_force_min and abs(f[FX]) > mu * f[FZ]:
+                            events["slip"] = tk
+                            return "slip"
+                t_next = ticks[k + 1] if k + 1 < len(ticks) else t_max
+                while t < t_next:
+                    sol = integrate(phase, t, x, t_next)
+                    segs.append((phase, sol, cur[0]))
+                    dense.append((phase, float(sol.t[0]), float(sol.t[-1]), sol.sol))
+                    if sol.status == 1:
+                        i = next(i for i, te in enumerate(sol.t_events) if len(te))
+                        te, ye = float(sol.t_events[i][0]), sol.y_events[i][0]
+                        dense[-1] = (phase, float(sol.t[0]), te, sol.sol)
+                        kind = outcome_of[phase][i]
+                        events[kind] = te
+                        if kind == "takeoff":
+                            if ye[X["dz_G"]] <= 0:     # left the ground descending: apex already passed
+                                events["apex"] = te
+                                return "apex"
+                            phase, t, x = "flight", te, ye
+                            continue
+                        return kind
+                    if sol.status < 0:             # the integrator gave up (a stiff stop): a failed run
+                        events["integration_failed"] = float(sol.t[-1])
+                        return "timeout"
+                    t, x = t_next, sol.y[:, -1]
+            return "timeout"
+
+        try:
+            status = body()
+        except _Budget:
+            return SimResult(t=np.array([0.0]), q=x0[None, X.q], dq=x0[None, X.dq],
+                             tau=np.zeros((1, self.robot.B.shape[1])), f=np.zeros((1, len(FORCES))),
+                             phase=np.array(["stance"]), status="timeout",
+                             events={"budget": nfev[0]}, nfev=nfev[0])
+        return self._collect(segs, events, status, nfev[0], closed_loop=sample_time is not None)
+
+    def run_phase(self, phase: str, tau_fn, x0, t_end: float, t_eval=None):
+        """Integrate one phase from t = 0 to ``t_end`` with no events (for checks and tests)."""
+        def rhs(t, x):
+            return np.asarray(self.rhs[phase](x, self.actuator(tau_fn, t, x))[0]).ravel()
+        return solve_ivp(rhs, (0.0, t_end), np.asarray(x0, float), method=self.method, rtol=self.rtol,
+                         atol=self.atol, t_eval=t_eval, dense_output=True)
+
+    def _collect(self, segs, events, status, nfev, closed_loop=False) -> SimResult:
+        ts, xs, fs, taus, cmds, phases, dense = [], [], [], [], [], [], []
+        for phase, sol, tau_fn in segs:
+            t = sol.t
+            x = sol.y.T
+            # the event state ends the segment exactly
+            for te, ye in zip(sol.t_events, sol.y_events):
+                if len(te):
+                    t = np.append(t[t < te[0]], te[0])
+                    x = np.vstack([x[: len(t) - 1], ye[0]])
+                    break
+            span = (phase, float(sol.t[0]), float(t[-1]), sol.sol)
+            if ts and len(t) > 1 and phases[-1] == phase:     # a new control period: its first sample
+                t, x = np.delete(t, 0), np.delete(x, 0, axis=0)   # is the last one of the period before
+            for ti, xi in zip(t, x):
+                tau = self.actuator(tau_fn, ti, xi[: len(X)])
+                _, f, _, _ = self.rhs[phase](xi[: len(X)], tau)
+                fs.append(np.asarray(f).ravel())
+                taus.append(tau)
+                cmds.append(np.asarray(tau_fn(ti), float).ravel())
+            ts.append(t)
+            xs.append(x)
+            phases += [phase] * len(t)
+            dense.append(span)
+        t = np.concatenate(ts)
+        x = np.vstack(xs)
+        return SimResult(t=t, q=x[:, X.q], dq=x[:, X.dq], tau=np.array(taus), f=np.array(fs),
+                         phase=np.array(phases), status=status, events=events, nfev=nfev,
+                         stop_energy=float(x[-1, len(X)]), command=np.array(cmds) if closed_loop else None,
+                         _dense=dense)
+
+
+def range_excursion_deg(res: SimResult, robot: Robot) -> float:
+    """The largest excursion of a simulated run past the mechanical joint ranges [deg] (0 inside)."""
+    th = res.q[:, Q.joints]
+    return float(np.rad2deg(max(float(np.max(robot.joint_min - th)), float(np.max(th - robot.joint_max)), 0.0)))
+
+
+def simulate(robot: Robot, tau_fn, q0, dq0=None, t_max: float = 1.0, **kw) -> SimResult:
+    """One-off convenience wrapper around :class:`Simulator`."""
+    return Simulator(robot, **kw).run(tau_fn, q0, dq0, t_max=t_max)

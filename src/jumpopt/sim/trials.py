@@ -1,0 +1,193 @@
+"""Tracking trials: the controller of :mod:`jumpopt.sim.controller` run on one robot, and the outcome judged.
+
+A *trial* runs the controller on a robot drawn by :mod:`jumpopt.sim.mismatch` (or on the model itself, the
+*nominal* trial), simulated by :meth:`jumpopt.sim.simulator.Simulator.run_sampled`, and classifies the
+outcome: success, or one or more failure kinds (:data:`FAILURES`). :func:`summarize_trials` turns the
+rows of many trials into a success rate, quantiles and failure counts.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from jumpopt.config.schema import Config
+from jumpopt.config.schema import Tracking as TrackingSettings
+from jumpopt.robot.layout import JOINTS, Q
+from jumpopt.robot.model import Robot
+from jumpopt.sim.controller import Gains, Reference, TrackingController, design_gains
+from jumpopt.sim.mismatch import RealRobot, draw, nominal
+from jumpopt.sim.simulator import SimResult, Simulator, range_excursion_deg
+
+#: failure kinds of a trial, in the order they are reported
+FAILURES = ("slip", "early_liftoff", "fall", "stop_impact", "timeout")
+
+
+#: what each failure kind means (tracking.json carries it)
+FAILURE_MEANING = {
+    "slip": "|f_x| > mu f_z while f_z >= the slip-detection force (eq. 42)",
+    "early_liftoff": "the toe left the ground more than tracking.early_liftoff_ms before the plan's takeoff, "
+                     "or while the CoG was descending",
+    "fall": "the hip came near the ground, the toe touched down before the apex, or the toe cleared the ground "
+            "by less than tracking.min_toe_clearance_mm at the apex",
+    "stop_impact": "the joint stops (eq. 31) absorbed more than tracking.stop_impact_energy_mJ",
+    "timeout": "no apex within the simulated time, or the integrator gave up",
+}
+
+
+@dataclass
+class Trial:
+    """One tracked jump: the robot it ran on, the simulation, and its outcome (``row``)."""
+    index: int | None                # None: the nominal trial
+    real: RealRobot
+    result: SimResult
+    robot: Robot
+    row: dict
+
+    @property
+    def success(self) -> bool:
+        return self.row["success"]
+
+
+def _joint_errors(res: SimResult, ref: Reference) -> dict:
+    """Max and RMS joint-angle error against the plan at the control ticks, in stance and flight (by the
+    robot's phase at each tick) [deg]."""
+    out = {}
+    t_end = float(res.t[-1])
+    t_to = res.takeoff_time if res.takeoff_time is not None else t_end
+    for ph, (a, b) in (("stance", (0.0, t_to)), ("flight", (t_to, t_end))):
+        m = (ref.t >= a) & (ref.t <= b) & (ref.t <= t_end)
+        if ph == "flight":
+            m &= ref.t > a
+        if not m.any() or (ph == "flight" and res.takeoff_time is None):
+            out[f"{ph}_joint_error_max_deg"] = out[f"{ph}_joint_error_rms_deg"] = None
+            continue
+        own = res.phase == ph              # the run's samples of this phase (every tick is one)
+        if not own.any():
+            out[f"{ph}_joint_error_max_deg"] = out[f"{ph}_joint_error_rms_deg"] = None
+            continue
+        th = np.column_stack([np.interp(ref.t[m], res.t[own], res.q[own, j]) for j in Q.indices(JOINTS)])
+        err = np.rad2deg(th - ref.theta[ph][m])
+        out[f"{ph}_joint_error_max_deg"] = float(np.abs(err).max())
+        out[f"{ph}_joint_error_rms_deg"] = float(np.sqrt(np.mean(err ** 2)))
+    return out
+
+
+def classify(res: SimResult, robot: Robot, ref: Reference, st: TrackingSettings) -> dict:
+    """A tracked jump's numbers (apex height, beta and toe clearance, takeoff, stop energy, joint errors,
+    range excursion) and its failure kinds; ``success`` when there are none."""
+    kinds = []
+    if res.status == "slip":
+        kinds.append("slip")
+    t_to = res.takeoff_time
+    if t_to is not None and (t_to < ref.t_takeoff - st.early_liftoff or
+                             ("apex" in res.events and res.events["apex"] == t_to)):
+        kinds.append("early_liftoff")
+    q_end = res.q[-1]
+    toe = float(robot.positions(q_end)["toe"][1])
+    if res.status == "fell" or (res.status == "apex" and toe < st.min_toe_clearance):
+        kinds.append("fall")
+    if res.stop_energy > st.stop_impact_energy:
+        kinds.append("stop_impact")
+    if res.status == "timeout":
+        kinds.append("timeout")
+    row = {"success": not kinds, "failures": ";".join(kinds), "status": res.status,
+           "takeoff_time_s": t_to, "apex_time_s": res.apex_time,
+           "apex_height_m": float(q_end[Q["z_G"]]) if res.status == "apex" else None,
+           "apex_inclination_deg": float(np.rad2deg(robot.inclination(q_end))) if res.status == "apex" else None,
+           "apex_toe_clearance_m": toe if res.status == "apex" else None,
+           "highest_cog_m": float(res.q[:, Q["z_G"]].max()),
+           "stop_energy_J": float(res.stop_energy), "range_excursion_deg": range_excursion_deg(res, robot),
+           "peak_command_Nm": float(np.abs(res.command).max()) if res.command is not None else None,
+           "saturated_share": _saturated_share(res)}
+    row.update(_joint_errors(res, ref))
+    return row
+
+
+def _saturated_share(res: SimResult) -> float | None:
+    """Share of the samples at which the envelope cut the command (on either joint)."""
+    if res.command is None or not len(res.tau):
+        return None
+    cut = np.any(np.abs(res.command - res.tau) > 1e-9 * (1 + np.abs(res.command)), axis=1)
+    return float(np.mean(cut))
+
+
+def run_trial(cfg: Config, ref: Reference, index: int | None, seed: int = 0) -> Trial:
+    """Track the plan on the nominal robot (``index`` None) or on trial ``index``'s draw for ``seed``."""
+    st = cfg.tracking
+    real = nominal(cfg) if index is None else draw(cfg, st.mismatch, seed, index)
+    robot = Robot(real.params, spring_width=0.0, guide_friction=real.guide_friction)
+    # gains designed on the model the controller knows (never on the drawn robot)
+    gains = trial_gains(cfg)
+    envelope = dataclasses.replace(real.params.motor, torque_margin=st.controller.torque_margin)
+    sim = Simulator(robot, rtol=st.rtol, atol=st.atol, saturating=True, torque_gain=real.torque_gain,
+                    motor=envelope, slip_force_min=cfg.baseline.slip_force_min)
+    q0 = robot.initial_q(real.initial_posture)
+    res = sim.run_sampled(TrackingController(ref, gains, st.controller.phase_source), q0, t_max=float(ref.t[-1]),
+                          sample_time=st.controller.sample_time, delay=st.controller.delay)
+    row = {"trial": "nominal" if index is None else index, **classify(res, robot, ref, st)}
+    row.update({k: real.factors[k] for k in sorted(real.factors)})
+    return Trial(index, real, res, robot, row)
+
+
+_GAINS: dict = {}
+
+
+def trial_gains(cfg: Config) -> Gains:
+    """The gains of eq. (26) for ``cfg`` (designed once per process and config)."""
+    key = (cfg.robot, cfg.initial_posture, cfg.tracking.controller)
+    if key not in _GAINS:
+        robot = Robot(cfg.robot)
+        _GAINS.clear()
+        _GAINS[key] = design_gains(robot, robot.initial_q(cfg.initial_posture), cfg.tracking.controller)
+    return _GAINS[key]
+
+
+def trial_row(cfg: Config, ref: Reference, index: int, seed: int) -> dict:
+    """Trial ``index``'s row alone (the picklable task of a pool or a cluster)."""
+    return run_trial(cfg, ref, index, seed).row
+
+
+def at_most(value, threshold) -> dict:
+    """A number against its threshold: {"value", "threshold", "passed"} (None and non-finite fail)."""
+    ok = value is not None and np.isfinite(value) and value <= threshold
+    return {"value": value, "threshold": threshold, "passed": bool(ok)}
+
+
+def apex_errors(row: dict, plan: dict) -> tuple:
+    """(relative CoG apex error, beta error [deg], relative toe-clearance error) of a tracked jump's row
+    against the plan's apex (:attr:`Reference.apex`); None each when the run reached no apex."""
+    if row["status"] != "apex":
+        return None, None, None
+    return (abs(row["apex_height_m"] - plan["apex_height_m"]) / plan["apex_height_m"],
+            abs(row["apex_inclination_deg"] - plan["apex_inclination_deg"]),
+            abs(row["apex_toe_clearance_m"] - plan["apex_toe_clearance_m"]) / max(abs(plan["apex_toe_clearance_m"]),
+                                                                                  1e-9))
+
+
+def nominal_checks(row: dict, ref: Reference, st: TrackingSettings) -> dict:
+    """The nominal tracked jump against the plan, each number with its threshold and verdict."""
+    h_err, b_err, c_err = apex_errors(row, ref.apex)
+    return {"succeeded": {"value": row["failures"] or "success", "threshold": "success", "passed": row["success"]},
+            "height_error": at_most(h_err, st.max_height_error_percent / 100),
+            "apex_inclination_error_deg": at_most(b_err, st.max_apex_inclination_error_deg),
+            "toe_clearance_error": at_most(c_err, st.max_toe_clearance_error_percent / 100),
+            "stop_energy_J": at_most(row["stop_energy_J"], st.max_stop_energy_mJ * 1e-3)}
+
+
+def summarize_trials(rows: list, requested: int) -> dict:
+    """Success rate, the median and 5-95 % quantiles of the outcome, and the failure kinds' counts."""
+    n = len(rows)
+    ok = [r for r in rows if r["success"]]
+    out = {"requested": requested, "finished": n, "successes": len(ok),
+           "success_rate": len(ok) / n if n else None,
+           "failures": {k: sum(k in r["failures"].split(";") for r in rows) for k in FAILURES}}
+    for key in ("apex_height_m", "apex_inclination_deg", "apex_toe_clearance_m", "stop_energy_J",
+                "takeoff_time_s", "stance_joint_error_max_deg", "flight_joint_error_max_deg"):
+        vals = np.array([r[key] for r in rows if r.get(key) is not None], float)
+        out[key] = ({"median": float(np.median(vals)), "q05": float(np.quantile(vals, 0.05)),
+                     "q95": float(np.quantile(vals, 0.95)), "n": int(len(vals))} if len(vals) else None)
+    return out
+
