@@ -89,6 +89,8 @@ def goddard(intervals: int, scheme: str = "hermite-simpson", linear_controls=Non
 
 
 PROBLEMS = {"bryson_denham": (bryson_denham, "J"), "minimum_time": (minimum_time, "T"), "goddard": (goddard, "h_f")}
+TITLES = {"bryson_denham": "Bryson-Denham", "minimum_time": "minimum-time double integrator",
+          "goddard": "Goddard rocket"}
 
 
 def value_of(name: str, sol) -> float:
@@ -114,15 +116,19 @@ def main(quick: bool = False, out: Path = ROOT / "results" / "examples") -> dict
               f"state off by {rep.end_state_error:.1e}, objective by {rep.objective_error:.1e}, {sol.iterations} "
               "iterations")
         if name == "goddard":                      # altitude gain scaled to the thrust's range
-            ax.plot(ph.t, (ph.x[:, 0] - 1) * 100, label="100 (h - 1)")
-            ax.plot(ph.t, ph.u[:, 0], ".-", label="thrust")
+            ax.plot(ph.t, (ph.x[:, 0] - 1) * 100, label="altitude gain 100 (h - 1)")
+            ax.plot(ph.t, ph.u[:, 0], ".-", label="thrust T (0 ... 3.5)")
+            ax.set_ylabel("h, T [COPS units, nondimensional]")
         else:
-            ax.plot(ph.t, ph.x[:, 0], label="x")
-            ax.plot(ph.t, ph.u[:, 0], ".-", label="u")
-        ax.set_title(name.replace("_", " ") + f" (N = {len(ph.nodes) - 1})")
-        ax.set_xlabel("t")
-        ax.legend()
-    axs[0].axhline(1 / 9, color="k", ls=":", lw=0.8)
+            ax.plot(ph.t, ph.x[:, 0], label="position x")
+            ax.plot(ph.t, ph.u[:, 0], ".-", label="control u = x''")
+            ax.set_ylabel("x, u [nondimensional]")
+        if name == "bryson_denham":
+            ax.axhline(1 / 9, color="k", ls=":", lw=0.8, label="state limit x ≤ l = 1/9")
+        ax.set_title(f"{TITLES[name]} (N = {len(ph.nodes) - 1}): {symbol} = {value:.4f}, reference {exact:g}",
+                     fontsize=10)
+        ax.set_xlabel("time t [nondimensional]")
+        ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out / "classic_problems.png", dpi=100)
     plt.close(fig)

@@ -78,24 +78,128 @@ def test_free_flight_of_the_leg_agrees(cfg_a):
     assert leg.project_q()[Q["z_G"]] == pytest.approx(ours[X["z_G"]], abs=1e-5)
 
 
-@pytest.mark.slow
-def test_jumpopt_mujoco_on_a_solved_jump(tmp_path):
+PLAN_APEX = {"apex_height_m": 0.59, "apex_inclination_deg": 0.4, "apex_toe_clearance_m": 0.43}
+
+
+def _run(**changes):
+    """A hand-made MuJoCo run summary that lands exactly on :data:`PLAN_APEX`, with ``changes``."""
+    return {"status": "apex", **PLAN_APEX, "joint_limit_energy_J": 0.0, **changes}
+
+
+def test_the_flight_checks_fail_a_beta_error_past_its_threshold(cfg_a):
+    from jumpopt.app.mujoco import flight_checks
+    mc = cfg_a.mujoco
+    assert (mc.max_apex_inclination_error_deg, mc.max_joint_limit_energy) == (2.0, 1e-3)   # 2 deg, 1 mJ (in J)
+    c = flight_checks(_run(apex_inclination_deg=0.4 + 2.5), PLAN_APEX, mc)
+    assert c["apex_inclination_deg"] == {"value": pytest.approx(2.5), "threshold": 2.0, "passed": False}
+    assert c["apex_height"]["passed"] and c["joint_limit_energy_J"]["passed"]
+    assert all(flight_checks(_run(apex_inclination_deg=0.4 - 1.9), PLAN_APEX, mc)[k]["passed"] for k in c)
+    c = flight_checks(_run(joint_limit_energy_J=2e-3, apex_height_m=0.59 * 1.06), PLAN_APEX, mc)
+    assert [k for k in c if not c[k]["passed"]] == ["apex_height", "joint_limit_energy_J"]
+    c = flight_checks(_run(status="timeout"), PLAN_APEX, mc)       # no apex: no apex errors, both fail
+    assert c["apex_height"]["value"] is None and not c["apex_height"]["passed"]
+    assert not c["apex_inclination_deg"]["passed"]
+
+
+def test_the_mujoco_thresholds_are_config_keys_in_their_units(tmp_path):
+    from jumpopt import load_config
+    from jumpopt.config.schema import ConfigError
+
     from .helpers import quick_config
+    m = load_config(quick_config(tmp_path, mujoco={"max_apex_inclination_error_deg": 0.5,
+                                                   "max_joint_limit_energy_mJ": 5})).mujoco
+    assert (m.max_apex_inclination_error_deg, m.max_joint_limit_energy) == (0.5, pytest.approx(5e-3))
+    for key, bad in (("max_apex_inclination_error_deg", 0), ("max_joint_limit_energy_mJ", -1)):
+        with pytest.raises(ConfigError, match=f"mujoco.{key}"):
+            load_config(quick_config(tmp_path, name="bad", mujoco={key: bad}))
+
+
+def _mujoco_cli(solved, out, mujoco=None):
+    """``jumpopt mujoco`` on ``solved`` (its resolved config's ``mujoco`` section updated by ``mujoco``):
+    (exit status, stderr, mujoco.json)."""
+    if mujoco:
+        import shutil
+
+        import yaml
+        shutil.copytree(solved, out.with_name(out.name + "_plan"))
+        solved = out.with_name(out.name + "_plan")
+        data = yaml.safe_load((solved / "resolved_config.yaml").read_text())
+        data["mujoco"].update(mujoco)
+        (solved / "resolved_config.yaml").write_text(yaml.safe_dump(data))
+    r = subprocess.run([sys.executable, "-m", "jumpopt", "mujoco", str(solved), "--out", str(out)],
+                       capture_output=True, text=True)
+    return r.returncode, r.stderr, json.loads((out / "mujoco.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def solved_jump(tmp_path_factory):
+    """The fast config's jump (model A, 60 + 30 intervals, the joint ranges between the points; one guess)
+    solved, and ``jumpopt mujoco`` on it with the defaults: (folder, exit status, mujoco.json)."""
+    from .helpers import quick_config
+    tmp_path = tmp_path_factory.mktemp("mujoco")
     cfg = quick_config(tmp_path, name="coarse A", problem={"stance_intervals": 60, "flight_intervals": 30,
                                                            "guesses": ["deep"], "joint_ranges_between_points": True})
     solved = tmp_path / "solved"
     r = subprocess.run([sys.executable, "-m", "jumpopt", "solve", str(cfg), "--out", str(solved), "--no-verify"],
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    out = tmp_path / "mj"
-    r = subprocess.run([sys.executable, "-m", "jumpopt", "mujoco", str(solved), "--out", str(out)],
-                       capture_output=True, text=True)
-    res = json.loads((out / "mujoco.json").read_text())
-    assert (r.returncode == 0) == res["passed"]
-    plan = res["plan"]["apex_height_m"]
-    for k in ("mujoco_default_contact", "mujoco_stiff_contact"):
-        assert res[k]["status"] == "apex"
-        assert res[k]["apex_height_m"] == pytest.approx(plan, rel=0.05)
+    rc, _, res = _mujoco_cli(solved, tmp_path / "mj")
+    return solved, rc, res, tmp_path / "mj"
+
+
+GATED = ("stiff_contact_apex_height", "stiff_contact_apex_inclination_deg", "stiff_contact_joint_limit_energy_J")
+
+
+@pytest.mark.slow
+def test_jumpopt_mujoco_on_a_solved_jump(solved_jump, cfg_a):
+    _, rc, res, out = solved_jump
+    assert rc in (0, 3) and (rc == 0) == res["passed"]
+    checks = res["checks"]
+    assert set(checks) == {"mass_matrix", "gravity", "holding_torques", "spring_force", *GATED}
+    for c in checks.values():
+        assert set(c) == {"value", "threshold", "passed"}
+        assert c["passed"] == (c["value"] is not None and c["value"] <= c["threshold"])
+    assert res["passed"] == all(c["passed"] for c in checks.values())
+    mc = cfg_a.mujoco
+    assert [checks[k]["threshold"] for k in GATED] == [pytest.approx(mc.max_height_error_percent / 100),
+                                                       mc.max_apex_inclination_error_deg, mc.max_joint_limit_energy]
+    # the gates judge the stiff contact; the default contact's same numbers are beside them, not in the verdict
+    plan = res["plan"]
+    assert res["gated_run"] == "mujoco_stiff_contact"
+    for run, got in (("mujoco_stiff_contact", {k.removeprefix("stiff_contact_"): checks[k] for k in GATED}),
+                     ("mujoco_default_contact", res["default_contact_not_gating"])):
+        s = res[run]
+        assert s["status"] == "apex"
+        assert got["apex_height"]["value"] == pytest.approx(abs(s["apex_height_m"] / plan["apex_height_m"] - 1))
+        assert got["apex_inclination_deg"]["value"] == pytest.approx(abs(s["apex_inclination_deg"]
+                                                                         - plan["apex_inclination_deg"]))
+        assert got["joint_limit_energy_J"]["value"] == s["joint_limit_energy_J"]
+        assert s["apex_height_m"] == pytest.approx(plan["apex_height_m"], rel=0.05)
+    assert {"shared_by_construction", "independent"} <= set(res) and all(res["shared_by_construction"])
+    assert any("contact" in x for x in res["independent"]) and any("controller" in x
+                                                                   for x in res["shared_by_construction"])
     # the stiff contact does not sink and barely slides; MuJoCo's default soft contact does both
     assert res["mujoco_stiff_contact"]["toe_sinking_max_m"] < res["mujoco_default_contact"]["toe_sinking_max_m"]
     assert (out / "model.xml").read_text().startswith("<mujoco") and (out / "mujoco.png").stat().st_size > 10_000
+
+
+@pytest.mark.slow
+def test_the_default_mujoco_checks_pass_on_the_fast_config(solved_jump):
+    _, rc, res, _ = solved_jump
+    bad = {k: c for k, c in res["checks"].items() if not c["passed"]}
+    assert rc == 0 and not bad, bad
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("beta_deg, status", [(1e-6, 3), (90.0, 0)])
+def test_a_beta_error_past_its_threshold_fails_jumpopt_mujoco(solved_jump, tmp_path, beta_deg, status):
+    """The other flight gates opened wide (this tests the wiring, not the defaults): beta's threshold alone
+    decides the exit status."""
+    solved = solved_jump[0]
+    rc, err, res = _mujoco_cli(solved, tmp_path / "mj", {"max_apex_inclination_error_deg": beta_deg,
+                                                         "max_height_error_percent": 100.0,
+                                                         "max_joint_limit_energy_mJ": 1e6})
+    assert rc == status, err
+    bad = [k for k, c in res["checks"].items() if not c["passed"]]
+    assert bad == (["stiff_contact_apex_inclination_deg"] if status else [])
+    assert ("stiff_contact_apex_inclination_deg" in err) == bool(status)

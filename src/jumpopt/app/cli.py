@@ -191,13 +191,26 @@ def cmd_sweep(args, stop) -> int:
     return EXIT["ok"]
 
 
-class _Formatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
-    pass
+class _Formatter(argparse.RawDescriptionHelpFormatter):
+    """Each option's default once: its own "(default: ...)" where the help names one (a config key), else the
+    parser's value; none for flags and for options whose default is the config's."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if "(default" in text or action.default in (None, False, argparse.SUPPRESS) or not action.option_strings:
+            return text
+        return f"{text} (default: %(default)s)"
+
+
+#: where the top-level help sends a reader for defaults
+DEFAULTS_NOTE = ("Defaults: each command's own --help lists its options' defaults; a config key's default, unit\n"
+                 "and provenance are in docs/config-reference.md (python -m jumpopt.config.reference).")
 
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="jumpopt", description=__doc__.split("\n\n")[0].replace("``", ""),
-                                epilog=__doc__.split("\n\n")[1].replace("``", ""), formatter_class=_Formatter)
+                                epilog=__doc__.split("\n\n")[1].replace("``", "") + "\n\n" + DEFAULTS_NOTE,
+                                formatter_class=_Formatter)
     p.add_argument("--version", action="version", version=f"jumpopt {_package_version('jumpopt')}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 

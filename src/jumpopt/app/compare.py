@@ -91,8 +91,14 @@ def comparison_markdown(result: dict) -> str:
             if not t or not t["trials"]:
                 return "–"
             kinds = ", ".join(f"{k.replace('_', ' ')} {v}" for k, v in t["failures"].items() if v)
-            return f"{100 * t['success_rate']:.0f} % of {t['trials']}" + (f" ({kinds})" if kinds else "")
-        row("tracked under mismatch: success (failures)", success)
+            cell = f"{100 * t['success_rate']:.0f} % of {t['trials']}" + (f" ({kinds})" if kinds else "")
+            h = t.get("successful_height")
+            if h and h["n"]:
+                cell += (f"; {_fmt(h['median_m'], 1e3)} / {_fmt(h['q05_m'], 1e3)} mm "
+                         f"({_fmt(h['median_fraction'], 100, 0)} / {_fmt(h['q05_fraction'], 100, 0)} %)")
+            return cell
+        row("tracked under mismatch: success (failures); the successful trials' apex, median / 5th percentile "
+            "[mm] (of the planned CoG rise)", success)
     if any("mujoco" in m for m in models):
         row("tracked in MuJoCo: height [mm], its soft / a stiff contact", lambda m: "–" if "mujoco" not in m else
             f"{_fmt(m['mujoco']['default_contact_apex_height_m'], 1e3)} / "
@@ -252,7 +258,11 @@ def _compare_into(root: Path, cfgs, paths, baseline_starts, progress, gif, track
                                  "nominal_apex_inclination_deg": tr["nominal"]["apex_inclination_deg"],
                                  "nominal_stop_energy_J": tr["nominal"]["stop_energy_J"],
                                  "trials": tr["trials"]["finished"], "success_rate": tr["trials"]["success_rate"],
-                                 "failures": tr["trials"]["failures"], "interrupted": tr["interrupted"]}
+                                 "failures": tr["trials"]["failures"], "interrupted": tr["interrupted"],
+                                 "successful_height": (tr["trials"].get("tracked_height") or {}).get("successful"),
+                                 "success_rate_at_height_fraction":
+                                     tr["trials"].get("success_rate_at_height_fraction"),
+                                 "min_height_fraction": tr["trials"]["min_height_fraction"]}
         if run.solution.success and mujoco_available():
             (sub / "mujoco").mkdir()
             mj = mujoco_into(sub / "mujoco", cfg, run.trajectory, progress=progress)

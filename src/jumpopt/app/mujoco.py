@@ -6,6 +6,12 @@ tracked side by side: CoG apex, beta, toe clearance, takeoff, the toe's slide an
 the joint limits' activity; with MuJoCo's own soft contact and with a stiff one), ``model.xml`` (the
 generated MJCF), ``mujoco.png`` and, with ``--video``, ``mujoco.gif`` rendered offscreen (skipped with a
 message where the machine has no OpenGL). Exit status: 0 when every check passes, 3 otherwise.
+
+The checks: the models' agreement (mass matrix, gravity, spring, holding torques) and the stiff-contact run's
+flight against the plan (CoG apex, beta at the apex, energy into the joint limits; thresholds in
+``mujoco``), the default soft contact's numbers reported beside them, not judged. ``mujoco.json`` lists
+what MuJoCo shares with the project's model by construction (:data:`SHARED_BY_CONSTRUCTION`: an agreement
+there is no evidence) and what it computes on its own (:data:`INDEPENDENT`: what "MuJoCo agrees" claims).
 """
 
 from __future__ import annotations
@@ -24,10 +30,40 @@ from jumpopt.robot.layout import Q
 from jumpopt.robot.model import Robot
 from jumpopt.sim.controller import Reference
 from jumpopt.sim.mujoco_runner import MujocoLeg, MujocoMissing, _mujoco, agreement, track_in_mujoco
-from jumpopt.sim.mujoco_scene import mjcf
-from jumpopt.sim.trials import at_most, run_trial, trial_gains
+from jumpopt.sim.mujoco_scene import TIMESTEP, mjcf
+from jumpopt.sim.trials import apex_errors, at_most, run_trial, trial_gains
 
-__all__ = ["run_mujoco", "mujoco_into", "mujoco_available", "MujocoMissing"]
+__all__ = ["run_mujoco", "mujoco_into", "mujoco_available", "flight_checks", "MujocoMissing"]
+
+GATED_RUN = "mujoco_stiff_contact"          #: the run whose flight the checks judge (near the plan's rigid ground)
+REPORTED_RUN = "mujoco_default_contact"     #: MuJoCo's own soft contact: its numbers beside, not judged
+
+#: what the MuJoCo run takes from the project's own model: an agreement there holds by construction
+SHARED_BY_CONSTRUCTION = (
+    "the parameters (masses, inertias, lengths, CoG offsets, ranges, spring): the same config",
+    "the parallel link's kinematics: joint equalities foot = knee and rl = knee, not a loop closure",
+    "the spring's pretension (eq. 3): a generalised force from the project's pretension_force, each step",
+    "the controller: eq. (26), its gains, reference, phase source and the motor envelope (saturate)",
+)
+#: what MuJoCo computes on its own: all that "MuJoCo agrees" can claim
+INDEPENDENT = (
+    "the contact: MuJoCo's soft contact and friction pyramid on a toe sphere (ours: a pinned toe in stance)",
+    f"the integration: MuJoCo's RK4 at {TIMESTEP * 1e3:g} ms (ours: the event-driven simulator)",
+    "the joint limits: MuJoCo's soft constraints (ours: the exact stops)",
+    "the mass matrix and gravity forces: MuJoCo's from its bodies, mapped to the project's coordinates",
+    "the spring's elastic force: MuJoCo's fixed tendon with its dead band (its length, eq. 1, is ours)",
+)
+
+
+def flight_checks(summary: dict, plan_apex: dict, mc) -> dict:
+    """A MuJoCo run's ``summary`` (:func:`track_in_mujoco`) against the plan's apex (``Reference.apex``) with
+    the thresholds of ``mc`` (the config's ``mujoco``): the CoG apex's relative error, beta's error at the
+    apex [deg], the energy into the joint limits [J], each {"value", "threshold", "passed"} (a run that
+    reached no apex fails the first two)."""
+    h_err, b_err, _ = apex_errors(summary, plan_apex)
+    return {"apex_height": at_most(h_err, mc.max_height_error_percent / 100),
+            "apex_inclination_deg": at_most(b_err, mc.max_apex_inclination_error_deg),
+            "joint_limit_energy_J": at_most(summary["joint_limit_energy_J"], mc.max_joint_limit_energy)}
 
 
 def mujoco_available() -> bool:
@@ -50,7 +86,6 @@ def mujoco_into(folder: Path, cfg: Config, plan, video: bool = False, progress: 
     project = run_trial(cfg, ref, None).row
     runs = {"mujoco_default_contact": track_in_mujoco(cfg, ref, gains, solref_timeconst=mc.contact_timeconst),
             "mujoco_stiff_contact": track_in_mujoco(cfg, ref, gains, solref_timeconst=mc.stiff_contact_timeconst)}
-    plan_h = ref.apex["apex_height_m"]
     hold_err = float(np.max(np.abs(np.subtract(agree["holding_torques_mujoco_Nm"],
                                                agree["holding_torques_project_Nm"]))))
     checks = {"mass_matrix": at_most(agree["mass_matrix_rel_error"], mc.max_mass_matrix_rel_error),
@@ -58,11 +93,11 @@ def mujoco_into(folder: Path, cfg: Config, plan, video: bool = False, progress: 
               "holding_torques": at_most(hold_err, mc.max_holding_torque_error_Nm)}
     if "spring_force_error_Nm" in agree:
         checks["spring_force"] = at_most(agree["spring_force_error_Nm"], mc.max_holding_torque_error_Nm)
-    d = runs["mujoco_default_contact"].summary
-    h_err = abs(d["apex_height_m"] - plan_h) / plan_h if d["status"] == "apex" else None
-    checks["mujoco_apex_height"] = at_most(h_err, mc.max_height_error_percent / 100)
+    checks.update({f"stiff_contact_{k}": c for k, c in flight_checks(runs[GATED_RUN].summary, ref.apex, mc).items()})
     out = {"config": cfg.name, "agreement": agree, "checks": checks,
-           "passed": all(c["passed"] for c in checks.values()),
+           "passed": all(c["passed"] for c in checks.values()), "gated_run": GATED_RUN,
+           "default_contact_not_gating": flight_checks(runs[REPORTED_RUN].summary, ref.apex, mc),
+           "shared_by_construction": list(SHARED_BY_CONSTRUCTION), "independent": list(INDEPENDENT),
            "plan": {**ref.apex, "takeoff_time_s": ref.t_takeoff},
            "project_tracked": {k: project[k] for k in ("failures", "status", "takeoff_time_s", "apex_height_m",
                                                        "apex_inclination_deg", "apex_toe_clearance_m",
@@ -89,46 +124,98 @@ def _figure(plan, runs, name):
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
     t = plan.grid(400, 200)
     s = plan.sample(t)
-    panels = ((Q["z_G"], "CoG height [mm]", 1e3), (Q["theta1"], "hip [deg]", 180 / np.pi),
-              (Q["theta2"], "knee [deg]", 180 / np.pi))
+    panels = ((Q["z_G"], "CoG height z_G [mm]", 1e3), (Q["theta1"], "hip angle θ1 [deg]", 180 / np.pi),
+              (Q["theta2"], "knee angle θ2 [deg]", 180 / np.pi))
+    styles = ("C1--", "C2:")
     for ax, (col, label, scale) in zip(axes, panels):
         ax.plot(t, s["q"][:, col] * scale, "k-", lw=1.3, label="plan")
-        for (k, r), style in zip(runs.items(), ("C1--", "C2:")):
+        for (k, r), style in zip(runs.items(), styles):
             ax.plot(r.t, r.q[:, col] * scale, style, lw=1.1, label=k.replace("_", " "))
+        ax.axvline(plan.t_takeoff, color="0.6", lw=0.8, label="planned takeoff")
+        for (k, r), style in zip(runs.items(), styles):
+            if r.events.get("takeoff") is not None:
+                ax.axvline(r.events["takeoff"], color=style[:2], lw=0.8, ls=(0, (1, 3)),
+                           label=f"takeoff, {k.replace('mujoco_', '').replace('_', ' ')}")
         ax.set_xlabel("time [s]")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8)
+    axes[0].legend(fontsize=7)
     fig.suptitle(f"{name}: the plan tracked by eq. (26) in MuJoCo", fontsize=10)
     fig.tight_layout()
     return fig
 
 
+#: the GIF's render size [px] (portrait: the leg jumps vertically) and its frame spacing [s] of the run
+VIDEO_WIDTH, VIDEO_HEIGHT, VIDEO_STEP = 480, 640, 0.01
+VIDEO_FPS = 25
+
+
+def _camera(mujoco, model, geom_points: np.ndarray, aspect: float):
+    """A free camera from the side (-y, looking along +y, slightly down) whose view holds every point of
+    ``geom_points`` (n, 3) with a margin: the whole jump, ground to apex, fills the frame."""
+    lo, hi = geom_points.min(axis=0), geom_points.max(axis=0)
+    half_z = 0.5 * (hi[2] - lo[2]) + 0.04            # margin: the geoms' radii and some air
+    half_x = 0.5 * (hi[0] - lo[0]) + 0.04
+    tan = np.tan(np.deg2rad(model.vis.global_.fovy) / 2)
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+    cam.lookat[:] = 0.5 * (lo + hi)
+    cam.distance = 1.1 * max(half_z / tan, half_x / (tan * aspect))
+    cam.azimuth, cam.elevation = 90.0, -8.0
+    return cam
+
+
 def _video(cfg, run, path: Path) -> str:
-    """Render ``run`` (the default-contact one) offscreen as a GIF; returns what happened (one line)."""
+    """Render ``run`` (the default-contact one) offscreen as a GIF, framed on the leg's whole jump;
+    returns what happened (one line)."""
     try:
         import mujoco
         leg = MujocoLeg(cfg.robot, solref_timeconst=cfg.mujoco.contact_timeconst)
-        renderer = mujoco.Renderer(leg.model, 240, 320)
+        g = leg.model.vis.global_                      # the offscreen buffer must hold the frame
+        g.offwidth, g.offheight = max(g.offwidth, VIDEO_WIDTH), max(g.offheight, VIDEO_HEIGHT)
+        renderer = mujoco.Renderer(leg.model, VIDEO_HEIGHT, VIDEO_WIDTH)
     except Exception as exc:          # no OpenGL context (EGL / OSMesa / GLFW) on this machine
         msg = (f"skipped: MuJoCo's offscreen renderer is not available here ({type(exc).__name__}: "
                f"{str(exc)[:80]}; try MUJOCO_GL=egl or osmesa)")
         print(f"  video {msg}")
         return msg
     from matplotlib import animation
+    times = np.arange(0.0, run.t[-1], VIDEO_STEP)
+    idx = [min(int(np.searchsorted(run.t, ti)), len(run.q) - 1) for ti in times]
+    shown = np.array([i for i in range(leg.model.ngeom) if i != leg.ground_geom])
+    points = []
+    for i in idx:                                     # the geoms' extent over the run frames the camera
+        leg.set_state(run.q[i])
+        points.append(leg.data.geom_xpos[shown].copy())
+    cam = _camera(mujoco, leg.model, np.concatenate(points), VIDEO_WIDTH / VIDEO_HEIGHT)
     frames = []
-    for ti in np.arange(0.0, run.t[-1], 0.01):
-        i = int(np.searchsorted(run.t, ti))
-        leg.set_state(run.q[min(i, len(run.q) - 1)])
-        renderer.update_scene(leg.data, camera="side")
-        frames.append(renderer.render().copy())
-    fig = plt.figure(figsize=(3.2, 2.4))
-    im = plt.imshow(frames[0])
-    plt.axis("off")
-    anim = animation.FuncAnimation(fig, lambda k: im.set_data(frames[k]) or [im], frames=len(frames))
-    anim.save(path, writer=animation.PillowWriter(fps=25))
+    try:
+        for i in idx:
+            leg.set_state(run.q[i])
+            renderer.update_scene(leg.data, camera=cam)
+            frames.append(renderer.render().copy())
+    finally:
+        renderer.close()
+    slow = 1.0 / (VIDEO_STEP * VIDEO_FPS)
+    head = 36                                          # [px] above the image: the caption
+    dpi = 100
+    fig = plt.figure(figsize=(VIDEO_WIDTH / dpi, (VIDEO_HEIGHT + head) / dpi), dpi=dpi)
+    ax = fig.add_axes((0, 0, 1, VIDEO_HEIGHT / (VIDEO_HEIGHT + head)))
+    ax.set_axis_off()
+    im = ax.imshow(frames[0])
+    caption = fig.text(0.5, 1 - 0.5 * head / (VIDEO_HEIGHT + head), "", ha="center", va="center", fontsize=9)
+
+    def draw(k):
+        im.set_data(frames[k])
+        phase = "stance" if run.contact[idx[k]] and times[k] <= run.events.get("takeoff", np.inf) else "flight"
+        caption.set_text(f"{cfg.name} in MuJoCo: t = {times[k]:.2f} s, {phase}\n"
+                         f"(played {slow:g}x slower than real time)")
+        return [im, caption]
+    anim = animation.FuncAnimation(fig, draw, frames=len(frames))
+    anim.save(path, writer=animation.PillowWriter(fps=VIDEO_FPS), dpi=dpi)
     plt.close(fig)
-    return f"{path.name}: {len(frames)} frames, 10 ms apart, 2.5x slower than real time"
+    return (f"{path.name}: {len(frames)} frames of {VIDEO_WIDTH}x{VIDEO_HEIGHT} px, {VIDEO_STEP * 1e3:g} ms apart, "
+            f"{slow:g}x slower than real time")
 
 
 def print_mujoco(out: dict) -> None:
@@ -149,6 +236,20 @@ def print_mujoco(out: dict) -> None:
               f"(plan {p['apex_inclination_deg']:.1f}), "
               f"toe slides {s['stance_toe_slide_m'] * 1e3:.1f} mm and sinks {s['toe_sinking_max_m'] * 1e3:.2f} mm in "
               f"stance, joint limits absorb {s['joint_limit_energy_J'] * 1e3:.0f} mJ")
+    gated = {k.removeprefix("stiff_contact_"): c for k, c in out["checks"].items() if k.startswith("stiff_contact_")}
+    reported = out["default_contact_not_gating"]
+
+    def num(c, scale, fmt):
+        return "-" if c["value"] is None else format(c["value"] * scale, fmt)
+    print("  judged on the stiff contact (the default contact beside, not judged): " + ", ".join(
+        f"{label} {num(gated[k], sc, fmt)} {unit} (at most {gated[k]['threshold'] * sc:g}; default contact "
+        f"{num(reported[k], sc, fmt)} {unit})"
+        for k, label, sc, fmt, unit in (("apex_height", "apex error", 100, ".2f", "%"),
+                                        ("apex_inclination_deg", "beta error", 1, ".1f", "deg"),
+                                        ("joint_limit_energy_J", "joint-limit energy", 1e3, ".1f", "mJ"))))
+    print("  shared with the project's model by construction (no evidence): "
+          + "; ".join(x.split(":")[0] for x in out["shared_by_construction"]))
+    print("  independent (what 'MuJoCo agrees' claims): " + "; ".join(x.split(":")[0] for x in out["independent"]))
     bad = [k for k, c in out["checks"].items() if not c["passed"]]
     print("  MuJoCo checks " + ("PASSED" if not bad else "FAILED: " + ", ".join(bad)))
 

@@ -285,10 +285,31 @@ def _pieces(todo: list[int], n: int, done: dict, out: Path) -> list[tuple[list[i
     return out_pieces
 
 
+#: unit tokens of a config key's last part (``stiffness_N_per_mm``: N/mm), as the figures print them
+UNITS = {"mm": "mm", "m": "m", "deg": "deg", "rad": "rad", "N": "N", "Nm": "Nm", "g": "g", "kg": "kg", "m2": "m²",
+         "s": "s", "ms": "ms", "W": "W", "J": "J", "percent": "%"}
+
+
+def key_label(key: str) -> str:
+    """An axis label for a dotted config key: its unit (the tail of its last part) in brackets,
+    ``robot.spring.stiffness_N_per_mm`` -> ``robot.spring.stiffness [N/mm]``; ``[-]`` without a unit."""
+    head, _, last = key.rpartition(".")
+    parts = last.split("_")
+    i = len(parts)
+    while i > 1 and (parts[i - 1] in UNITS or (parts[i - 1] == "per" and i < len(parts))):
+        i -= 1
+    if i == len(parts):
+        return f"{key} [-]"
+    unit = " ".join(UNITS.get(u, "/") for u in parts[i:]).replace(" / ", "/")
+    return f"{head + '.' if head else ''}{'_'.join(parts[:i])} [{unit}]"
+
+
 def plot_sweep(axes: list[Axis], rows: list[dict], cfg: Config, reference: dict | None = None):
     """Height against the parameter (1-D: with the bound, the nominal design and any reference heights
-    marked) or a heat map of the height (2-D)."""
+    marked, the points that failed to solve on the axis) or a heat map of the height (2-D). Only
+    what is drawn is in the legend."""
     import matplotlib.pyplot as plt
+    from matplotlib.transforms import blended_transform_factory
 
     from jumpopt.config.schema import to_yaml_dict
     data = to_yaml_dict(cfg)
@@ -301,42 +322,64 @@ def plot_sweep(axes: list[Axis], rows: list[dict], cfg: Config, reference: dict 
     if len(axes) == 1:
         k = axes[0].key
         fig, ax = plt.subplots(figsize=(6.4, 4.2))
+        order = np.argsort([r[k] for r in rows], kind="stable")
+        rows = [rows[i] for i in order]
         x = np.array([r[k] for r in rows])
+        solved = np.array([bool(r["success"]) for r in rows])
         h = np.array([r["jump_height_m"] if r["success"] else np.nan for r in rows]) * 1e3
-        ver = np.array([bool(r["verified"]) for r in rows])
-        ax.plot(x, h, "-", color="C0", label="optimal jump (CoG apex)")
-        ax.plot(x[ver], h[ver], "o", color="C0", label="verified")
-        ax.plot(x[~ver], h[~ver], "x", color="C3", label="not verified")
+        ver = np.array([bool(r["verified"]) for r in rows]) & solved
+        if solved.sum() > 1:                   # through the solved points (a failed one is marked below)
+            ax.plot(x[solved], h[solved], "-", color="C0", label="optimal jump (CoG apex)")
+        if ver.any():
+            ax.plot(x[ver], h[ver], "o", color="C0", label="verified")
+        if (solved & ~ver).any():
+            ax.plot(x[solved & ~ver], h[solved & ~ver], "x", color="C3", ms=8, mew=1.5,
+                    label="solved, not verified")
+        if (~solved).any():                   # no height: marked on the x axis
+            ax.plot(x[~solved], np.zeros((~solved).sum()), "v", color="C3", ms=7, clip_on=False,
+                    transform=blended_transform_factory(ax.transData, ax.transAxes), label="no solution")
         bound = np.array([r["height_bound_m"] for r in rows]) * 1e3
-        if np.nanmax(bound) <= 1.6 * np.nanmax(h):
+        note = None
+        if solved.any() and np.nanmax(bound) <= 1.6 * np.nanmax(h):
             ax.plot(x, bound, "--", color="0.4", label="physical bound")
         else:                                  # far above: named, not drawn (it would flatten the curve)
-            ax.plot([], [], " ", label=f"physical bound {bound.min():.0f}-{bound.max():.0f} mm (off the scale)")
-        ax.axvline(nominal_of(k), color="k", ls=":", lw=1, label=f"nominal ({nominal_of(k):g})")
+            note = f"physical bound {bound.min():.0f}-{bound.max():.0f} mm: above the scale"
+        nom = nominal_of(k)
+        ax.axvline(nom, color="k", ls=":", lw=1, label=f"nominal ({nom:g})")
         for i, (label, height) in enumerate((reference or {}).items()):
             ax.axhline(height * 1e3, color=f"C{i + 1}", ls="-.", lw=1, label=label)
-        ax.set_xlabel(k)
+        ax.set_xlabel(key_label(k))
         ax.set_ylabel("CoG apex height [mm]")
-        ax.set_title(f"{cfg.name}: optimal jump over {k}")
-        ax.legend(fontsize=8)
+        ax.set_title(f"{cfg.name}: optimal jump over {k}", fontsize=10)
+        ax.legend(fontsize=8, title=note, title_fontsize=8)
         ax.grid(alpha=0.3)
         fig.tight_layout()
         return fig
     k1, k2 = axes[0].key, axes[1].key
     H = np.full((len(axes[0].values), len(axes[1].values)), np.nan)
+    failed = []
     for r in rows:
         if r["success"]:
             H[axes[0].values.index(r[k1]), axes[1].values.index(r[k2])] = r["jump_height_m"] * 1e3
+        else:
+            failed.append((r[k2], r[k1]))
     fig, ax = plt.subplots(figsize=(6.8, 5.0))
-    im = ax.pcolormesh(axes[1].values, axes[0].values, H, shading="nearest", cmap="viridis")
-    fig.colorbar(im, ax=ax, label="CoG apex height [mm]")
-    ax.plot(nominal_of(k2), nominal_of(k1), "w*", ms=12, label="nominal")
-    ax.set_xlabel(k2)
-    ax.set_ylabel(k1)
-    ax.set_title(f"{cfg.name}: optimal jump height")
-    ax.legend(fontsize=8)
+    if np.isfinite(H).any():
+        im = ax.pcolormesh(axes[1].values, axes[0].values, H, shading="nearest", cmap="viridis")
+        fig.colorbar(im, ax=ax, label="CoG apex height [mm]")
+    else:
+        ax.text(0.5, 0.5, "no point solved", transform=ax.transAxes, ha="center", va="center")
+    if failed:
+        ax.plot(*np.transpose(failed), "x", color="C3", ms=8, mew=1.5, ls="none", label="no solution")
+    n2, n1 = nominal_of(k2), nominal_of(k1)
+    inside = (min(axes[1].values) <= n2 <= max(axes[1].values)) and (min(axes[0].values) <= n1 <= max(axes[0].values))
+    if inside:
+        ax.plot(n2, n1, "*", color="w", mec="k", ms=13, ls="none", label=f"nominal ({n2:g}, {n1:g})")
+    ax.set_xlabel(key_label(k2))
+    ax.set_ylabel(key_label(k1))
+    ax.set_title(f"{cfg.name}: optimal jump height" + ("" if inside else f" (nominal ({n2:g}, {n1:g}) off the grid)"),
+                 fontsize=10)
+    if failed or inside:
+        ax.legend(fontsize=8)
     fig.tight_layout()
     return fig
-
-
-

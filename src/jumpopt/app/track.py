@@ -4,8 +4,10 @@ Reads a result folder of ``jumpopt solve`` (or one model's folder of ``jumpopt c
 ``resolved_config.yaml`` and ``trajectory.csv``. Writes into a fresh folder:
 
 * ``tracking.json``: the controller (gains, period, delay), the mismatch bands, the nominal tracked
-  jump against the plan with its checks, the trials' success rate, median and 5-95 % quantiles of the
-  outcome, the failure kinds and their counts, and the verdict;
+  jump against the plan with its checks, the trials' success rate and the height it comes with (median
+  and 5th percentile, over all trials and over the successful ones, in m and as a share of the plan's CoG
+  rise; the rate at 50 / 80 / 90 % of that rise; whether the heights are bimodal), median and 5-95 %
+  quantiles of the outcome, the failure kinds and their counts, and the verdict;
 * ``trials.csv``: one row per trial (nominal first), its outcome and its drawn parameters;
 * ``tracking.png`` (plan against tracked joint angles and torques, the nominal trial) and
   ``heights.png`` (the trials' apex heights against the plan and the paper's experiment).
@@ -29,10 +31,11 @@ from jumpopt.config.schema import Config, ConfigError, load_config
 from jumpopt.jump.trajectory import JumpTrajectory
 from jumpopt.plots.tracking import plot_heights, plot_tracking
 from jumpopt.robot.model import Robot
+from jumpopt.sim.trials import BIMODAL_SHARE, LOW_FRACTION, NEAR_PLAN
 
 #: trials.csv's leading columns (the drawn parameters follow, by name)
 TRIAL_COLUMNS = ["trial", "success", "failures", "status", "takeoff_time_s", "apex_time_s", "apex_height_m",
-                 "apex_inclination_deg", "apex_toe_clearance_m", "highest_cog_m", "stop_energy_J",
+                 "rise_fraction", "apex_inclination_deg", "apex_toe_clearance_m", "highest_cog_m", "stop_energy_J",
                  "range_excursion_deg", "stance_joint_error_max_deg", "stance_joint_error_rms_deg",
                  "flight_joint_error_max_deg", "flight_joint_error_rms_deg", "peak_command_Nm", "saturated_share"]
 
@@ -97,9 +100,47 @@ def print_tracking(res: dict) -> None:
           f"{n['stop_energy_J'] * 1e3:.1f} mJ: {'PASSED' if n['passed'] else 'FAILED'}")
     t = res["trials"]
     if t["finished"]:
-        h = t["apex_height_m"]
-        hs = "-" if h is None else f"{h['median'] * 1e3:.1f} mm ({h['q05'] * 1e3:.1f} ... {h['q95'] * 1e3:.1f})"
         kinds = ", ".join(f"{k} {v}" for k, v in t["failures"].items() if v) or "none"
-        print(f"  mismatch: {t['successes']}/{t['finished']} trials succeed ({100 * t['success_rate']:.0f} %, "
-              f"needed {100 * t['min_success_rate']:.0f} %); apex height {hs}; failures: {kinds}")
+        short = f", at least {100 * t['min_height_fraction']:.0f} % of the planned rise" \
+            if t.get("min_height_fraction") else ""
+        print(f"  mismatch: {t['successes']}/{t['finished']} trials succeed{short} "
+              f"({100 * t['success_rate']:.0f} %, needed {100 * t['min_success_rate']:.0f} %); failures: {kinds}")
+        for line in height_lines(t):
+            print("    " + line)
+
+
+def _pc(v):
+    return "-" if v is None else f"{100 * v:.0f} %"
+
+
+def _median_q05(s: dict) -> str:
+    """'median X mm (F of the planned rise), 5th percentile Y mm (G)' of a tracked_height block."""
+    if not s["n"]:
+        return "none"
+    return (f"median {_mm(s['median_m'])} mm ({_pc(s['median_fraction'])} of the planned rise), 5th percentile "
+            f"{_mm(s['q05_m'])} mm ({_pc(s['q05_fraction'])})")
+
+
+def height_lines(t: dict) -> list[str]:
+    """The height a success rate comes with (tracking.json's ``trials``), as printed under it."""
+    out = []
+    th = t.get("tracked_height")
+    if th:
+        out.append(f"successful trials' apex: {_median_q05(th['successful'])}")
+        out.append(f"all trials' height (one that ended before its apex at its highest CoG): {_median_q05(th['all'])}")
+        at = t["success_rate_at_height_fraction"]
+        out.append("success rate were a success to reach " + " / ".join(f"{float(f) * 100:.0f}" for f in at)
+                   + " % of the planned rise (" + f"{th['plan_cog_rise_m'] * 1e3:.1f} mm): "
+                   + " / ".join(_pc(v) for v in at.values()))
+    h = t["apex_height_m"]
+    if h is not None:
+        line = (f"apex height of the {h['n']} trials reaching an apex: median {h['median'] * 1e3:.1f} mm, "
+                f"5-95 % range {h['q05'] * 1e3:.1f} ... {h['q95'] * 1e3:.1f} mm")
+        m = t.get("height_modes")
+        if m:
+            line += (f"; of all trials {_pc(m['near_plan_share'])} within {100 * NEAR_PLAN:g} % of the planned rise, "
+                     f"{_pc(m['low_share'])} below {100 * LOW_FRACTION:g} % of it"
+                     + (f": bimodal (both at least {100 * BIMODAL_SHARE:g} %)" if m["bimodal"] else ""))
+        out.append(line)
+    return out
 

@@ -13,6 +13,7 @@ from jumpopt.jump.constraints import joint_ranges
 from jumpopt.jump.objective import objective_value
 from jumpopt.jump.trajectory import JumpTrajectory
 from jumpopt.robot.layout import Q, U
+from jumpopt.robot.model import range_excursion
 
 HEIGHT_DEFINITION = ("height of the model's CoG above the ground at the apex (the paper's jump height, "
                      "Table 3: an absolute height, 'more than twice the leg length')")
@@ -66,8 +67,7 @@ def jump_metrics(traj: JumpTrajectory, cfg: Config, n_stance: int = 400, n_fligh
         "initial_spring_energy_J": float(r.spring_energy(q0)),
         "peak_spring_energy_J": float(max(r.spring_energy(qi) for qi in s["q"])),
         **_bound(traj, cfg, height),
-        "max_joint_range_excursion_deg": float(np.rad2deg(max(
-            0.0, (s["q"][:, Q.joints] - hi).max(), (lo - s["q"][:, Q.joints]).max()))),
+        "max_joint_range_excursion_deg": float(np.rad2deg(range_excursion(s["q"][:, Q.joints], lo, hi))),
         "max_spring_extension_m": float(ext.max()),
         "takeoff_speed_m_per_s": float(traj.sample([traj.t_takeoff])["dq"][0, Q["z_G"]]),
         **smoothness(traj),

@@ -35,13 +35,15 @@ def track_plan(cfg: Config, plan: JumpTrajectory, trials: int | None = None, see
             progress=f"{cfg.name}: tracking trials" if progress else None, unit="trial",
             postfix=lambda rs: {"success": f"{sum(r['success'] for r in rs)}/{len(rs)}"}, should_stop=should_stop)
     rows.sort(key=lambda r: r["trial"])
-    summary = summarize_trials(rows, trials)
+    summary = summarize_trials(rows, trials, ref.apex["apex_height_m"], ref.initial_cog_height)
     nominal_ok = all(c["passed"] for c in checks.values())
     rate_ok = trials == 0 or (summary["success_rate"] is not None and summary["success_rate"] >= st.min_success_rate)
     gains = trial_gains(cfg)
     c = st.controller
     out = {
-        "config": cfg.name, "plan": {**ref.apex, "takeoff_time_s": ref.t_takeoff, "apex_time_s": ref.t_end},
+        "config": cfg.name, "plan": {**ref.apex, "initial_cog_height_m": ref.initial_cog_height,
+                                     "cog_rise_m": ref.apex["apex_height_m"] - ref.initial_cog_height,
+                                     "takeoff_time_s": ref.t_takeoff, "apex_time_s": ref.t_end},
         "controller": {"law": "eq. (26): tau = tau_ff + Kp (theta_ref - theta) + Kd (dtheta_ref - dtheta), "
                               "zero-order hold, on the plan of the phase the robot is in",
                        "sample_time_s": c.sample_time, "measurement_delay_s": c.delay, "bandwidth_Hz": c.bandwidth,
@@ -50,7 +52,8 @@ def track_plan(cfg: Config, plan: JumpTrajectory, trials: int | None = None, see
                     **{k: v for k, v in nom.row.items() if k != "trial"}},
         "trials": {**summary, "seed": seed, "workers": workers, "scheduler": str(scheduler) if scheduler else None,
                    "mismatch": _mismatch_dict(cfg), "failure_kinds": FAILURE_MEANING,
-                   "min_success_rate": st.min_success_rate, "passed": bool(rate_ok)},
+                   "min_success_rate": st.min_success_rate, "min_height_fraction": st.min_height_fraction,
+                   "passed": bool(rate_ok)},
         "passed": bool(nominal_ok and rate_ok and not interrupted), "interrupted": interrupted,
         "wall_time_s": time.perf_counter() - t0,
         "_nominal": nom, "_rows": rows, "_reference": ref,

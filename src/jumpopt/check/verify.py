@@ -16,7 +16,6 @@ envelope vanishes) fails its check.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -27,11 +26,11 @@ from jumpopt.config.schema import DEG
 from jumpopt.config.schema import Verification as Thresholds
 from jumpopt.jump.trajectory import JumpTrajectory
 from jumpopt.robot.layout import F, Q, U, X
-from jumpopt.robot.model import Robot
+from jumpopt.robot.model import Robot, range_excursion
 from jumpopt.robot.motor import torque_ratio
 from jumpopt.sim.controller import Reference
 from jumpopt.sim.simulator import Simulator, range_excursion_deg
-from jumpopt.sim.trials import apex_errors, run_trial
+from jumpopt.sim.trials import apex_errors, at_most, run_trial
 
 
 @dataclass
@@ -86,40 +85,63 @@ class Verification:
 
 
 def _at_most(name: str, value, threshold: float) -> Check:
-    ok = value is not None and math.isfinite(value) and value <= threshold
-    return Check(name, value, threshold, bool(ok))
+    return Check(name, **at_most(value, threshold))
 
 
 def resimulate(traj: JumpTrajectory, rtol: float = 1e-10, atol: float = 1e-10):
+    """The plan's torques replayed open loop with the exact spring, stops and saturating motors:
+    (the run, its torques ``tau_of(t, phase)``, the simulator). The replay switches from the stance's
+    torques to the flight's at its **own** takeoff event: a replay that lifts off early flies on the
+    flight's torques from then (clamped to the flight's start), one that stays down holds the stance's
+    last torque, so the takeoff time it reports is the physics', not the plan's."""
     params = traj.robot.params
     robot = Robot(params, spring_width=0.0)
     sim = Simulator(robot, rtol=rtol, atol=atol, saturating=True)
 
-    def tau_fn(t):
-        return traj.sample([min(t, traj.t_end)])["tau"][0]
-    res = sim.run(tau_fn, traj.sample([0.0])["q"][0], t_max=traj.t_end + 0.3)
-    return res, tau_fn, sim
+    def tau_of(t, phase):
+        if phase == "stance":
+            return traj.sample([min(max(t, 0.0), traj.t_takeoff)], "stance")["tau"][0]
+        return traj.sample([min(max(t, traj.t_takeoff), traj.t_end)], "flight")["tau"][0]
+    res = sim.run_phased(tau_of, traj.sample([0.0])["q"][0], t_max=traj.t_end + 0.3)
+    return res, tau_of, sim
 
 
 def check_resampled(traj: JumpTrajectory, n_stance: int = 2000, n_flight: int = 1000,
                     slip_force_min: float = 5.0) -> dict:
+    """The plan between its points: the contact forces from the **forward dynamics** at the resampled
+    (q, dq, tau) (not the scheme's interpolant of the NLP's forces, which holds the cone and f_z >= the
+    margin between the points by construction), the motor envelope at the resampled joint rates, the
+    joint ranges, the toe's drift in stance and its height in flight."""
     r = traj.robot
     t = traj.grid(n_stance, n_flight)
     s = traj.sample(t)
     motor = r.params.motor
     st = s["phase"] == "stance"
-    fx, fz = s["f"][st, F["f_x"]], s["f"][st, F["f_z"]]
+    f = stance_forces(r, s["q"][st], s["dq"][st], s["tau"][st])
+    fx, fz = f[:, F["f_x"]], f[:, F["f_z"]]
     loaded = fz >= slip_force_min
     fric = float(np.max(np.abs(fx[loaded]) / (r.mu * fz[loaded]))) if loaded.any() else 0.0
     ratios = torque_ratio(motor, s["tau"], s["dq"][:, Q.joints])
     th = s["q"][:, Q.joints]
-    range_violation = float(max(np.max(r.joint_min - th), np.max(th - r.joint_max), 0.0))
+    range_violation = range_excursion(th, r.joint_min, r.joint_max)
     # toe drift in stance (position-level constraint between points)
     toe0 = r.positions(s["q"][0])["toe"]
     drift = max(float(np.linalg.norm(r.positions(q)["toe"] - toe0)) for q in s["q"][st][:: max(1, st.sum() // 200)])
+    # the toe's height in flight (the NLP holds it at the collocation points only)
+    toe_z = [float(r.positions(q)["toe"][1]) for q in s["q"][~st]]
     return {"max_friction_ratio": fric, "min_normal_force_N": float(fz.min()),
             "max_torque_ratio": float(np.max(ratios)), "joint_range_violation_rad": range_violation,
-            "max_toe_drift_m": drift}
+            "max_toe_drift_m": drift, "min_flight_toe_height_m": min(toe_z) if toe_z else 0.0}
+
+
+def stance_forces(robot: Robot, q, dq, tau) -> np.ndarray:
+    """The ground and guide forces [f_x, f_z, f_guide] (rows) the stance dynamics give at each (q, dq, tau)."""
+    n = len(q)
+    if n == 0:
+        return np.zeros((0, 3))
+    _, f = robot.f_forward["stance"].map(n)(np.asarray(q, float).T, np.asarray(dq, float).T,
+                                            np.asarray(tau, float).T)
+    return np.array(f).T
 
 
 def _power_quadrature(traj: JumpTrajectory, n_stance: int, n_flight: int):
@@ -216,6 +238,8 @@ def verify(traj: JumpTrajectory, thresholds: Thresholds | None = None, config=No
         _at_most("joint_range_violation", values["joint_range_violation_rad"],
                  th.max_joint_range_violation_deg * DEG),
         _at_most("toe_drift", values["max_toe_drift_m"], th.max_toe_drift_mm * 1e-3),
+        Check("flight_toe_height", values["min_flight_toe_height_m"], -th.max_toe_penetration_mm * 1e-3,
+              bool(values["min_flight_toe_height_m"] >= -th.max_toe_penetration_mm * 1e-3)),
         Check("normal_force", values["min_normal_force_N"], th.min_normal_force_N,
               bool(values["min_normal_force_N"] >= th.min_normal_force_N)),
         _at_most("stance_joint_error", float("inf") if stance_err is None else stance_err,

@@ -152,6 +152,40 @@ class _Counter:
         return idx
 
 
+class _Emitter:
+    """The point-ordered NLP while :meth:`MultiPhaseProblem.build` emits it: the pieces of w and g, their
+    bounds, index counters, the layout, the phases' ends and the running cost so far."""
+
+    def __init__(self):
+        self.wc, self.gc = _Counter(), _Counter()
+        self.w_parts, self.g_parts, self.lbw, self.ubw, self.lbg, self.ubg = [], [], [], [], [], []
+        self.layout = Layout(0, 0)
+        self.ends_all = []
+        self.cost = 0
+
+    def add_g(self, expr, rows_meta, count):
+        """Append mapped point rows: expr has the rows of one point stacked ``count`` times."""
+        self.g_parts.append(ca.vec(expr))
+        per_point = []
+        for _ in range(count):
+            pieces = {"algebraic": [], "invariant": [], "path": []}
+            for kind, n, lb, ub in rows_meta:
+                pieces[kind].append(self.gc.take(n))
+                self.lbg.append(np.broadcast_to(np.asarray(lb, float), (n,)).ravel())
+                self.ubg.append(np.broadcast_to(np.asarray(ub, float), (n,)).ravel())
+            per_point.append({k: np.concatenate(v) if v else np.zeros(0, int) for k, v in pieces.items()})
+        return per_point
+
+    def add_rows(self, expr, lb, ub):
+        """Append the rows of ``expr`` within [lb, ub]; returns their indices in g."""
+        expr = ca.vec(expr)
+        n = expr.shape[0]
+        self.g_parts.append(expr)
+        self.lbg.append(np.broadcast_to(np.asarray(lb, float), (n,)).ravel())
+        self.ubg.append(np.broadcast_to(np.asarray(ub, float), (n,)).ravel())
+        return self.gc.take(n)
+
+
 class MultiPhaseProblem:
     """Consecutive phases, linkage constraints between them, and a Mayer + Lagrange objective."""
 
@@ -365,11 +399,7 @@ class MultiPhaseProblem:
         once per function.
         """
         t_start = time.perf_counter()
-        wc, gc = _Counter(), _Counter()
-        w_parts, g_parts, lbw, ubw, lbg, ubg = [], [], [], [], [], []
-        layout = Layout(0, 0)
-        ends_all = []
-        cost = 0
+        em = _Emitter()
         t_begin = self.sym.sym("t_start") if self.start_time is not None else None
         t0 = t_begin if t_begin is not None else self.sym(0)
         free = [pa for pa in self.parameters if not pa.fixed]
@@ -378,116 +408,148 @@ class MultiPhaseProblem:
         Pw = self.sym.sym("p", n_free)                   # scaled free parameters (w's last block)
         Pf = self.sym.sym("p_fixed", n_fixed)            # the fixed ones: the NLP's parameter
         p_phys = self.parameter_column(Pw, Pf)
-
-        def add_g(expr, rows_meta, count):
-            """Append mapped point rows: expr has the rows of one point stacked ``count`` times."""
-            g_parts.append(ca.vec(expr))
-            per_point = []
-            for _ in range(count):
-                pieces = {"algebraic": [], "invariant": [], "path": []}
-                for kind, n, lb, ub in rows_meta:
-                    pieces[kind].append(gc.take(n))
-                    lbg.append(np.broadcast_to(np.asarray(lb, float), (n,)).ravel())
-                    ubg.append(np.broadcast_to(np.asarray(ub, float), (n,)).ravel())
-                per_point.append({k: np.concatenate(v) if v else np.zeros(0, int) for k, v in pieces.items()})
-            return per_point
-
-        def add_rows(expr, lb, ub):
-            expr = ca.vec(expr)
-            n = expr.shape[0]
-            g_parts.append(expr)
-            lbg.append(np.broadcast_to(np.asarray(lb, float), (n,)).ravel())
-            ubg.append(np.broadcast_to(np.asarray(ub, float), (n,)).ravel())
-            return gc.take(n)
-
         for ph in self.phases:
-            sch = scheme(ph.scheme)
-            s = sch.points_per_interval
-            P = s * ph.intervals + 1
-            nv = ph.nx + ph.nu + ph.nz
-            T = self.sym.sym(f"T_{ph.name}")
-            V = self.sym.sym(f"v_{ph.name}", nv, P)      # column j: scaled [x; u; z] of point j
-            w_parts += [T, ca.vec(V)]
-            iT = wc.take(1)
-            iV = wc.take(nv * P).reshape(P, nv)
-            ix, iu, iz = iV[:, :ph.nx], iV[:, ph.nx:ph.nx + ph.nu], iV[:, ph.nx + ph.nu:]
-            tlb, tub = ph.duration_bounds
-            lbw.append([tlb])
-            ubw.append([tub])
-            for j in range(P):
-                lo = {"x": ph.x_lb.copy(), "u": ph.u_lb.copy(), "z": ph.z_lb.copy()}
-                hi = {"x": ph.x_ub.copy(), "u": ph.u_ub.copy(), "z": ph.z_ub.copy()}
-                where = "start" if j == 0 else "end" if j == P - 1 else None
-                for kind, index, lb_, ub_ in ph.point_bounds.get(where, []):
-                    lo[kind][index] = lb_
-                    hi[kind][index] = ub_
-                lbw += [lo["x"] / ph.x_scale, lo["u"] / ph.u_scale, lo["z"] / ph.z_scale]
-                ubw += [hi["x"] / ph.x_scale, hi["u"] / ph.u_scale, hi["z"] / ph.z_scale]
-            fns = self.point_functions(ph)
-            tau = point_times(sch, ph.intervals, ph.fractions)
-            tpts = t0 + T * ca.DM(tau).T                   # 1 x P times of the points
-            pts = add_g(fns["first"][0](V[:, 0], tpts[0], p_phys), fns["first"][1], 1)
-            if P > 2:
-                pts += add_g(fns["mid"][0].map(P - 2)(V[:, 1:P - 1], tpts[1:P - 1], p_phys), fns["mid"][1], P - 2)
-            pts += add_g(fns["last"][0](V[:, P - 1], tpts[P - 1], p_phys), fns["last"][1], 1)
-            h = T * ca.DM(ph.fractions).T          # 1 x N interval lengths
-            ivf, (blb, bub) = self.interval_function(ph, sch)
-            cols = [V[:, i:P - 1:s] if i < s else V[:, s::s] for i in range(s + 1)]
-            d, c, b, qi = ivf.map(ph.intervals)(*cols, h, tpts[0:P - 1:s], p_phys)
-            nd, nb = d.shape[0], b.shape[0]
-            g_parts.append(ca.vec(d))
-            lbg.append(np.zeros(nd * ph.intervals))
-            ubg.append(np.zeros(nd * ph.intervals))
-            g_def = gc.take(nd * ph.intervals).reshape(ph.intervals, nd)
-            g_parts.append(ca.vec(b))
-            lbg.append(np.tile(blb, ph.intervals))
-            ubg.append(np.tile(bub, ph.intervals))
-            g_btw = gc.take(nb * ph.intervals).reshape(ph.intervals, nb)
-            # the running cost, the midpoint-control and the control-rate costs (zero when none is set)
-            if ph.running_cost is not None or ph.midpoint_control_weight > 0 or ph.control_rate_weight > 0:
-                cost = cost + ca.sum2(c)
-            sc = {k: ca.DM(getattr(ph, k + "_scale")) for k in ("x", "u", "z")}
-            sl = {"x": slice(0, ph.nx), "u": slice(ph.nx, ph.nx + ph.nu), "z": slice(ph.nx + ph.nu, nv)}
-            first, last = V[:, 0], V[:, P - 1]
-            ends = Ends(x0=sc["x"] * first[sl["x"]], xf=sc["x"] * last[sl["x"]],
-                        u0=sc["u"] * first[sl["u"]], uf=sc["u"] * last[sl["u"]],
-                        z0=sc["z"] * first[sl["z"]], zf=sc["z"] * last[sl["z"]], t0=t0, T=T, p=p_phys)
-            ends_all.append(ends)
-            # Radau collocates at the points 1..d of each interval: the phase's first control would enter
-            # no equation (arbitrary, and a bound on u(0) would mean nothing), so it is tied to the line
-            # through the first two collocated controls (the interpolant is linear from t0 to the second
-            # collocated point, and u(0) is its value there). With linear controls and inner points the
-            # interval's own rows already put u(0) on that line: the tie would repeat them (a rank-deficient
-            # Jacobian that IPOPT pays for) and is left out.
-            g_tie = np.zeros(0, int)
-            if isinstance(sch, Radau) and ph.nu and not (ph.linear_controls and sch.d > 1):
-                if P > 2:
-                    tp = point_times(sch, ph.intervals, ph.fractions)
-                    r = (tp[1] - tp[0]) / (tp[2] - tp[1])
-                    g_tie = add_rows(V[sl["u"], 0] - (1 + r) * V[sl["u"], 1] + r * V[sl["u"], 2], 0.0, 0.0)
-                else:
-                    g_tie = add_rows(V[sl["u"], 0] - V[sl["u"], 1], 0.0, 0.0)
-            g_int = np.zeros(0, int)
-            if ph.integrals:          # each integral: its intervals' quadratures summed
-                rows = [ca.vec(call(c_.fn, *self._syms(ph))).shape[0] for c_ in ph.integrals]
-                g_int = add_rows(ca.sum2(qi), np.concatenate([np.broadcast_to(np.asarray(c_.lb, float), (n,))
-                                                              for c_, n in zip(ph.integrals, rows)]),
-                                 np.concatenate([np.broadcast_to(np.asarray(c_.ub, float), (n,))
-                                                 for c_, n in zip(ph.integrals, rows)]))
-            g_bnd = [add_rows(c_.fn(ends), c_.lb, c_.ub) for c_ in ph.boundary]
-            layout.phases.append(PhaseLayout(
-                T=iT, x=ix, u=iu, z=iz,
-                g_algebraic=np.array([p["algebraic"] for p in pts]),
-                g_invariant=[p["invariant"] for p in pts], g_path=[p["path"] for p in pts],
-                g_defect=g_def, g_between=g_btw, g_boundary=np.concatenate(g_bnd) if g_bnd else np.zeros(0, int),
-                g_control_tie=g_tie, g_integral=g_int))
+            T = self._build_phase(em, ph, t0, p_phys)
             t0 = t0 + T
+        self._build_couplings(em)
+        self._build_globals(em, Pw, n_free, t_begin)
+        self._finish_build(em, Pf if n_fixed else None)
+        self.build_time = time.perf_counter() - t_start
+        return self.build_time
+
+    def _build_phase(self, em, ph: Phase, t0, p_phys):
+        """One phase's variables (T, then its points) and rows (points, defects, between, control
+        tie, integrals, boundary), and its layout; returns its duration T."""
+        sch = scheme(ph.scheme)
+        T, V, (iT, ix, iu, iz) = self._phase_variables(em, ph, sch)
+        pts, tpts = self._phase_point_rows(em, ph, sch, V, T, t0, p_phys)
+        g_def, g_btw, qi = self._phase_interval_rows(em, ph, sch, V, T, tpts, p_phys)
+        P = V.shape[1]
+        nv = ph.nx + ph.nu + ph.nz
+        sc = {k: ca.DM(getattr(ph, k + "_scale")) for k in ("x", "u", "z")}
+        sl = {"x": slice(0, ph.nx), "u": slice(ph.nx, ph.nx + ph.nu), "z": slice(ph.nx + ph.nu, nv)}
+        first, last = V[:, 0], V[:, P - 1]
+        ends = Ends(x0=sc["x"] * first[sl["x"]], xf=sc["x"] * last[sl["x"]],
+                    u0=sc["u"] * first[sl["u"]], uf=sc["u"] * last[sl["u"]],
+                    z0=sc["z"] * first[sl["z"]], zf=sc["z"] * last[sl["z"]], t0=t0, T=T, p=p_phys)
+        em.ends_all.append(ends)
+        g_tie = self._phase_control_tie(em, ph, sch, V, sl["u"])
+        g_int = self._phase_integral_rows(em, ph, qi)
+        g_bnd = [em.add_rows(c_.fn(ends), c_.lb, c_.ub) for c_ in ph.boundary]
+        em.layout.phases.append(PhaseLayout(
+            T=iT, x=ix, u=iu, z=iz,
+            g_algebraic=np.array([p["algebraic"] for p in pts]),
+            g_invariant=[p["invariant"] for p in pts], g_path=[p["path"] for p in pts],
+            g_defect=g_def, g_between=g_btw, g_boundary=np.concatenate(g_bnd) if g_bnd else np.zeros(0, int),
+            g_control_tie=g_tie, g_integral=g_int))
+        return T
+
+    def _phase_variables(self, em, ph: Phase, sch):
+        """The phase's entries of w (T, then the scaled [x; u; z] of each point) with their bounds;
+        returns (T, V, (its indices of T, x, u, z))."""
+        s = sch.points_per_interval
+        P = s * ph.intervals + 1
+        nv = ph.nx + ph.nu + ph.nz
+        T = self.sym.sym(f"T_{ph.name}")
+        V = self.sym.sym(f"v_{ph.name}", nv, P)      # column j: scaled [x; u; z] of point j
+        em.w_parts += [T, ca.vec(V)]
+        iT = em.wc.take(1)
+        iV = em.wc.take(nv * P).reshape(P, nv)
+        ix, iu, iz = iV[:, :ph.nx], iV[:, ph.nx:ph.nx + ph.nu], iV[:, ph.nx + ph.nu:]
+        tlb, tub = ph.duration_bounds
+        em.lbw.append([tlb])
+        em.ubw.append([tub])
+        for j in range(P):
+            lo = {"x": ph.x_lb.copy(), "u": ph.u_lb.copy(), "z": ph.z_lb.copy()}
+            hi = {"x": ph.x_ub.copy(), "u": ph.u_ub.copy(), "z": ph.z_ub.copy()}
+            where = "start" if j == 0 else "end" if j == P - 1 else None
+            for kind, index, lb_, ub_ in ph.point_bounds.get(where, []):
+                lo[kind][index] = lb_
+                hi[kind][index] = ub_
+            em.lbw += [lo["x"] / ph.x_scale, lo["u"] / ph.u_scale, lo["z"] / ph.z_scale]
+            em.ubw += [hi["x"] / ph.x_scale, hi["u"] / ph.u_scale, hi["z"] / ph.z_scale]
+        return T, V, (iT, ix, iu, iz)
+
+    def _phase_point_rows(self, em, ph: Phase, sch, V, T, t0, p_phys):
+        """The point rows (first, mapped inner, last point); returns their rows per point and the
+        points' times (1 x P)."""
+        P = V.shape[1]
+        fns = self.point_functions(ph)
+        tau = point_times(sch, ph.intervals, ph.fractions)
+        tpts = t0 + T * ca.DM(tau).T                   # 1 x P times of the points
+        pts = em.add_g(fns["first"][0](V[:, 0], tpts[0], p_phys), fns["first"][1], 1)
+        if P > 2:
+            pts += em.add_g(fns["mid"][0].map(P - 2)(V[:, 1:P - 1], tpts[1:P - 1], p_phys), fns["mid"][1], P - 2)
+        pts += em.add_g(fns["last"][0](V[:, P - 1], tpts[P - 1], p_phys), fns["last"][1], 1)
+        return pts, tpts
+
+    def _phase_interval_rows(self, em, ph: Phase, sch, V, T, tpts, p_phys):
+        """The interval function mapped over the intervals: the defect and between rows, the running
+        costs; returns (defect rows, between rows, the intervals' quadratures of the integrals)."""
+        s = sch.points_per_interval
+        P = V.shape[1]
+        h = T * ca.DM(ph.fractions).T          # 1 x N interval lengths
+        ivf, (blb, bub) = self.interval_function(ph, sch)
+        cols = [V[:, i:P - 1:s] if i < s else V[:, s::s] for i in range(s + 1)]
+        d, c, b, qi = ivf.map(ph.intervals)(*cols, h, tpts[0:P - 1:s], p_phys)
+        nd, nb = d.shape[0], b.shape[0]
+        em.g_parts.append(ca.vec(d))
+        em.lbg.append(np.zeros(nd * ph.intervals))
+        em.ubg.append(np.zeros(nd * ph.intervals))
+        g_def = em.gc.take(nd * ph.intervals).reshape(ph.intervals, nd)
+        em.g_parts.append(ca.vec(b))
+        em.lbg.append(np.tile(blb, ph.intervals))
+        em.ubg.append(np.tile(bub, ph.intervals))
+        g_btw = em.gc.take(nb * ph.intervals).reshape(ph.intervals, nb)
+        # the running cost, the midpoint-control and the control-rate costs (zero when none is set)
+        if ph.running_cost is not None or ph.midpoint_control_weight > 0 or ph.control_rate_weight > 0:
+            em.cost = em.cost + ca.sum2(c)
+        return g_def, g_btw, qi
+
+    def _phase_control_tie(self, em, ph: Phase, sch, V, su):
+        """Radau's tie of the phase's first control (rows ``su`` of v) to the line through the next two;
+        returns its rows (none for other schemes)."""
+        # Radau collocates at the points 1..d of each interval: the phase's first control would enter
+        # no equation (arbitrary, and a bound on u(0) would mean nothing), so it is tied to the line
+        # through the first two collocated controls (the interpolant is linear from t0 to the second
+        # collocated point, and u(0) is its value there). With linear controls and inner points the
+        # interval's own rows already put u(0) on that line: the tie would repeat them (a rank-deficient
+        # Jacobian that IPOPT pays for) and is left out.
+        P = V.shape[1]
+        g_tie = np.zeros(0, int)
+        if isinstance(sch, Radau) and ph.nu and not (ph.linear_controls and sch.d > 1):
+            if P > 2:
+                tp = point_times(sch, ph.intervals, ph.fractions)
+                r = (tp[1] - tp[0]) / (tp[2] - tp[1])
+                g_tie = em.add_rows(V[su, 0] - (1 + r) * V[su, 1] + r * V[su, 2], 0.0, 0.0)
+            else:
+                g_tie = em.add_rows(V[su, 0] - V[su, 1], 0.0, 0.0)
+        return g_tie
+
+    def _phase_integral_rows(self, em, ph: Phase, qi):
+        """The integral constraints: each one's intervals' quadratures ``qi`` summed; returns their rows."""
+        g_int = np.zeros(0, int)
+        if ph.integrals:          # each integral: its intervals' quadratures summed
+            rows = [ca.vec(call(c_.fn, *self._syms(ph))).shape[0] for c_ in ph.integrals]
+            g_int = em.add_rows(ca.sum2(qi), np.concatenate([np.broadcast_to(np.asarray(c_.lb, float), (n,))
+                                                             for c_, n in zip(ph.integrals, rows)]),
+                                np.concatenate([np.broadcast_to(np.asarray(c_.ub, float), (n,))
+                                                for c_, n in zip(ph.integrals, rows)]))
+        return g_int
+
+    def _build_couplings(self, em):
+        """The rows between phases: the linkages, then the boundary constraints over several phases."""
+        ends_all = em.ends_all
         for (i, j, fn, lb, ub, _name) in self.linkages:
-            layout.g_linkage.append(add_rows(fn(ends_all[i], ends_all[j]), lb, ub))
+            em.layout.g_linkage.append(em.add_rows(fn(ends_all[i], ends_all[j]), lb, ub))
         for (idx, fn, lb, ub, _name) in self.multiphase_boundaries:
-            layout.g_multiphase.append(add_rows(fn([ends_all[i] for i in idx]), lb, ub))
-        w_parts.append(Pw)
-        layout.p = wc.take(n_free)
+            em.layout.g_multiphase.append(em.add_rows(fn([ends_all[i] for i in idx]), lb, ub))
+
+    def _build_globals(self, em, Pw, n_free, t_begin):
+        """w's last blocks: the free parameters (and the fixed ones' rows of p), then the free start time."""
+        layout = em.layout
+        em.w_parts.append(Pw)
+        layout.p = em.wc.take(n_free)
         kw, kf = 0, 0
         for pa in self.parameters:
             if pa.fixed:
@@ -496,31 +558,35 @@ class MultiPhaseProblem:
                 continue
             layout.parameters[pa.name] = layout.p[kw:kw + pa.size]
             kw += pa.size
-            lbw.append(pa.lb / pa.scale)
-            ubw.append(pa.ub / pa.scale)
+            em.lbw.append(pa.lb / pa.scale)
+            em.ubw.append(pa.ub / pa.scale)
         if t_begin is not None:
-            w_parts.append(t_begin)
-            layout.t_start = wc.take(1)
-            lbw.append([self.start_time[0]])
-            ubw.append([self.start_time[1]])
+            em.w_parts.append(t_begin)
+            layout.t_start = em.wc.take(1)
+            em.lbw.append([self.start_time[0]])
+            em.ubw.append([self.start_time[1]])
+
+    def _finish_build(self, em, Pf):
+        """The objective (Mayer term added), the NLP dict (with ``p`` = ``Pf`` unless None), the
+        layout and the bounds set on the problem; the solvers and the stage form reset."""
+        cost = em.cost
         if self.objective_fn is not None:
-            cost = cost + self.objective_fn(ends_all)
-        w = ca.vertcat(*w_parts)
-        g = ca.vertcat(*g_parts)
+            cost = cost + self.objective_fn(em.ends_all)
+        w = ca.vertcat(*em.w_parts)
+        g = ca.vertcat(*em.g_parts)
+        layout = em.layout
         layout.n_w, layout.n_g = w.shape[0], g.shape[0]
         self.layout = layout
         self._nlp = {"x": w, "f": cost, "g": g}
-        if n_fixed:
+        if Pf is not None:
             self._nlp["p"] = Pf
-        self.lbw = np.concatenate([np.ravel(a) for a in lbw])
-        self.ubw = np.concatenate([np.ravel(a) for a in ubw])
-        self.lbg = np.concatenate(lbg) if lbg else np.zeros(0)
-        self.ubg = np.concatenate(ubg) if ubg else np.zeros(0)
+        self.lbw = np.concatenate([np.ravel(a) for a in em.lbw])
+        self.ubw = np.concatenate([np.ravel(a) for a in em.ubw])
+        self.lbg = np.concatenate(em.lbg) if em.lbg else np.zeros(0)
+        self.ubg = np.concatenate(em.ubg) if em.ubg else np.zeros(0)
         self._solver = None
         self._stage = None
         self._built_versions = [ph.version for ph in self.phases]
-        self.build_time = time.perf_counter() - t_start
-        return self.build_time
 
     def _get_solver(self, ipopt_options: dict):
         key = tuple(sorted((k, repr(v)) for k, v in {**ipopt_options, **{"nlpsol." + k: v for k, v in

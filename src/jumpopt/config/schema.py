@@ -45,7 +45,8 @@ def _f(key: str, scale: float = 1.0, check: str | None = None, default: Any = da
        factory: Any = dataclasses.MISSING, doc: str = ""):
     """A dataclass field read from YAML key ``key`` and multiplied by ``scale`` to reach SI.
 
-    ``check``: ``positive`` (> 0), ``nonnegative`` (>= 0), ``fraction`` (0 < x <= 1) or None.
+    ``check``: ``positive`` (> 0), ``nonnegative`` (>= 0), ``fraction`` (0 < x <= 1), ``unit_interval``
+    (0 <= x <= 1), another name of :data:`CHECKS`, or None.
     """
     md = {"key": key, "scale": scale, "check": check, "doc": doc}
     if factory is not dataclasses.MISSING:
@@ -63,6 +64,7 @@ CHECKS = {
     "positive": (lambda v: v > 0, "a number > 0"),
     "nonnegative": (lambda v: v >= 0, "a number >= 0"),
     "fraction": (lambda v: 0 < v <= 1, "a number in (0, 1]"),
+    "unit_interval": (lambda v: 0 <= v <= 1, "a number in [0, 1]"),
     "positive_int": (lambda v: v >= 1, "an integer >= 1"),
     "intervals": (lambda v: 1 <= v <= MAX_INTERVALS, f"an integer in 1 ... {MAX_INTERVALS}"),
     "starts": (lambda v: 1 <= v <= MAX_STARTS, f"an integer in 1 ... {MAX_STARTS}"),
@@ -311,6 +313,10 @@ class Verification:
                                               doc="excursion past the mechanical ranges on a fine resample")
     max_toe_drift_mm: float = _f("max_toe_drift_mm", 1.0, "nonnegative", default=0.1,
                                  doc="toe motion in stance on a fine resample")
+    # the NLP holds the toe above the ground at the flight's collocation points; between them the fine
+    # resample must not go below by more than this (0.1 mm, as the stance's drift)
+    max_toe_penetration_mm: float = _f("max_toe_penetration_mm", 1.0, "nonnegative", default=0.1,
+                                       doc="flight: the toe below the ground on a fine resample")
     # the replay's stance against the plan's (measured 0.04-0.07 deg, 0 ms at the defaults)
     max_stance_joint_error_deg: float = _f("max_stance_joint_error_deg", 1.0, "positive", default=0.5,
                                            doc="largest joint-angle error of the open-loop replay in stance")
@@ -514,24 +520,44 @@ class Tracking:
                                    doc="a trial whose stops absorb more has a stop impact")
     min_toe_clearance: float = _f("min_toe_clearance_mm", 1e-3, "nonnegative", default=10e-3,
                                   doc="a trial whose toe clears less at the apex has fallen")
+    # 0: a trial succeeds whatever its height (issue 28 §3: a success rate always comes with its height)
+    min_height_fraction: float = _f("min_height_fraction", 1.0, "unit_interval", default=0.0,
+                                    doc="a trial whose CoG rise (apex less the plan's initial CoG height) is "
+                                        "below this share of the plan's is short (a failure)")
 
 
 @dataclass(frozen=True, kw_only=True)
 class Mujoco:
     """``jumpopt mujoco``: the tracked jump in an independent engine, and where the two models must agree."""
+    # the flight checks gate the stiff-contact run (stiff_contact_timeconst_ms: near the rigid ground the plan
+    # assumes); the default soft contact's numbers are reported beside them, not judged
     # the issue's target: MuJoCo's tracked apex within 5 % of the plan's
     max_height_error_percent: float = _f("max_height_error_percent", 1.0, "positive", default=5.0,
-                                         doc="MuJoCo's tracked CoG apex against the plan's")
+                                         doc="stiff contact: MuJoCo's tracked CoG apex against the plan's (the "
+                                             "issue's target)")
+    # the robot's flight target of verification / tracking.max_apex_inclination_error_deg (2 deg): a stiff ground
+    # is the plan's rigid one, so the jump in MuJoCo is held to what a robot's jump must meet
+    max_apex_inclination_error_deg: float = _f("max_apex_inclination_error_deg", 1.0, "positive", default=2.0,
+                                               doc="stiff contact: beta at the apex against the plan's (the robot's "
+                                                   "flight target, as verification's and tracking's 2 deg)")
+    # the robot's flight target of verification / tracking.max_stop_energy_mJ (1 mJ): the plan keeps the joints
+    # inside their ranges less problem.joint_limit_margin_deg, and MuJoCo's limits act only past a range, so a
+    # tracked jump puts nothing there; more than 1 mJ means it left the ranges the plan was solved for
+    max_joint_limit_energy: float = _f("max_joint_limit_energy_mJ", 1e-3, "nonnegative", default=1e-3,
+                                       doc="stiff contact: energy into MuJoCo's joint limits (they act only past "
+                                           "the ranges the plan keeps clear; 1 mJ: the robot's flight target for "
+                                           "the stops, as verification's and tracking's)")
     # two exact rigid-body computations of the same geometry: round-off only
     max_mass_matrix_rel_error: float = _f("max_mass_matrix_rel_error", 1.0, "positive", default=1e-6,
                                           doc="mass matrix and gravity forces, MuJoCo against ours")
     max_holding_torque_error_Nm: float = _f("max_holding_torque_error_Nm", 1.0, "positive", default=1e-4,
                                             doc="holding torques of the initial posture, MuJoCo against ours")
-    # None: MuJoCo's own default (0.02 s), a soft contact; the stiff variant is reported beside it
+    # None: MuJoCo's own default (0.02 s), a soft contact, reported beside the stiff variant the checks gate on
     contact_timeconst: float | None = _f("contact_timeconst_ms", 1e-3, "positive", default=None,
-                                         doc="solref time constant of contact and joint limits (null: MuJoCo's)")
+                                         doc="solref time constant of contact and joint limits (null: MuJoCo's); "
+                                             "reported, not judged")
     stiff_contact_timeconst: float = _f("stiff_contact_timeconst_ms", 1e-3, "positive", default=1e-3,
-                                        doc="the stiff-contact variant reported beside it")
+                                        doc="the stiff-contact variant (contact and joint limits) the checks gate on")
 
 
 @dataclass(frozen=True, kw_only=True)

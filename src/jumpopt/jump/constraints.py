@@ -11,6 +11,7 @@ import casadi as ca
 
 from jumpopt.config.schema import Motor, Posture
 from jumpopt.robot.layout import CONTROL_NAMES, JOINTS, U, X, Z
+from jumpopt.robot.model import POINTS
 from jumpopt.robot.motor import envelope_line
 
 F_X, F_Z = Z["stance"]["f_x"], Z["stance"]["f_z"]
@@ -52,6 +53,15 @@ def initial_posture(post: Posture):
     def fn(e):
         return ca.vertcat(e.x0[X["theta1"]] - post.hip, e.x0[X["theta2"]] - post.knee,
                           e.x0[X["dtheta1"]], e.x0[X["dtheta2"]])
+    return fn
+
+
+def toe_above_ground(f_positions):
+    """The toe's height above the ground (>= 0 in flight); ``f_positions``: :attr:`Robot.f_positions`."""
+    toe = POINTS.index("toe")
+
+    def fn(x, u, z):
+        return f_positions(x[X.q])[toe][1]
     return fn
 
 

@@ -262,6 +262,9 @@ class JumpProblem:
                         where="points-but-last")
             ph.add_boundary(C.initial_posture(cfg.initial_posture), 0.0, 0.0, name="initial posture")
         else:
+            # the toe stays above the ground in flight (at the points; the verification's fine resample
+            # checks between them)
+            ph.add_path(C.toe_above_ground(r.f_positions), 0.0, np.inf, name="toe above ground", where="points")
             ph.add_boundary(C.apex(), 0.0, 0.0, name="apex")
             if pr.apex_joint_speed_max is not None:
                 v = pr.apex_joint_speed_max

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.lines import Line2D
 
 from jumpopt.check.metrics import spring_joint_torques, spring_signals
 from jumpopt.jump.trajectory import JumpTrajectory
@@ -12,6 +13,9 @@ from jumpopt.robot.layout import F, Q, U
 from jumpopt.robot.motor import joint_torque_limits
 
 SEGMENTS = (("hip", "knee"), ("knee", "ankle"), ("ankle", "toe"))
+
+#: the snapshots' colours: the leg in stance (toe on the ground) and in flight
+STANCE_COLOR, FLIGHT_COLOR = "C0", "C1"
 
 
 def _ax(ax, figsize=(6, 3.5)):
@@ -21,18 +25,20 @@ def _ax(ax, figsize=(6, 3.5)):
     return ax.figure, ax
 
 
-def _takeoff(ax, traj):
-    ax.axvline(traj.t_takeoff, color="0.5", ls=":", lw=1)
+def _takeoff(ax, traj, label: str = "takeoff", color="0.5"):
+    ax.axvline(traj.t_takeoff, color=color, ls=":", lw=1, label=label)
 
 
-def _torque_panel(ax, traj, t, s, joint: int, curves, title: str, label_limit: bool = True):
-    """Torque curves (list of (values, style kwargs)) of one joint with its envelope (39)-(41)."""
+def _torque_panel(ax, traj, t, s, joint: int, curves, title: str, label: str = "", color="0.4"):
+    """Torque curves (list of (values, style kwargs)) of one joint with its envelope (39)-(41) and the
+    takeoff; ``label`` prefixes the envelope's and the takeoff's legend entries (several models in one
+    panel: each in its ``color``)."""
     lo, hi = joint_torque_limits(traj.robot.params.motor, s["dq"][:, Q.indices(("theta1", "theta2"))[joint]])
     for values, kw in curves:
         ax.plot(t, values, **kw)
-    ax.plot(t, lo, color="0.4", lw=0.8, ls="-.", label="envelope" if label_limit else None)
-    ax.plot(t, hi, color="0.4", lw=0.8, ls="-.")
-    _takeoff(ax, traj)
+    ax.plot(t, lo, color=color, lw=0.8, ls="-.", label=f"{label}motor limit (39)-(41)")
+    ax.plot(t, hi, color=color, lw=0.8, ls="-.")
+    _takeoff(ax, traj, f"{label}takeoff", "0.5" if not label else color)
     ax.set(xlabel="time [s]", ylabel=f"{('hip', 'knee')[joint]} torque [Nm]", title=title)
     ax.legend(fontsize=7)
 
@@ -44,11 +50,12 @@ def plot_joint_angles(traj: JumpTrajectory, ax=None, label: str = ""):
     for qn, name, c in (("phi", "φ body", "C7"), ("theta1", "θ1 hip", "C2"), ("theta2", "θ2 knee", "C1")):
         ax.plot(t, np.rad2deg(s["q"][:, Q[qn]]), color=c, label=f"{label}{name}")
     r = traj.robot
-    for lim in np.rad2deg(np.concatenate([r.joint_min, r.joint_max])):
-        ax.axhline(lim, color="0.85", lw=0.6)
-    _takeoff(ax, traj)
+    for j, (name, c) in enumerate((("θ1", "C2"), ("θ2", "C1"))):
+        for k, lim in enumerate(np.rad2deg([r.joint_min[j], r.joint_max[j]])):
+            ax.axhline(lim, color=c, lw=0.7, ls="--", alpha=0.6, label=f"{label}{name} limits" if k == 0 else None)
+    _takeoff(ax, traj, f"{label}takeoff")
     ax.set(xlabel="time [s]", ylabel="angle [deg]", title="joint and body angles")
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, ncol=2)
     return fig, ax
 
 
@@ -62,7 +69,7 @@ def plot_knee_torque(traj: JumpTrajectory, ax=None, label: str = "", color="C0")
     if traj.robot.has_spring:
         curves.append((s["tau"][:, knee] + spring_joint_torques(traj, s["q"])[:, knee],
                        {"color": color, "ls": "--", "label": f"{label}actuator + spring"}))
-    _torque_panel(ax, traj, t, s, 1, curves, "knee torque (Fig. 11a)", label_limit=not label)
+    _torque_panel(ax, traj, t, s, 1, curves, "knee torque (Fig. 11a)", label=label, color="0.4" if not label else color)
     return fig, ax
 
 
@@ -103,12 +110,11 @@ def plot_spring(traj: JumpTrajectory, ax=None, label: str = "", color="C0"):
     fig, ax = _ax(ax)
     t = traj.grid()
     ext, _ = spring_signals(traj, traj.sample(t)["q"])
-    ax.plot(t, 1e3 * ext, color=color, label=label or "Δl")
+    ax.plot(t, 1e3 * ext, color=color, label=f"{label}: Δl" if label else "Δl (eq. 1)")
     ax.axhline(0, color="0.7", lw=0.6)
-    _takeoff(ax, traj)
-    ax.set(xlabel="time [s]", ylabel="spring extension [mm]", title="spring extension (Fig. 11b)")
-    if label:
-        ax.legend(fontsize=7)
+    _takeoff(ax, traj, f"{label}: takeoff" if label else "takeoff", color if label else "0.5")
+    ax.set(xlabel="time [s]", ylabel="spring extension Δl [mm]", title="spring extension (Fig. 11b)")
+    ax.legend(fontsize=7)
     return fig, ax
 
 
@@ -123,24 +129,39 @@ def draw_robot(ax, robot, q, color="k", alpha=1.0, dx=0.0):
     ax.plot(q[Q["x_G"]] + dx, q[Q["z_G"]], "x", color="C3", alpha=alpha, ms=5)                                 # CoG
 
 
+def robot_legend_handles(stance: str = STANCE_COLOR, flight: str | None = FLIGHT_COLOR) -> list:
+    """Legend entries of :func:`draw_robot`'s stick figures: the leg in stance (and in flight, unless
+    ``flight`` is None), the body and the CoG."""
+    h = [Line2D([], [], color=stance, lw=2, label="leg in stance" if flight else "leg")]
+    if flight:
+        h.append(Line2D([], [], color=flight, lw=2, label="leg in flight"))
+    h += [Line2D([], [], color="0.3", lw=3, marker="o", ms=5, label="hip and body"),
+          Line2D([], [], color="C3", ls="none", marker="x", ms=5, label="CoG")]
+    return h
+
+
 def plot_snapshots(traj: JumpTrajectory, ax=None, n: int = 9, title: str = ""):
-    """Fig. 10: stick-figure snapshots, spread horizontally, from start to apex."""
+    """Fig. 10: stick-figure snapshots, spread horizontally, from start to apex, each with its time;
+    coloured by phase (stance / flight, in the legend)."""
     fig, ax = _ax(ax, figsize=(10, 4))
     ts = np.linspace(0, traj.t_end, n)
     s = traj.sample(ts)
+    gap = 0.12
     for i, (t, q) in enumerate(zip(ts, s["q"])):
-        dx = 0.12 * i
-        draw_robot(ax, traj.robot, q, color="C0" if t <= traj.t_takeoff else "C1", dx=dx)
-        ax.text(dx, -0.03, f"{t:.2f}s", ha="center", fontsize=7)
+        draw_robot(ax, traj.robot, q, color=STANCE_COLOR if t <= traj.t_takeoff else FLIGHT_COLOR, dx=gap * i)
     ax.axhline(0, color="0.3", lw=1)
     ax.set_aspect("equal")
-    ax.set(xlabel="x [m] (snapshots shifted)", ylabel="z [m]", title=title or "motion (Fig. 10)")
+    ax.set_xlim(-0.6 * gap, gap * (n - 0.4))
+    ax.set_xticks(gap * np.arange(n), [f"{t:.2f}" for t in ts], fontsize=7)
+    ax.set(xlabel=f"time of the snapshot [s] (snapshots {gap * 1e3:.0f} mm apart in x)", ylabel="height z [m]",
+           title=title or "motion (Fig. 10)")
+    ax.legend(handles=robot_legend_handles(), fontsize=7, loc="upper left")
     return fig, ax
 
 
 def plot_summary(traj: JumpTrajectory, title: str = ""):
-    fig = plt.figure(figsize=(13, 10))
-    gs = fig.add_gridspec(3, 2)
+    fig = plt.figure(figsize=(13, 11))
+    gs = fig.add_gridspec(3, 2, height_ratios=(1.3, 1, 1))
     ax_sn = fig.add_subplot(gs[0, :])
     plot_snapshots(traj, ax=ax_sn, title=title)
     plot_joint_angles(traj, ax=fig.add_subplot(gs[1, 0]))
@@ -152,13 +173,16 @@ def plot_summary(traj: JumpTrajectory, title: str = ""):
 
 def plot_comparison(trajs: list, labels: list):
     """Fig. 11 for several models: knee torque, spring extension, ground forces."""
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4))
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.5))
     for i, (tr, lab) in enumerate(zip(trajs, labels)):
         c = f"C{i}"
         plot_knee_torque(tr, ax=axes[0], label=f"{lab}: ", color=c)
         if tr.robot.has_spring:
             plot_spring(tr, ax=axes[1], label=lab, color=c)
         plot_forces(tr, ax=axes[2], label=f"{lab}: ", color=c)
+    if not any(tr.robot.has_spring for tr in trajs):
+        axes[1].text(0.5, 0.5, "no model has a spring", transform=axes[1].transAxes, ha="center", va="center")
+        axes[1].set(xlabel="time [s]", ylabel="spring extension Δl [mm]", title="spring extension (Fig. 11b)")
     fig.tight_layout()
     return fig, axes
 

@@ -31,9 +31,19 @@ LINKS = ("body", "thigh", "shin", "rl", "foot")
 POINTS = ("hip", "knee", "ankle", "toe") + tuple(f"cog_{n}" for n in LINKS) + ("cog",)
 
 
-def _u(angle):
-    """Unit vector of a link that hangs down at ``angle`` (eqs 11-17: (sin a, -cos a))."""
-    return ca.vertcat(ca.sin(angle), -ca.cos(angle))
+def link_direction(angle):
+    """Unit vector of a link that hangs down at ``angle`` (eqs 11-17: (sin a, -cos a)); symbolic for a
+    CasADi angle, a 2-vector of floats for a number."""
+    if isinstance(angle, (ca.SX, ca.MX)):
+        return ca.vertcat(ca.sin(angle), -ca.cos(angle))
+    return np.array([np.sin(angle), -np.cos(angle)])
+
+
+def range_excursion(theta, lower, upper) -> float:
+    """The largest excursion [rad] of joint angles ``theta`` (samples x joints) past the ranges [``lower``,
+    ``upper``] (0 inside)."""
+    theta = np.atleast_2d(theta)
+    return float(max(np.max(np.asarray(lower) - theta), np.max(theta - np.asarray(upper)), 0.0))
 
 
 def cog_polar(cog_x: float, cog_z: float) -> tuple[float, float]:
@@ -90,12 +100,30 @@ class Robot:
     # symbolic construction
     # ------------------------------------------------------------------------------------------
     def _build(self) -> None:
-        p = self.params
-        L = p.links
+        """The model's expressions and named Functions, step by step (each step's docstring says what)."""
         q = ca.SX.sym("q", len(Q))
         dq = ca.SX.sym("dq", len(Q))
         tau = ca.SX.sym("tau", len(JOINTS))
         self.q_sym, self.dq_sym, self.tau_sym = q, dq, tau
+        rel, c_rel = self._build_kinematics(q)
+        Us_design = self._build_spring(q)
+        Ug = self._build_energies(q, dq)
+        self._build_euler_lagrange(q, dq)
+        ddq = self._build_inverse_dynamics(q, dq, Ug + Us_design)
+        self._build_joint_stops(q, dq)
+        self._build_constraints(q, dq)
+        self._build_forward_dynamics(q, dq, tau)
+        # inclination beta of eqs (43)-(45): the hip-toe line against the vertical, positive if the
+        # toe is ahead of (x greater than) the hip
+        d = self._pos["hip"] - self._pos["toe"]
+        self._beta = ca.atan2(-d[0], d[1])
+        self._build_functions(q, dq, tau, ddq, rel["toe"], c_rel)
+
+    def _build_kinematics(self, q):
+        """Positions of the points and link angles, eqs (6)-(17) (sets ``_pos``, ``_angles``); returns
+        (the positions relative to the hip, the model's CoG relative to the hip)."""
+        p = self.params
+        L = p.links
         xG, zG, phi, th1, th2 = (q[Q[n]] for n in Q)
 
         def lg_psi(link):
@@ -112,13 +140,13 @@ class Robot:
         # positions relative to the hip, eqs (10)-(17)
         rel = {"hip": ca.vertcat(0, 0)}
         rel["cog_body"] = lg0 * ca.vertcat(ca.cos(phi + psi0), ca.sin(phi + psi0))       # from (10)
-        rel["knee"] = L.thigh.length * _u(a_th)                                           # (11)
-        rel["ankle"] = rel["knee"] + L.shin.length * _u(a_sh)                            # (12)
-        rel["toe"] = rel["ankle"] + (L.foot.length - L5) * _u(a_th)                      # (13)
-        rel["cog_thigh"] = lg1 * _u(a_th + psi1)                                         # (14)
-        rel["cog_shin"] = rel["knee"] + lg2 * _u(a_sh + psi2)                            # (15)
-        rel["cog_rl"] = (L.thigh.length - L5) * _u(a_th) + lg3 * _u(a_sh + psi3)         # (16)
-        rel["cog_foot"] = rel["ankle"] + lg4 * _u(a_th + psi4)                           # (17)
+        rel["knee"] = L.thigh.length * link_direction(a_th)                                           # (11)
+        rel["ankle"] = rel["knee"] + L.shin.length * link_direction(a_sh)                            # (12)
+        rel["toe"] = rel["ankle"] + (L.foot.length - L5) * link_direction(a_th)                      # (13)
+        rel["cog_thigh"] = lg1 * link_direction(a_th + psi1)                                         # (14)
+        rel["cog_shin"] = rel["knee"] + lg2 * link_direction(a_sh + psi2)                            # (15)
+        rel["cog_rl"] = (L.thigh.length - L5) * link_direction(a_th) + lg3 * link_direction(a_sh + psi3)         # (16)
+        rel["cog_foot"] = rel["ankle"] + lg4 * link_direction(a_th + psi4)                           # (17)
         cogs_rel = [rel[f"cog_{n}"] for n in LINKS]
         c_rel = sum(m * r for m, r in zip(self.masses, cogs_rel)) / self.total_mass      # (6)
         hip = ca.vertcat(xG, zG) - c_rel                                                 # (6)-(7)
@@ -127,7 +155,14 @@ class Robot:
         self._pos = pos
         omega = [phi, a_th, a_sh, a_sh, a_th]      # link angles: body, thigh, shin, RL, foot
         self._angles = ca.vertcat(*omega)
+        return rel, c_rel
 
+    def _build_spring(self, q):
+        """The spring, eqs (1)-(3), in its design quantities as symbols (sets ``spring_design_sym``,
+        ``spring_design_nominal``, ``f_spring_design``, ``_nominal`` and the nominal ``_dl``, ``_Us``,
+        ``_fs``); returns U_s at any design."""
+        p = self.params
+        th1, th2 = q[Q["theta1"]], q[Q["theta2"]]
         # spring, eqs (1)-(3), in its design quantities (jumpopt.config.design_space.SPRING_DESIGN) as symbols:
         # the numeric functions below take the config's values, f_*_design take them as an input
         sd = ca.SX.sym("spring_design", len(SPRING_DESIGN))
@@ -147,16 +182,20 @@ class Robot:
             Us = ca.SX(0)
             fs = ca.SX(0)
             self.spring_design_nominal = np.zeros(len(SPRING_DESIGN))
-        nominal = ca.DM(self.spring_design_nominal)
-
-        def nom(e):                      # an expression at the config's design
-            return ca.substitute(e, sd, nominal)
         self.f_spring_design = ca.Function("spring_design", [q, sd], [dl, fs, Us], ["q", "design"],
                                            ["extension", "force", "energy"])
         Us_design = Us
-        dl, Us, fs = nom(dl), nom(Us), nom(fs)
+        dl, Us, fs = self._nominal(dl), self._nominal(Us), self._nominal(fs)
         self._dl, self._Us, self._fs = dl, Us, fs
+        return Us_design
 
+    def _nominal(self, e):
+        """An expression of the spring's design symbols at the config's design."""
+        return ca.substitute(e, self.spring_design_sym, ca.DM(self.spring_design_nominal))
+
+    def _build_energies(self, q, dq):
+        """The kinetic and potential energies, eq. (27) (sets ``_K``, ``_U``); returns the gravity part of U."""
+        pos = self._pos
         # energies, eq. (27)
         angles_dot = ca.jtimes(self._angles, q, dq)
         K = 0
@@ -166,39 +205,53 @@ class Robot:
             v = ca.jtimes(pc, q, dq)
             K += 0.5 * self.masses[i] * ca.dot(v, v) + 0.5 * self.inertias[i] * angles_dot[i] ** 2
             Ug += self.masses[i] * self.g * pc[1]
-        U = Ug + Us
+        U = Ug + self._Us
         self._K, self._U = K, U
+        return Ug
+
+    def _build_euler_lagrange(self, q, dq):
+        """M, H and G of ``M ddq + H + G = Q`` by Euler-Lagrange (sets ``_M``, ``_H``, ``_G``)."""
         # Euler-Lagrange: d/dt dK/d(dq) - dK/dq + dU/dq = Q  =>  M ddq + H + G = Q, with
         # M = d2K/d(dq)2. K is quadratic in dq, so K = 1/2 dq^T M dq exactly; building M from the
         # same symbolic Jacobians (sum m Jv^T Jv + I Jw^T Jw = d2K/d(dq)2) and eliminating common
         # subexpressions keeps the expressions ~4x smaller than differentiating K twice.
         M = 0
         for i, n in enumerate(LINKS):
-            Jv = ca.jacobian(pos[f"cog_{n}"], q)
+            Jv = ca.jacobian(self._pos[f"cog_{n}"], q)
             Jw = ca.jacobian(self._angles[i], q)
             M += self.masses[i] * Jv.T @ Jv + self.inertias[i] * Jw.T @ Jw
         M = ca.cse(ca.simplify(M))
         K_q = 0.5 * ca.dot(dq, M @ dq)
         H = ca.cse(ca.jtimes(M @ dq, q, dq) - ca.gradient(K_q, q))
-        G = ca.gradient(U, q)
+        G = ca.gradient(self._U, q)
         self._M, self._H, self._G = M, H, G
+
+    def _build_inverse_dynamics(self, q, dq, U_design):
+        """M ddq + H + G in projected Newton-Euler form, at the config's design and at any (sets
+        ``_ddq_sym``, ``_inverse_dynamics``, ``f_inverse_dynamics_design``); returns the ddq symbol.
+        ``U_design``: the potential energy at any spring design."""
+        sd = self.spring_design_sym
         # the same left-hand side M ddq + H + G as inverse dynamics in projected Newton-Euler
         # (d'Alembert) form, sum_i J_i^T m_i (J_i ddq + dJ_i/dt dq) + J_w,i^T I_i J_w,i ddq + G:
         # identical to Euler-Lagrange for these planar rigid links (tested), and ~4x fewer operations
         # than multiplying out M and H, which is what the collocation NLP evaluates at every point
         ddq = ca.SX.sym("ddq", len(Q))
-        lhs = ca.gradient(Ug + Us_design, q)          # G at any spring design
+        lhs = ca.gradient(U_design, q)          # G at any spring design
         for i, n in enumerate(LINKS):
-            Jv = ca.jacobian(pos[f"cog_{n}"], q)
+            Jv = ca.jacobian(self._pos[f"cog_{n}"], q)
             Jw = ca.jacobian(self._angles[i], q)
             acc = Jv @ ddq + ca.jtimes(Jv @ dq, q, dq)
             lhs = lhs + self.masses[i] * Jv.T @ acc + self.inertias[i] * Jw.T @ (Jw @ ddq)
         lhs = ca.cse(lhs)
-        self._ddq_sym, self._inverse_dynamics = ddq, ca.cse(nom(lhs))
+        self._ddq_sym, self._inverse_dynamics = ddq, ca.cse(self._nominal(lhs))
         #: M ddq + H + G with the spring's design quantities as an input (the co-design's dynamics)
         self.f_inverse_dynamics_design = ca.Function("inverse_dynamics_design", [q, dq, ddq, sd], [lhs],
                                                      ["q", "dq", "ddq", "design"], ["M_ddq_H_G"])
+        return ddq
 
+    def _build_joint_stops(self, q, dq):
+        """The joint-stop reaction torques, eq. (31) (sets ``_tau_stop``)."""
+        p = self.params
         # joint-stop reaction torque, eq. (31) (Table 2 coefficients); exact, non-smooth
         tr = []
         for jn, qn in zip(("hip", "knee"), JOINTS):
@@ -211,12 +264,19 @@ class Robot:
             tr.append(ca.if_else(th < j.min, below, ca.if_else(th > j.max, above, 0)))
         self._tau_stop = ca.vertcat(*tr)
 
+    def _build_constraints(self, q, dq):
+        """The holonomic constraints of each phase, eq. (29), their Jacobians E and dE/dt dq (sets
+        ``_g``, ``_E``, ``_Edq``)."""
+        pos = self._pos
         # holonomic constraints, eq. (29): stance [x_toe, z_toe, x_hip]; flight [x_hip]
         self._g = {"stance": ca.vertcat(pos["toe"][0], pos["toe"][1], pos["hip"][0]),
                    "flight": pos["hip"][0]}
         self._E = {ph: ca.jacobian(self._g[ph], q) for ph in PHASES}
         self._Edq = {ph: ca.jtimes(self._E[ph] @ dq, q, dq) for ph in PHASES}
 
+    def _build_forward_dynamics(self, q, dq, tau):
+        """The actuation matrix B and the constrained forward dynamics of each phase, eqs (32)-(34)
+        (sets ``B``, ``_fd``)."""
         B = ca.DM.zeros(len(Q), len(JOINTS))
         for i, qn in enumerate(JOINTS):
             B[Q[qn], i] = 1
@@ -225,9 +285,10 @@ class Robot:
         Q_gen = B @ (tau + self._tau_stop)
         fc, fv = self.guide_friction
         if fc > 0 or fv > 0:            # a force along the guide on the hip, against its velocity
-            J_hip_z = ca.jacobian(pos["hip"][1], q)
+            J_hip_z = ca.jacobian(self._pos["hip"][1], q)
             v_hip = (J_hip_z @ dq)[0]
             Q_gen = Q_gen - J_hip_z.T * (fc * ca.tanh(v_hip / GUIDE_FRICTION_SPEED) + fv * v_hip)
+        M, H, G = self._M, self._H, self._G
         self._fd = {}
         for ph in PHASES:
             E = self._E[ph]
@@ -237,12 +298,11 @@ class Robot:
             sol = ca.solve(kkt, rhs)
             self._fd[ph] = (sol[:len(Q)], sol[len(Q):])
 
-        # inclination beta of eqs (43)-(45): the hip-toe line against the vertical, positive if the
-        # toe is ahead of (x greater than) the hip
-        d = pos["hip"] - pos["toe"]
-        self._beta = ca.atan2(-d[0], d[1])
-
-        # --- named Functions ------------------------------------------------------------------
+    def _build_functions(self, q, dq, tau, ddq, rel_toe, c_rel):
+        """The named ``casadi.Function`` objects (``f_*``) of the expressions built before; ``rel_toe``,
+        ``c_rel``: the toe and the model's CoG relative to the hip."""
+        pos, H, G = self._pos, self._H, self._G
+        K, U, Us, dl, fs = self._K, self._U, self._Us, self._dl, self._fs
         F = ca.Function
         self.f_positions = F("positions", [q], [pos[k] for k in POINTS], ["q"], list(POINTS))
         self.f_link_angles = F("link_angles", [q], [self._angles], ["q"], ["angles"])
@@ -256,7 +316,6 @@ class Robot:
         self.f_spring = F("spring", [q], [dl, fs, Us], ["q"], ["extension", "force", "energy"])
         # Jacobians w.r.t. the joint angles in the hip-fixed frame: of the toe (a serial chain from a
         # fixed hip, the paper's J of eqs 20-21) and of the model's CoG (its weight's lever)
-        rel_toe = rel["toe"]
         self.f_inclination = F("inclination", [q], [self._beta], ["q"], ["beta"])
         self.f_toe_jacobian = F("J_toe", [q], [ca.jacobian(rel_toe, q)[:, Q.joints],
                                                ca.jacobian(c_rel, q)[:, Q.joints]],

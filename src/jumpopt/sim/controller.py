@@ -88,6 +88,7 @@ class Reference:
     t_takeoff: float
     t_end: float
     apex: dict                  # plan's apex_height_m, apex_inclination_deg, apex_toe_clearance_m
+    initial_cog_height: float | None = None     # plan's CoG height at t = 0 (the datum of its CoG rise)
 
     @classmethod
     def from_trajectory(cls, traj, sample_time: float, robot: Robot, t_max: float | None = None) -> Reference:
@@ -114,7 +115,8 @@ class Reference:
         apex = {"apex_height_m": float(q_apex[Q["z_G"]]),
                 "apex_inclination_deg": float(np.rad2deg(robot.inclination(q_apex))),
                 "apex_toe_clearance_m": float(robot.positions(q_apex)["toe"][1])}
-        return cls(float(sample_time), t, theta, dtheta, tau, float(traj.t_takeoff), float(traj.t_end), apex)
+        z0 = float(traj.sample([0.0], "stance")["q"][0][Q["z_G"]])
+        return cls(float(sample_time), t, theta, dtheta, tau, float(traj.t_takeoff), float(traj.t_end), apex, z0)
 
 
 class TrackingController:

@@ -28,17 +28,12 @@ from __future__ import annotations
 import numpy as np
 
 from jumpopt.config.schema import RobotParams
-from jumpopt.robot.model import cog_polar
+from jumpopt.robot.model import cog_polar, link_direction
 
 TOE_RADIUS = 0.002          #: [m] the toe sphere (inferred: small against the 235 mm leg, well resolved by contact)
 TIMESTEP = 1e-4             #: [s] physics step (inferred: 20 steps per 2 ms control period; RK4)
 #: MuJoCo's joint order in qpos (with the guide): slide z, pitch, hip, knee, rl, foot
 JOINT_NAMES = ("z", "phi", "hip", "knee", "rl", "foot")
-
-
-def _u(angle: float, length: float) -> tuple[float, float]:
-    """(x, z) of a point ``length`` along a link hanging down at ``angle`` (eqs 11-17: (sin a, -cos a))."""
-    return length * np.sin(angle), -length * np.cos(angle)
 
 
 def _f(v: float) -> str:
@@ -62,7 +57,7 @@ def mjcf(params: RobotParams, guide: bool = True, name: str = "jumpopt_leg",
 
     lg0, psi0 = cog_polar(L.body.cog_x, L.body.cog_z)
     body_cog = (lg0 * np.cos(psi0), lg0 * np.sin(psi0))                    # eq. (10) at phi = 0
-    cog = {n: _u(psi, lg) for n, (lg, psi) in
+    cog = {n: tuple(lg * link_direction(psi)) for n, (lg, psi) in
            ((n, cog_polar(getattr(L, n).cog_x, getattr(L, n).cog_z)) for n in ("thigh", "shin", "rl", "foot"))}
     j = params.joints
     ccw, cw = "0 -1 0", "0 1 0"     # a hinge about -y turns x towards z (the paper's positive angles)

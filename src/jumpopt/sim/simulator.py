@@ -28,7 +28,7 @@ from scipy.integrate import solve_ivp
 
 from jumpopt.robot.layout import FORCE_NAMES, Q, X
 from jumpopt.robot.layout import F as FORCES
-from jumpopt.robot.model import POINTS, Robot
+from jumpopt.robot.model import POINTS, Robot, range_excursion
 from jumpopt.robot.motor import saturate
 
 FX, FZ = FORCES["f_x"], FORCES["f_z"]
@@ -148,6 +148,14 @@ class Simulator:
         """
         return self._simulate(lambda t, x_meas, phase: tau_fn, q0, dq0, t_max, None, 0.0, max_step, max_rhs)
 
+    def run_phased(self, tau_of: Callable[[float, str], np.ndarray], q0, dq0=None, t_max: float = 1.0,
+                   max_step: float = np.inf, max_rhs: int | None = -1) -> SimResult:
+        """As :meth:`run`, open loop, under per-phase torques ``tau_of(t, phase)``: the phase is the one the
+        simulated robot is in, switched at its own takeoff event (not at a plan's takeoff time)."""
+        def command(t, x_meas, phase):
+            return lambda s: tau_of(s, phase)
+        return self._simulate(command, q0, dq0, t_max, None, 0.0, max_step, max_rhs, switch_at_events=True)
+
     def run_sampled(self, policy: Callable, q0, dq0=None, t_max: float = 1.0, sample_time: float = 2e-3,
                     delay: float = 0.0, max_step: float = np.inf, max_rhs: int | None = -1) -> SimResult:
         """Simulate under a sampled controller: at each tick t_k = k ``sample_time``, ``policy(t_k,
@@ -162,9 +170,11 @@ class Simulator:
             return lambda _t: tau
         return self._simulate(command, q0, dq0, t_max, float(sample_time), float(delay), max_step, max_rhs)
 
-    def _simulate(self, command, q0, dq0, t_max, sample_time, delay, max_step, max_rhs) -> SimResult:
+    def _simulate(self, command, q0, dq0, t_max, sample_time, delay, max_step, max_rhs,
+                  switch_at_events: bool = False) -> SimResult:
         """The event-driven run; ``command(t_k, x_measured, phase)`` gives the torque function of each
-        control period (one period over the whole run when ``sample_time`` is None)."""
+        control period (one period over the whole run when ``sample_time`` is None); with
+        ``switch_at_events`` a new one at each phase switch too, for the phase entered."""
         budget = self.max_rhs if max_rhs == -1 else max_rhs
         q0 = np.asarray(q0, float)
         x0 = np.concatenate([q0, np.zeros_like(q0) if dq0 is None else np.asarray(dq0, float), [0.0]])
@@ -273,6 +283,9 @@ class Simulator:
                                 events["apex"] = te
                                 return "apex"
                             phase, t, x = "flight", te, ye
+                            if switch_at_events:
+                                cur[0] = command(te, ye[: len(X)], phase)
+                                memo.clear()
                             continue
                         return kind
                     if sol.status < 0:             # the integrator gave up (a stiff stop): a failed run
@@ -331,8 +344,7 @@ class Simulator:
 
 def range_excursion_deg(res: SimResult, robot: Robot) -> float:
     """The largest excursion of a simulated run past the mechanical joint ranges [deg] (0 inside)."""
-    th = res.q[:, Q.joints]
-    return float(np.rad2deg(max(float(np.max(robot.joint_min - th)), float(np.max(th - robot.joint_max)), 0.0)))
+    return float(np.rad2deg(range_excursion(res.q[:, Q.joints], robot.joint_min, robot.joint_max)))
 
 
 def simulate(robot: Robot, tau_fn, q0, dq0=None, t_max: float = 1.0, **kw) -> SimResult:

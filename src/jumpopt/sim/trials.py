@@ -3,7 +3,11 @@
 A *trial* runs the controller on a robot drawn by :mod:`jumpopt.sim.mismatch` (or on the model itself, the
 *nominal* trial), simulated by :meth:`jumpopt.sim.simulator.Simulator.run_sampled`, and classifies the
 outcome: success, or one or more failure kinds (:data:`FAILURES`). :func:`summarize_trials` turns the
-rows of many trials into a success rate, quantiles and failure counts.
+rows of many trials into a success rate, quantiles and failure counts, and the height the rate comes with
+(issue 28 §3): the median and 5th percentile of the tracked height, over all trials and over the
+successful ones, in metres and as a share of the plan's CoG rise (:func:`rise_fraction`), the success
+rate had a success to reach 50 / 80 / 90 % of that rise (:data:`HEIGHT_FRACTIONS`), and whether the
+heights split in two (:func:`height_modes`).
 """
 
 from __future__ import annotations
@@ -22,7 +26,7 @@ from jumpopt.sim.mismatch import RealRobot, draw, nominal
 from jumpopt.sim.simulator import SimResult, Simulator, range_excursion_deg
 
 #: failure kinds of a trial, in the order they are reported
-FAILURES = ("slip", "early_liftoff", "fall", "stop_impact", "timeout")
+FAILURES = ("slip", "early_liftoff", "fall", "stop_impact", "timeout", "short")
 
 
 #: what each failure kind means (tracking.json carries it)
@@ -34,7 +38,26 @@ FAILURE_MEANING = {
             "by less than tracking.min_toe_clearance_mm at the apex",
     "stop_impact": "the joint stops (eq. 31) absorbed more than tracking.stop_impact_energy_mJ",
     "timeout": "no apex within the simulated time, or the integrator gave up",
+    "short": "the CoG rose less than tracking.min_height_fraction of the plan's CoG rise (apex height less the "
+             "plan's initial CoG height; 0 by default: never)",
 }
+
+#: shares of the plan's CoG rise at which tracking.json also gives the success rate (from the rows)
+HEIGHT_FRACTIONS = (0.5, 0.8, 0.9)
+
+#: the bimodality rule of :func:`height_modes`: a trial is *near the plan* when its CoG rise is within
+#: NEAR_PLAN of the plan's (|fraction - 1| <= 0.1), *low* when below LOW_FRACTION of it; the heights are
+#: *bimodal* when at least BIMODAL_SHARE of the trials are near the plan and at least as many are low
+NEAR_PLAN, LOW_FRACTION, BIMODAL_SHARE = 0.1, 0.5, 0.1
+
+
+def rise_fraction(height, plan_apex_height, initial_cog_height) -> float | None:
+    """A CoG height as a share of the plan's CoG rise: (height - z0) / (plan's apex - z0), z0 the plan's
+    initial CoG height (the datum of both); None when a number is missing or the plan does not rise."""
+    if height is None or plan_apex_height is None or initial_cog_height is None:
+        return None
+    rise = plan_apex_height - initial_cog_height
+    return float((height - initial_cog_height) / rise) if rise > 0 else None
 
 
 @dataclass
@@ -76,8 +99,9 @@ def _joint_errors(res: SimResult, ref: Reference) -> dict:
 
 
 def classify(res: SimResult, robot: Robot, ref: Reference, st: TrackingSettings) -> dict:
-    """A tracked jump's numbers (apex height, beta and toe clearance, takeoff, stop energy, joint errors,
-    range excursion) and its failure kinds; ``success`` when there are none."""
+    """A tracked jump's numbers (apex height and its share of the plan's CoG rise, beta and toe clearance,
+    takeoff, stop energy, joint errors, range excursion) and its failure kinds; ``success`` when there are
+    none."""
     kinds = []
     if res.status == "slip":
         kinds.append("slip")
@@ -93,9 +117,13 @@ def classify(res: SimResult, robot: Robot, ref: Reference, st: TrackingSettings)
         kinds.append("stop_impact")
     if res.status == "timeout":
         kinds.append("timeout")
+    height = float(q_end[Q["z_G"]]) if res.status == "apex" else None
+    frac = rise_fraction(height, ref.apex.get("apex_height_m"), ref.initial_cog_height)
+    if st.min_height_fraction > 0 and frac is not None and frac < st.min_height_fraction:
+        kinds.append("short")
     row = {"success": not kinds, "failures": ";".join(kinds), "status": res.status,
            "takeoff_time_s": t_to, "apex_time_s": res.apex_time,
-           "apex_height_m": float(q_end[Q["z_G"]]) if res.status == "apex" else None,
+           "apex_height_m": height, "rise_fraction": frac,
            "apex_inclination_deg": float(np.rad2deg(robot.inclination(q_end))) if res.status == "apex" else None,
            "apex_toe_clearance_m": toe if res.status == "apex" else None,
            "highest_cog_m": float(res.q[:, Q["z_G"]].max()),
@@ -177,8 +205,13 @@ def nominal_checks(row: dict, ref: Reference, st: TrackingSettings) -> dict:
             "stop_energy_J": at_most(row["stop_energy_J"], st.max_stop_energy_mJ * 1e-3)}
 
 
-def summarize_trials(rows: list, requested: int) -> dict:
-    """Success rate, the median and 5-95 % quantiles of the outcome, and the failure kinds' counts."""
+def summarize_trials(rows: list, requested: int, plan_apex_height: float | None = None,
+                     initial_cog_height: float | None = None) -> dict:
+    """Success rate, the median and 5-95 % quantiles of the outcome, and the failure kinds' counts; given
+    the plan's apex and initial CoG heights, also the tracked height the rate comes with
+    (``tracked_height``: :func:`tracked_heights`), the success rate at each of :data:`HEIGHT_FRACTIONS`
+    (``success_rate_at_height_fraction``: :func:`success_rate_at`) and the bimodality
+    (``height_modes``: :func:`height_modes`), all from the rows."""
     n = len(rows)
     ok = [r for r in rows if r["success"]]
     out = {"requested": requested, "finished": n, "successes": len(ok),
@@ -189,5 +222,67 @@ def summarize_trials(rows: list, requested: int) -> dict:
         vals = np.array([r[key] for r in rows if r.get(key) is not None], float)
         out[key] = ({"median": float(np.median(vals)), "q05": float(np.quantile(vals, 0.05)),
                      "q95": float(np.quantile(vals, 0.95)), "n": int(len(vals))} if len(vals) else None)
+    if plan_apex_height is not None and initial_cog_height is not None and plan_apex_height > initial_cog_height:
+        plan = (plan_apex_height, initial_cog_height)
+        out["tracked_height"] = tracked_heights(rows, *plan)
+        out["success_rate_at_height_fraction"] = {f"{f:g}": success_rate_at(rows, f, *plan) for f in HEIGHT_FRACTIONS}
+        out["height_modes"] = height_modes(rows, *plan)
     return out
 
+
+def reached_height(row: dict) -> float | None:
+    """The CoG height a trial reached: its apex height, or, for a run that ended before its apex (a slip,
+    a fall, a timeout), the highest CoG height of the run."""
+    return row["apex_height_m"] if row.get("apex_height_m") is not None else row.get("highest_cog_m")
+
+
+def _height_stats(heights: list, plan_apex_height: float, initial_cog_height: float) -> dict:
+    h = np.array([v for v in heights if v is not None], float)
+    if not len(h):
+        return {"n": 0, "median_m": None, "q05_m": None, "median_fraction": None, "q05_fraction": None}
+    med, q05 = float(np.median(h)), float(np.quantile(h, 0.05))
+    return {"n": int(len(h)), "median_m": med, "q05_m": q05,
+            "median_fraction": rise_fraction(med, plan_apex_height, initial_cog_height),
+            "q05_fraction": rise_fraction(q05, plan_apex_height, initial_cog_height)}
+
+
+def tracked_heights(rows: list, plan_apex_height: float, initial_cog_height: float) -> dict:
+    """The median and 5th percentile (numpy's linear interpolation) of the trials' tracked height, in
+    metres and as a share of the plan's CoG rise: ``all`` over every trial (at :func:`reached_height`),
+    ``successful`` over the successful ones (all at an apex)."""
+    plan = (plan_apex_height, initial_cog_height)
+    return {"plan_apex_height_m": plan_apex_height, "plan_initial_cog_height_m": initial_cog_height,
+            "plan_cog_rise_m": plan_apex_height - initial_cog_height,
+            "fraction_of": "the plan's CoG rise: (height - plan's initial CoG height) / (plan's apex - the same)",
+            "all": {**_height_stats([reached_height(r) for r in rows], *plan),
+                    "over": "all trials; one that ended before its apex at the highest CoG height it reached"},
+            "successful": {**_height_stats([r["apex_height_m"] for r in rows if r["success"]], *plan),
+                           "over": "the successful trials (their apex)"}}
+
+
+def success_rate_at(rows: list, fraction: float, plan_apex_height: float, initial_cog_height: float) -> float | None:
+    """The share of the trials that would succeed had tracking.min_height_fraction been ``fraction``: no
+    failure but "short", and an apex whose CoG rise is at least ``fraction`` of the plan's."""
+    if not rows:
+        return None
+
+    def ok(r):
+        other = [k for k in r["failures"].split(";") if k and k != "short"]
+        frac = rise_fraction(r.get("apex_height_m"), plan_apex_height, initial_cog_height)
+        return not other and frac is not None and frac >= fraction
+    return sum(ok(r) for r in rows) / len(rows)
+
+
+def height_modes(rows: list, plan_apex_height: float, initial_cog_height: float) -> dict:
+    """Whether the trials' heights (:func:`reached_height`, all trials) split in two: the share near the
+    plan (CoG rise within NEAR_PLAN of the plan's), the share low (below LOW_FRACTION of it), and
+    ``bimodal`` when both reach BIMODAL_SHARE (the rule of :data:`NEAR_PLAN`)."""
+    fr = [rise_fraction(reached_height(r), plan_apex_height, initial_cog_height) for r in rows]
+    n = len(rows)
+    near = sum(f is not None and abs(f - 1) <= NEAR_PLAN for f in fr) / n if n else None
+    low = sum(f is not None and f < LOW_FRACTION for f in fr) / n if n else None
+    return {"near_plan_share": near, "low_share": low,
+            "bimodal": bool(n and near >= BIMODAL_SHARE and low >= BIMODAL_SHARE),
+            "rule": f"over all trials: near the plan = CoG rise within {100 * NEAR_PLAN:g} % of the plan's, low = "
+                    f"below {100 * LOW_FRACTION:g} % of it; bimodal when each share is at least "
+                    f"{100 * BIMODAL_SHARE:g} %"}
