@@ -13,8 +13,8 @@ from pathlib import Path
 from jumpopt.app.mujoco import mujoco_into
 from jumpopt.app.track import load_plan
 
-NOTES = """The MJCF model is generated from the config (`jumpopt.sim.mujoco_scene`): the hip on a vertical slide with the
-body's pitch as a hinge, Table 1's links, the parallel link by joint equalities (the project's kinematics),
+NOTES = """The MJCF model is generated from the config (`jumpopt.sim.mujoco_scene`): the hip on a vertical slide with
+the body's pitch as a hinge, Table 1's links, the parallel link by joint equalities (the project's kinematics),
 MuJoCo's own joint limits, a toe sphere on a ground plane with μ = 0.69, the spring as a fixed tendon with
 a dead band and the pretension as a generalised force each step. The controller is the project's
 (eq. 26, 2 ms, zero-order hold, full envelope), the physics MuJoCo's (0.1 ms RK4, soft constraints).

@@ -56,7 +56,7 @@ def run(model: str, label, margin_deg, fz, apex_speed, cone, trials: int, worker
             "failures": t["failures"], "heights": t["apex_height_m"], "rows": res["_rows"]}
 
 
-NARRATIVE = """A trial succeeds when the robot reaches an apex with none of the failure kinds of `jumpopt.sim.controller`:
+NARRATIVE = """A trial succeeds when the robot reaches an apex with none of the failure kinds of `jumpopt.sim.trials`:
 *slip* (|f_x| > μ f_z while f_z ≥ 5 N), *early liftoff* (the toe leaves more than 10 ms before the plan's
 takeoff, or while the CoG descends), *fall* (the toe touches down before the apex or clears the ground by
 less than 10 mm; an early liftoff is always followed by one), *stop impact* (the joint stops of eq. (31)
