@@ -49,7 +49,7 @@ def solve(cls, cfg):
     t = time.perf_counter()
     jp = cls(cfg)
     js = jp.solve()
-    v = verify(js.trajectory, cfg.verification, config=cfg)
+    v = verify(js.trajectory, cfg)
     row = metrics_row(cfg, js.trajectory)
     row.update(verified=v.passed, failed=v.failed_checks, wall_s=time.perf_counter() - t, success=js.success)
     return jp, js, row
@@ -93,7 +93,7 @@ def main(argv=None) -> None:
             jp, _ = spline_sol[m]
             guesses, params = jp.guess_from_trajectory(best["z"], prob.trajectory(best["z"]))
             js = jp.solve(guesses, parameters=params)
-            v = verify(js.trajectory, cfg.verification, config=cfg)
+            v = verify(js.trajectory, cfg)
             r3 = metrics_row(cfg, js.trajectory)
             r3.update(verified=v.passed, success=js.success, wall_s=0.0)
             rows[(m, "collocation from the shooting's best")] = r3

@@ -51,7 +51,7 @@ def one(name: str, solver: str, cache: str, compile_only: bool) -> dict:
         return {"compile_s": time.perf_counter() - t0}
     js = jp.solve()
     wall = time.perf_counter() - t0
-    v = verify(js.trajectory, cfg.verification, config=cfg)
+    v = verify(js.trajectory, cfg)
     att = js.collocation.info["attempts"]
     return {"wall_s": wall, "build_s": js.collocation.build_time,
             "solve_s": sum(a["solve_time_s"] for a in att),

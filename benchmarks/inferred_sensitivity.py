@@ -59,7 +59,7 @@ def solve(args):
     _, js = solve_jump(cfg, problem=problem)
     best = None
     for cand in [js, *js.runners_up]:         # the best guess that passes its verification
-        if cand.success and verify(cand.trajectory, cfg.verification, config=cfg).passed:
+        if cand.success and verify(cand.trajectory, cfg).passed:
             best = cand
             break
     return label_index, model, method, None if best is None else best.apex_height_m, time.perf_counter() - t

@@ -129,7 +129,7 @@ def collocation_from(jp, z, traj) -> dict:
     except ValueError as e:                 # e.g. a replay whose flight lasts 0 s: no guess to start from
         return {"col_mm": None, "col_note": str(e)}
     js = jp.solve(guesses, parameters=params)
-    v = verify(js.trajectory, jp.cfg.verification, config=jp.cfg)
+    v = verify(js.trajectory, jp.cfg)
     return {"col_mm": 1e3 * js.apex_height_m, "col_success": js.success, "col_verified": v.passed,
             "col_takeoff_s": js.takeoff_time_s}
 

@@ -36,7 +36,7 @@ def main(quick: bool = False, out: Path = ROOT / "results" / "examples") -> dict
             cfg = dataclasses.replace(cfg, problem=dataclasses.replace(cfg.problem, joint_ranges_between_points=True))
         problem = JumpProblem(cfg, **mesh)                  # the multi-phase NLP, built through the API
         sol = problem.solve("deep" if quick else "auto")    # IPOPT from the structured guess(es)
-        check = verify(sol.trajectory, cfg.verification)    # open-loop re-simulation and checks
+        check = verify(sol.trajectory, cfg)    # replay, resample, energy, tracked flight
         h = sol.apex_height_m
         print(f"{cfg.name}: {sol.status}, apex CoG {h * 1e3:.1f} mm, re-simulated "
               f"{check['resim_jump_height_m'] * 1e3:.1f} mm, verification "

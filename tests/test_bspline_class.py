@@ -89,7 +89,7 @@ def test_the_spline_class_solves_verifies_and_is_a_subset_of_free_torques(model,
         js = jp.solve("deep")
         free = JumpProblem(cfg, **COARSE).solve("deep")
     assert js.success and free.success
-    v = verify(js.trajectory, cfg.verification, config=cfg)
+    v = verify(js.trajectory, cfg)
     assert v.passed, v.failed_checks
     P = jp.spline_points(js)
     assert np.all(np.abs(P) <= control_point_bound(cfg) + 1e-9)

@@ -288,7 +288,8 @@ def test_control_rate_cost_has_the_calculus_of_variations_optimum(sch):
 # replay, Radau's first control, (x, u) dynamics
 # ------------------------------------------------------------------------------------------------
 
-def _di_problem(sch, N, u0=None):
+def _di_problem(sch, N, u0=None, objective=None):
+    """Min-time rest (0) to rest (1) of x'' = u, |u| <= 1; ``objective(ends)`` replaces T."""
     ph = Phase("p", ca.Function("di2", [X2, U1], [ca.vertcat(X2[1], U1)]), N, (0.1, 10.0), scheme=sch)
     ph.bound_controls(-1.0, 1.0)
     if u0 is not None:
@@ -296,7 +297,7 @@ def _di_problem(sch, N, u0=None):
     ph.add_boundary(lambda e: ca.vertcat(e.x0, e.xf - ca.vertcat(1, 0)), 0.0, 0.0)
     prob = MultiPhaseProblem()
     prob.add_phase(ph)
-    prob.set_objective(lambda ends: ends[0].T)
+    prob.set_objective(objective or (lambda ends: ends[0].T))
     return prob, prob.solve([Guess(1.0, np.array([0.0, 1.0]), np.array([[0, 0], [1, 0.0]]))], IPOPT)
 
 
@@ -317,12 +318,26 @@ def test_a_boundary_condition_on_the_first_control_moves_the_optimum(sch):
 
 @pytest.mark.parametrize("sch", SCHEMES)
 def test_replay_measures_what_the_controls_produce(sch):
-    """With the switch inside an interval (N odd), the replayed end state meets the boundary within the
-    scheme's error at that mesh; the replay of a smooth DAE matches to the integrator's tolerance."""
-    prob, sol = _di_problem(sch, 41)
-    r = prob.replay(sol)
-    assert r.end_state_error < 1e-3 and r.objective_error < 1e-12       # T is a Mayer term
-    assert r.phases[0].x_end_replayed.shape == (2,)
+    """The switch inside an interval (N odd). Every scheme's control interpolant is piecewise linear
+    between the points, so x'' = u integrates in closed form piece by piece: the replay must land there
+    to the integrator's tolerance. What the scheme reports differs by its own defect, known exactly:
+    the trapezoidal rule integrates v (quadratic on an interval) with the error h^2 (u_k - u_k+1) / 12
+    per interval, which telescopes to h^2 (u_0 - u_N) / 12 = h^2 / 6 (second order); Hermite-Simpson and
+    Radau-3 are exact for a control linear on each interval (it is: the ramp through the switch
+    interval is linear), so they report the replay to round-off. The Mayer term T + x(T) (= T + 1 on
+    every feasible point, the same optimum) is evaluated on the replayed end: its error is the x error."""
+    prob, sol = _di_problem(sch, 41, objective=lambda ends: ends[0].T + ends[0].xf[0])
+    p, r = sol.phases[0], prob.replay(sol)
+    x, v = p.x[0]
+    for a, b, ua, ub in zip(p.t[:-1], p.t[1:], p.u[:-1, 0], p.u[1:, 0]):
+        d = b - a
+        x, v = x + d * v + d * d * (2 * ua + ub) / 6, v + d * (ua + ub) / 2
+    np.testing.assert_allclose(r.phases[0].x_end_replayed, [x, v], rtol=0, atol=1e-11)
+    expected = np.sum(p.h ** 2 * (p.u[:-1, 0] - p.u[1:, 0])) / 12 if sch == "trapezoidal" else 0.0
+    assert sch != "trapezoidal" or expected == pytest.approx((p.T / 41) ** 2 / 6, rel=1e-6)
+    assert r.phases[0].x_end_replayed[0] - p.x[-1, 0] == pytest.approx(expected, abs=1e-11)
+    assert r.end_state_error == pytest.approx(abs(expected), abs=1e-11)
+    assert r.objective_error == pytest.approx(abs(expected), abs=1e-11)
 
 
 def test_replay_of_a_dae_with_a_running_cost():

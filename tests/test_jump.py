@@ -223,7 +223,7 @@ def test_default_config_meets_the_issue_checks(model, tmp_path):
     jp = JumpProblem(cfg)
     js = jp.solve("deep")
     assert js.success, js.collocation.status
-    v = verify(js.trajectory, cfg.verification)
+    v = verify(js.trajectory, cfg)
     assert v.passed, v.failed_checks
     assert v["resim_status"] == "apex" and v["resim_height_error_rel"] < 0.02, v
     assert v["max_friction_ratio"] <= 1 + 1e-6 and v["max_torque_ratio"] <= 1 + 1e-6, v
@@ -281,7 +281,7 @@ def test_the_jump_under_fatrop_reaches_ipopt_optimum_and_verifies(cfg_b):
     assert jf.collocation.status.startswith("FATROP 0")
     assert jf.apex_height_m == pytest.approx(ji.apex_height_m, rel=1e-3)
     # IPOPT's optimum on this mesh passes (test_default_config_meets_the_issue_checks[model_b_fast]); FATROP's:
-    v = verify(jf.trajectory, cfg.verification, config=cfg)
+    v = verify(jf.trajectory, cfg)
     assert v.passed, v.failed_checks
     # the stage-ordered NLP holds every row of the point-ordered one once, and maps w there and back
     st = jp.ocp.stage_nlp()

@@ -94,7 +94,7 @@ def test_replay_report_plan_against_replay(coarse_a, cfg_a):
 
     from jumpopt.check.verify import verify
     _, js = coarse_a
-    v = verify(js.trajectory, cfg_a.verification)
+    v = verify(js.trajectory, cfg_a)
     r = v["replay"]
     for k in ("plan_apex_height_m", "replay_apex_height_m", "plan_apex_inclination_deg", "replay_apex_inclination_deg",
               "plan_apex_toe_clearance_m", "replay_apex_toe_clearance_m", "plan_takeoff_time_s",
@@ -108,9 +108,9 @@ def test_replay_report_plan_against_replay(coarse_a, cfg_a):
     d = v.to_dict()
     assert set(d["open_loop_flight"]["checks"]) == {"apex_inclination_error", "apex_toe_clearance_error",
                                                     "stop_energy"}
-    strict = dataclasses.replace(cfg_a.verification, open_loop_flight_gates=True, max_stop_energy_mJ=0.0,
+    strict = dataclasses.replace(cfg_a.verification, open_loop_flight_gates=True, max_stop_energy=0.0,
                                  max_apex_inclination_error_deg=1e-9)
-    v2 = verify(js.trajectory, strict)
+    v2 = verify(js.trajectory, cfg_a, strict)
     assert not v2.passed and "apex_inclination_error" in v2.failed_checks
 
 

@@ -20,13 +20,14 @@ import matplotlib
 
 from jumpopt.app.baseline import run_baseline
 from jumpopt.app.compare import compare
-from jumpopt.app.exit_status import EXIT
+from jumpopt.app.exit_status import EXIT, exit_for_level
 from jumpopt.app.jump_files import GRIDS, TrajectoryFileError
 from jumpopt.app.mujoco import MujocoMissing, run_mujoco
 from jumpopt.app.result_folder import OutputError, ResultExistsError
 from jumpopt.app.solve import run_solve
 from jumpopt.app.statics import run_statics
 from jumpopt.app.track import run_track
+from jumpopt.check.trust import level_text
 from jumpopt.collocation import SolverAborted
 from jumpopt.collocation.codegen import CompilerError
 from jumpopt.config.schema import ConfigError, load_config
@@ -104,14 +105,11 @@ def cmd_track(args, stop) -> int:
                     workers=args.workers, scheduler=args.scheduler, should_stop=stop)
     if res["interrupted"]:
         return EXIT["interrupted"]
-    if not res["passed"]:
-        why = [k for k, c in res["nominal"]["checks"].items() if not c["passed"]]
-        if not res["trials"]["passed"]:
-            why.append(f"success rate {100 * res['trials']['success_rate']:.0f} % < "
-                       f"{100 * res['trials']['min_success_rate']:.0f} %")
-        print(f"jumpopt: the tracked jump failed its checks: {', '.join(why)}", file=sys.stderr)
-        return EXIT["verification_failed"]
-    return EXIT["ok"]
+    t = res["trust"]
+    status = exit_for_level(t["level"], "robust" if res["trials"]["requested"] else "verified")
+    if status != EXIT["ok"]:
+        print(f"jumpopt: trust level: {level_text(t)}", file=sys.stderr)
+    return status
 
 
 def cmd_mujoco(args, stop) -> int:
@@ -141,11 +139,9 @@ def cmd_compare(args, stop) -> int:
                      paper_class=args.paper_class)
     if result["ok"]:
         return EXIT["ok"]
-    worst = max(m["exit_status"] for m in result["models"])
-    bad = [f"{m['name']} ({'solve failed' if m['exit_status'] == 1 else 'verification failed'})"
-           for m in result["models"] if m["exit_status"]]
-    print(f"jumpopt: not every model has a verified optimum: {', '.join(bad)}", file=sys.stderr)
-    return worst
+    bad = [f"{m['name']}: {level_text(m['trust'])}" for m in result["models"] if m["exit_status"]]
+    print(f"jumpopt: trust levels: {'; '.join(bad)}", file=sys.stderr)
+    return result["exit_status"]
 
 
 def cmd_design(args, stop) -> int:

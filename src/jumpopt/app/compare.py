@@ -12,10 +12,12 @@ import matplotlib.pyplot as plt
 
 from jumpopt.app.atomic_files import atomic_write_text, save_figure, write_json
 from jumpopt.app.baseline import baseline_into
+from jumpopt.app.exit_status import exit_for_level
 from jumpopt.app.mujoco import mujoco_available, mujoco_into
+from jumpopt.app.provenance import RESULT_WINGS, fingerprint
 from jumpopt.app.result_folder import write_result
 from jumpopt.app.solve import solve_into
-from jumpopt.app.track import track_into
+from jumpopt.app.track import load_plan, track_into
 from jumpopt.config.schema import DEG, Config, ConfigError
 from jumpopt.plots.jump import animate, plot_comparison, plot_strips
 from jumpopt.robot.statics import static_power_analysis
@@ -33,6 +35,37 @@ def slug(name: str) -> str:
 
 def _fmt(v, scale=1.0, digits=1):
     return "–" if v is None else f"{v * scale:.{digits}f}"
+
+
+def trust_cell(m: dict) -> str:
+    """The trust level a model's plan reached, with the numbers of the level it missed."""
+    t = m.get("trust")
+    if not t:
+        return "–"
+    yes = {True: "yes", False: "no", None: "not assessed"}
+    r = t["robust"]
+    robust = yes[r["reached"]]
+    if r["reached"] is not None:
+        rate = r["success_rate"]
+        robust += (f" ({'–' if rate is None else f'{100 * rate:.0f}'} % of {r['trials']} succeed, needs "
+                   f"{100 * r['min_robust_success']:.0f} %)")
+    return f"**{t['level']}**: {yes[t['planned']['reached']]} / {yes[t['verified']['reached']]} / {robust}"
+
+
+def rig_lines(models: list) -> list[str]:
+    """What a test rig must allow for the free-body optima, beside the band result (issue 28 §4)."""
+    out = []
+    for m in models:
+        if "body_angle_range_deg" not in m or "body_band" not in m:
+            continue
+        lo, hi = m["body_angle_range_deg"]
+        bb = m["body_band"]
+        out.append(f"{m['name']}'s free-body optimum pitches the body from {lo:.0f}° to {hi:.0f}° on the guide "
+                   f"({hi - lo:.0f}°): a rig must let the body turn freely through that range (no pitch stop, "
+                   f"cable or cover in the way, the guide's carriage clear of the links); held within "
+                   f"±{bb['band_deg']:g}° it jumps {_fmt(bb['jump_height_m'], 1e3)} mm"
+                   f"{'' if bb['verified'] else ' (not verified)'}.")
+    return ["", *[f"- {line}" for line in out]] if out else []
 
 
 def comparison_markdown(result: dict) -> str:
@@ -108,13 +141,17 @@ def comparison_markdown(result: dict) -> str:
         row(f"height with the body held within ±{band:g}° [mm]", lambda m: "–" if "body_band" not in m else
             _fmt(m["body_band"]["jump_height_m"], 1e3) + ("" if m["body_band"]["verified"] else " (not verified)"))
         b0 = models[0].get("body_band", {}).get("jump_height_m")
+        b0_ok = models[0].get("body_band", {}).get("verified")
         row(f"height ratio to {models[0]['name']}, body within ±{band:g}°", lambda m: "–" if not b0 or
-            "body_band" not in m else f"{m['body_band']['jump_height_m'] / b0:.3f}")
+            "body_band" not in m else f"{m['body_band']['jump_height_m'] / b0:.3f}"
+            + ("" if b0_ok and m["body_band"]["verified"] else " (not verified)"))
     row("verification", lambda m: "passed" if m.get("verified") else
         ("FAILED: " + ", ".join(m.get("verification", {}).get("failed_checks", [])) if m.get("verification")
          else ("solve failed" if not m.get("success") else "not run")))
+    row("trust level: planned / verified on the model / robust (mismatched robots)", trust_cell)
     row("IPOPT time, all guesses [s] (winner's iterations)",
         lambda m: f"{m['solve_time_s']:.1f} ({m['iterations']})")
+    lines += rig_lines(models)
     lines += decomposition_lines(result)
     prov = result.get("provenance")
     if prov:
@@ -122,6 +159,11 @@ def comparison_markdown(result: dict) -> str:
         lines.append(f"Configs {', '.join(prov['configs'])}; mesh {prov['mesh']}; commit {prov['commit']}; "
                      f"{prov['date']}. A model whose optimum fails its verification is marked, and its "
                      "height ratio is not a result.")
+        if prov.get("fingerprint"):
+            lines.append("")
+            lines.append(f"Fingerprint `{prov['fingerprint']}` of the resolved configs and of the code of the "
+                         f"{', '.join(RESULT_WINGS)} wings (`jumpopt.app.provenance`); a fast test fails when "
+                         "it no longer matches the tree.")
     st = result.get("statics")
     if st:
         lines.append("")
@@ -248,10 +290,14 @@ def _compare_into(root: Path, cfgs, paths, baseline_starts, progress, gif, track
         run = solve_into(sub, cfg, progress=progress)
         entry = {"name": cfg.name, "config": str(path), **run.summary, "exit_status": run.exit_status}
         trials = cfg.tracking.trials if track_trials is None else track_trials
+        tr = None
         if run.solution.success:
+            # the plan as its result folder holds it (what jumpopt track and jumpopt mujoco read): one plan,
+            # one answer, whichever command executes it
+            _, plan = load_plan(sub)
             (sub / "tracking").mkdir()
-            tr = track_into(sub / "tracking", cfg, run.trajectory, trials=trials, progress=progress,
-                            should_stop=should_stop)
+            tr = track_into(sub / "tracking", cfg, plan, trials=trials, progress=progress,
+                            should_stop=should_stop, verification=run.summary.get("verification"))
             entry["tracking"] = {"passed": tr["passed"], "nominal_passed": tr["nominal"]["passed"],
                                  "nominal_outcome": tr["nominal"]["failures"] or "success",
                                  "nominal_apex_height_m": tr["nominal"]["apex_height_m"],
@@ -263,9 +309,12 @@ def _compare_into(root: Path, cfgs, paths, baseline_starts, progress, gif, track
                                  "success_rate_at_height_fraction":
                                      tr["trials"].get("success_rate_at_height_fraction"),
                                  "min_height_fraction": tr["trials"]["min_height_fraction"]}
+        entry["trust"] = tr["trust"] if tr is not None else run.summary["trust"]
+        entry["exit_status"] = exit_for_level(entry["trust"]["level"], "robust" if tr is not None and trials
+                                              else "verified")
         if run.solution.success and mujoco_available():
             (sub / "mujoco").mkdir()
-            mj = mujoco_into(sub / "mujoco", cfg, run.trajectory, progress=progress)
+            mj = mujoco_into(sub / "mujoco", cfg, plan, progress=progress)
             entry["mujoco"] = {"passed": mj["passed"], "plan_apex_height_m": mj["plan"]["apex_height_m"],
                                "default_contact_apex_height_m": mj["mujoco_default_contact"]["apex_height_m"],
                                "stiff_contact_apex_height_m": mj["mujoco_stiff_contact"]["apex_height_m"],
@@ -301,7 +350,9 @@ def _compare_into(root: Path, cfgs, paths, baseline_starts, progress, gif, track
         m["height_ratio_to_first"] = m["jump_height_m"] / h0
     meshes = sorted({f"{m['scheme']} {m['stance_intervals']}+{m['flight_intervals']}" for m in models})
     result = {"models": models, "ok": all(m["exit_status"] == 0 for m in models),
+              "exit_status": max(m["exit_status"] for m in models),
               "provenance": {"configs": [str(p) for p in paths], "mesh": ", ".join(meshes), "commit": _commit_id(),
+                             "fingerprint": fingerprint(paths),
                              "date": time.strftime("%Y-%m-%d")}}
     spring_cfg = next((c for c in cfgs if c.robot.spring is not None), None)
     if spring_cfg is not None:

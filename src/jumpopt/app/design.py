@@ -85,7 +85,7 @@ def design_into(folder: Path, cfg: Config, progress: bool = True, resolve: bool 
     say(f"{cfg.name}: co-design of {', '.join(DESIGN[n].key for n in bounds)}", flush=True)
     nominal_jp = JumpProblem(cfg)
     nominal_js = nominal_jp.solve("auto")
-    nominal_v = verify(nominal_js.trajectory, cfg.verification, config=cfg) if nominal_js.success else None
+    nominal_v = verify(nominal_js.trajectory, cfg) if nominal_js.success else None
     say(f"  nominal design: {nominal_js.status}, {nominal_js.apex_height_m * 1e3:.1f} mm, verification "
         f"{'-' if nominal_v is None else 'passed' if nominal_v.passed else 'FAILED'}", flush=True)
     jp = JumpProblem(cfg, design=bounds)
@@ -100,7 +100,7 @@ def design_into(folder: Path, cfg: Config, progress: bool = True, resolve: bool 
     js, start_name, verification, rejected = (ok[0][1] if ok else found[-1][1]), (ok[0][0] if ok else None), None, []
     for name, cand in ok:
         cand_cfg = optimal_config(cfg, cand.design)
-        v = verify(cand.trajectory, cand_cfg.verification, config=cand_cfg)
+        v = verify(cand.trajectory, cand_cfg)
         if v.passed:
             js, start_name, verification = cand, name, v
             break

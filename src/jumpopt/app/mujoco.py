@@ -208,7 +208,7 @@ def _video(cfg, run, path: Path) -> str:
     def draw(k):
         im.set_data(frames[k])
         phase = "stance" if run.contact[idx[k]] and times[k] <= run.events.get("takeoff", np.inf) else "flight"
-        caption.set_text(f"{cfg.name} in MuJoCo: t = {times[k]:.2f} s, {phase}\n"
+        caption.set_text(f"{cfg.name} in MuJoCo (its default contact): t = {times[k]:.2f} s, {phase}\n"
                          f"(played {slow:g}x slower than real time)")
         return [im, caption]
     anim = animation.FuncAnimation(fig, draw, frames=len(frames))

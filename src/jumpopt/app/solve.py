@@ -11,13 +11,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from jumpopt.app.exit_status import EXIT
+from jumpopt.app.exit_status import exit_for_level
 from jumpopt.app.jump_files import (
     warm_start_guess,
     write_jump_files,
 )
 from jumpopt.app.result_folder import write_result
 from jumpopt.check.metrics import jump_metrics
+from jumpopt.check.trust import level_text, trust
 from jumpopt.check.verify import Verification, refined_check, verify
 from jumpopt.config.schema import Config
 from jumpopt.jump.problem import JumpProblem, JumpSolution
@@ -33,11 +34,8 @@ class SolveRun:
 
     @property
     def exit_status(self) -> int:
-        if not self.solution.success:
-            return EXIT["solve_failed"]
-        if self.verification is not None and not self.verification.passed:
-            return EXIT["verification_failed"]
-        return EXIT["ok"]
+        """By the trust level reached: solve assesses up to "verified" ("planned" when not verified)."""
+        return exit_for_level(self.summary["trust"]["level"], "planned" if self.verification is None else "verified")
 
     @property
     def trajectory(self):
@@ -79,11 +77,16 @@ def jump_summary(cfg: Config, js: JumpSolution, verification: Verification | Non
            "solver": cfg.solver.name, "scheme": jp.scheme, "stance_intervals": jp.n_stance,
            "flight_intervals": jp.n_flight}
     out.update(jump_metrics(js.trajectory, cfg))
+    # "objective": what the solver minimised (eq. (46) plus the config's regularisation), as the printout
+    # and attempts[] say; eq. (46) alone at the apex beside it
+    out["eq46_objective"] = out.pop("objective")
+    out["objective"] = float(sol.objective)
     winner = next((a for a in js.attempts if a["guess"] == js.guess), {})
-    out.update({"solve_time_s": sum(a["wall_time_s"] for a in js.attempts),
-                "solve_time_note": f"{cfg.solver.name.upper()} wall time summed over every guess tried "
-                                   "(solver creation excluded)",
-                "winning_guess_solve_time_s": winner.get("wall_time_s"),
+    out.update({"solve_time_s": sum(a["solve_time_s"] for a in js.attempts),
+                "wall_time_s": sum(a["wall_time_s"] for a in js.attempts),
+                "solve_time_note": f"solve_time_s: {cfg.solver.name.upper()}'s own time summed over every guess "
+                                   "tried; wall_time_s: the same with each guess's set-up and flight smoothing",
+                "winning_guess_solve_time_s": winner.get("solve_time_s"),
                 "build_time_s": sol.build_time, "iterations": sol.iterations,
                 "n_variables": sol.n_variables, "n_constraints": sol.n_constraints,
                 "winning_guess": js.guess, "attempts": js.attempts})
@@ -95,6 +98,8 @@ def jump_summary(cfg: Config, js: JumpSolution, verification: Verification | Non
     # the one word a consumer should read first: only "verified" is a result to trust
     out["outcome"] = ("solve failed" if not sol.success else "not verified" if verification is None
                       else "verified" if verification.passed else "verification failed")
+    # the levels of trust (planned, verified on the model, robust: jumpopt track), each with its numbers
+    out["trust"] = trust(sol.success, verification, None)
     return out
 
 
@@ -116,7 +121,7 @@ def solve_into(folder: Path, cfg: Config, warm_start=None, refine_mesh: bool = F
         # the best objective whose verification fails is no result: take the best guess that passes
         tried = []
         for cand in [js, *js.runners_up]:
-            v = verify(cand.trajectory, cfg.verification, config=cfg)
+            v = verify(cand.trajectory, cfg)
             tried.append((cand, v))
             if v.passed:
                 break
@@ -193,7 +198,9 @@ def print_summary(s: dict) -> None:
               f"{'-' if b is None else f'{b:.2f}'} deg, toe clearance {mm(tr['plan_apex_toe_clearance_m'])} / "
               f"{mm(tr['tracked_apex_toe_clearance_m'])} mm, stops {tr['tracked_stop_energy_J'] * 1e3:.3f} mJ: "
               f"{tr['outcome']}, {'within' if tr['passed'] else 'OUTSIDE'} the flight targets"
-              f"{'' if tr['gates'] else ' (not part of the verdict)'}")
+              )
+    print(f"  trust: {level_text(s['trust'])}" + (" (jumpopt track: the mismatched robots)"
+                                                  if s["trust"]["level"] == "verified" else ""))
     if "refined_jump_height_m" in v:
         print(f"  refined mesh {v['refined_stance_intervals']}+{v['refined_flight_intervals']}: "
               f"{v['refined_jump_height_m'] * 1e3:.1f} mm ({100 * v['refined_height_change_rel']:+.2f} % change, "

@@ -134,7 +134,7 @@ def solve_piece(cfg: Config, axes: list[Axis], points: list[int], out: str | Non
             js = jp.solve("auto", parameters=params)
             solve_s += sum(a["wall_time_s"] for a in js.attempts)
             warm += " (failed; guesses)"
-        v = verify(js.trajectory, pcfg.verification, config=pcfg) if (js.success and check) else None
+        v = verify(js.trajectory, pcfg) if (js.success and check) else None
         bound = height_bound(pcfg, js.trajectory.robot)["height_bound_m"]
         ext, force = spring_signals(js.trajectory, js.trajectory.at_points()["q"])
         row = {"point": i, **{ax.key: val for ax, val in zip(axes, values)}, "status": js.status,

@@ -12,13 +12,16 @@ Reads a result folder of ``jumpopt solve`` (or one model's folder of ``jumpopt c
 * ``tracking.png`` (plan against tracked joint angles and torques, the nominal trial) and
   ``heights.png`` (the trials' apex heights against the plan and the paper's experiment).
 
-Exit status (:data:`jumpopt.app.exit_status.EXIT`): 0 when the nominal jump meets its checks and the success
-rate reaches ``tracking.min_success_rate``; 3 otherwise; 130 interrupted (the finished trials are kept,
-marked ``"interrupted": true``).
+Exit status (:mod:`jumpopt.app.exit_status`), by the trust level reached (:mod:`jumpopt.check.trust`):
+0 robust (the plan verified, the nominal tracked jump within its checks, and at least
+``verification.min_robust_success`` of the mismatched robots succeed); 4 verified on the model but not robust;
+3 not verified (the plan's ``summary.json`` has no passed verification, or the nominal tracked jump fails its
+checks); 130 interrupted (the finished trials are kept, marked ``"interrupted": true``).
 """
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -27,6 +30,7 @@ from jumpopt.app.atomic_files import save_figure, write_csv, write_json
 from jumpopt.app.jump_files import read_trajectory_csv, write_config
 from jumpopt.app.result_folder import write_result
 from jumpopt.check.tracking import track_plan
+from jumpopt.check.trust import level_text, trust
 from jumpopt.config.schema import Config, ConfigError, load_config
 from jumpopt.jump.trajectory import JumpTrajectory
 from jumpopt.plots.tracking import plot_heights, plot_tracking
@@ -38,6 +42,17 @@ TRIAL_COLUMNS = ["trial", "success", "failures", "status", "takeoff_time_s", "ap
                  "rise_fraction", "apex_inclination_deg", "apex_toe_clearance_m", "highest_cog_m", "stop_energy_J",
                  "range_excursion_deg", "stance_joint_error_max_deg", "stance_joint_error_rms_deg",
                  "flight_joint_error_max_deg", "flight_joint_error_rms_deg", "peak_command_Nm", "saturated_share"]
+
+
+def plan_verification(result_dir) -> dict | None:
+    """The verification of a result folder's plan (its ``summary.json``), None where it has none."""
+    path = Path(result_dir) / "summary.json"
+    try:
+        summary = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    v = summary.get("verification") if isinstance(summary, dict) else None
+    return v if isinstance(v, dict) and isinstance(v.get("passed"), bool) and "failed_checks" in v else None
 
 
 def load_plan(result_dir) -> tuple[Config, JumpTrajectory]:
@@ -53,9 +68,11 @@ def load_plan(result_dir) -> tuple[Config, JumpTrajectory]:
 
 
 def track_into(folder: Path, cfg: Config, plan: JumpTrajectory, trials=None, seed=None, workers=None,
-               scheduler=None, progress: bool = True, should_stop=None) -> dict:
-    """:func:`track_plan`, its files written into ``folder`` (which exists)."""
+               scheduler=None, progress: bool = True, should_stop=None, verification=None) -> dict:
+    """:func:`track_plan`, its files written into ``folder`` (which exists). ``verification``: the plan's
+    (its ``summary.json``'s), for the trust level (:mod:`jumpopt.check.trust`); None: not verified."""
     res = track_plan(cfg, plan, trials, seed, workers, scheduler, progress, should_stop)
+    res["trust"] = trust(True, verification, res)
     nom, rows, ref = res.pop("_nominal"), res.pop("_rows"), res.pop("_reference")
     extra = sorted({k for r in [nom.row, *rows] for k in r} - set(TRIAL_COLUMNS))
     cols = TRIAL_COLUMNS + extra
@@ -78,8 +95,9 @@ def run_track(result_dir, out=None, force: bool = False, trials=None, seed=None,
     """``jumpopt track``: the plan of ``result_dir`` tracked, into ``out`` (default ``result_dir/tracking``)."""
     cfg, plan = load_plan(result_dir)
     out = Path(out) if out else Path(result_dir) / "tracking"
+    verification = plan_verification(result_dir)
     res = write_result(out, force, lambda folder: track_into(folder, cfg, plan, trials, seed, workers, scheduler,
-                                                             progress, should_stop))
+                                                             progress, should_stop, verification))
     if progress:
         print(f"  -> {out}/tracking.json, trials.csv, tracking.png, heights.png")
     return res
@@ -104,9 +122,11 @@ def print_tracking(res: dict) -> None:
         short = f", at least {100 * t['min_height_fraction']:.0f} % of the planned rise" \
             if t.get("min_height_fraction") else ""
         print(f"  mismatch: {t['successes']}/{t['finished']} trials succeed{short} "
-              f"({100 * t['success_rate']:.0f} %, needed {100 * t['min_success_rate']:.0f} %); failures: {kinds}")
+              f"({100 * t['success_rate']:.0f} %, needed {100 * t['min_robust_success']:.0f} %); failures: {kinds}")
         for line in height_lines(t):
             print("    " + line)
+    if "trust" in res:
+        print(f"  trust: {level_text(res['trust'])}")
 
 
 def _pc(v):

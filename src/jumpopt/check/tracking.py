@@ -37,7 +37,8 @@ def track_plan(cfg: Config, plan: JumpTrajectory, trials: int | None = None, see
     rows.sort(key=lambda r: r["trial"])
     summary = summarize_trials(rows, trials, ref.apex["apex_height_m"], ref.initial_cog_height)
     nominal_ok = all(c["passed"] for c in checks.values())
-    rate_ok = trials == 0 or (summary["success_rate"] is not None and summary["success_rate"] >= st.min_success_rate)
+    need = cfg.verification.min_robust_success
+    rate_ok = trials == 0 or (summary["success_rate"] is not None and summary["success_rate"] >= need)
     gains = trial_gains(cfg)
     c = st.controller
     out = {
@@ -52,7 +53,7 @@ def track_plan(cfg: Config, plan: JumpTrajectory, trials: int | None = None, see
                     **{k: v for k, v in nom.row.items() if k != "trial"}},
         "trials": {**summary, "seed": seed, "workers": workers, "scheduler": str(scheduler) if scheduler else None,
                    "mismatch": _mismatch_dict(cfg), "failure_kinds": FAILURE_MEANING,
-                   "min_success_rate": st.min_success_rate, "min_height_fraction": st.min_height_fraction,
+                   "min_robust_success": need, "min_height_fraction": st.min_height_fraction,
                    "passed": bool(rate_ok)},
         "passed": bool(nominal_ok and rate_ok and not interrupted), "interrupted": interrupted,
         "wall_time_s": time.perf_counter() - t0,

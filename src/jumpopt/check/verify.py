@@ -22,7 +22,7 @@ import numpy as np
 from scipy.integrate import trapezoid
 
 from jumpopt.collocation.transcription import scheme
-from jumpopt.config.schema import DEG
+from jumpopt.config.schema import DEG, Config
 from jumpopt.config.schema import Verification as Thresholds
 from jumpopt.jump.trajectory import JumpTrajectory
 from jumpopt.robot.layout import F, Q, U, X
@@ -195,19 +195,24 @@ def tracked_flight(traj: JumpTrajectory, cfg, th: Thresholds) -> tuple[dict, lis
                                                    "stance_joint_error_max_deg", "flight_joint_error_max_deg")}}
     _, beta_err, toe_err = (float("inf") if e is None else e for e in apex_errors(row, plan))
     checks = [Check("tracked_reaches_apex", row["status"], "apex", apex),
+              Check("tracked_failures", row["failures"] or "none", "none", not row["failures"]),
               _at_most("tracked_apex_inclination_error", beta_err, th.max_apex_inclination_error_deg),
               _at_most("tracked_apex_toe_clearance_error", toe_err, th.max_apex_toe_clearance_error_percent / 100),
-              _at_most("tracked_stop_energy", row["stop_energy_J"], th.max_stop_energy_mJ * 1e-3)]
+              _at_most("tracked_stop_energy", row["stop_energy_J"], th.max_stop_energy)]
     return values, checks
 
 
-def verify(traj: JumpTrajectory, thresholds: Thresholds | None = None, config=None) -> Verification:
-    """Re-simulate, resample and balance the energy of a jump; judge each number by its threshold.
+def verify(traj: JumpTrajectory, config, thresholds: Thresholds | None = None) -> Verification:
+    """Re-simulate, resample and balance the energy of a jump, and track its flight by eq. (26) on the
+    nominal robot; judge each number by its threshold.
 
-    With ``config`` (the jump's :class:`~jumpopt.config.schema.Config`) the plan is also executed by the
-    tracking controller on the nominal robot (:func:`tracked_flight`); its flight checks decide the
-    verdict when ``verification.tracked_flight_gates`` is true (the default)."""
-    th = thresholds or (config.verification if config is not None else Thresholds())
+    ``config``: the jump's :class:`~jumpopt.config.schema.Config` (required: the tracked flight, what a
+    robot's flight does, always decides the verdict, and it needs the controller and the failure rules);
+    ``thresholds``: other thresholds than ``config.verification`` (e.g. stricter ones)."""
+    if not isinstance(config, Config):
+        raise TypeError(f"verify(traj, config): config must be the jump's Config (got {type(config).__name__}); "
+                        "thresholds alone cannot judge the tracked flight")
+    th = thresholds or config.verification
     res, _, sim = resimulate(traj)
     h = float(traj.sample([traj.t_end])["q"][0, Q["z_G"]])
     values = {"resim_status": res.status, "resim_jump_height_m": res.apex_height,
@@ -227,7 +232,7 @@ def verify(traj: JumpTrajectory, thresholds: Thresholds | None = None, config=No
     flight = [
         _at_most("apex_inclination_error", beta_err, th.max_apex_inclination_error_deg),
         _at_most("apex_toe_clearance_error", toe_err, th.max_apex_toe_clearance_error_percent / 100),
-        _at_most("stop_energy", rep["replay_stop_energy_J"], th.max_stop_energy_mJ * 1e-3),
+        _at_most("stop_energy", rep["replay_stop_energy_J"], th.max_stop_energy),
     ]
     v.checks = [
         Check("replay_reaches_apex", res.status, "apex", res.status == "apex"),
@@ -237,27 +242,24 @@ def verify(traj: JumpTrajectory, thresholds: Thresholds | None = None, config=No
         _at_most("energy_residual", values["energy_residual_rel"], th.max_energy_residual_percent / 100),
         _at_most("joint_range_violation", values["joint_range_violation_rad"],
                  th.max_joint_range_violation_deg * DEG),
-        _at_most("toe_drift", values["max_toe_drift_m"], th.max_toe_drift_mm * 1e-3),
-        Check("flight_toe_height", values["min_flight_toe_height_m"], -th.max_toe_penetration_mm * 1e-3,
-              bool(values["min_flight_toe_height_m"] >= -th.max_toe_penetration_mm * 1e-3)),
+        _at_most("toe_drift", values["max_toe_drift_m"], th.max_toe_drift),
+        Check("flight_toe_height", values["min_flight_toe_height_m"], -th.max_toe_penetration,
+              bool(values["min_flight_toe_height_m"] >= -th.max_toe_penetration)),
         Check("normal_force", values["min_normal_force_N"], th.min_normal_force_N,
               bool(values["min_normal_force_N"] >= th.min_normal_force_N)),
         _at_most("stance_joint_error", float("inf") if stance_err is None else stance_err,
                  th.max_stance_joint_error_deg),
-        _at_most("takeoff_time_error", takeoff_err, th.max_takeoff_time_error_ms * 1e-3),
+        _at_most("takeoff_time_error", takeoff_err, th.max_takeoff_time_error),
     ]
     if th.open_loop_flight_gates:
         v.checks += flight
     else:
         v.reported = flight
-    if config is not None:
-        values, checks = tracked_flight(traj, config, th)
-        values["gates"] = th.tracked_flight_gates
-        values["checks"] = {c.name: c.to_dict() for c in checks}
-        values["passed"] = all(c.passed for c in checks)
-        v.values["tracked"] = values
-        if th.tracked_flight_gates:
-            v.checks += checks
+    values, checks = tracked_flight(traj, config, th)
+    values["checks"] = {c.name: c.to_dict() for c in checks}
+    values["passed"] = all(c.passed for c in checks)
+    v.values["tracked"] = values
+    v.checks += checks
     return v
 
 

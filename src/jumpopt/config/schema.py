@@ -311,16 +311,16 @@ class Verification:
                                             doc="work-energy residual, share of the positive actuator work")
     max_joint_range_violation_deg: float = _f("max_joint_range_violation_deg", 1.0, "nonnegative", default=0.1,
                                               doc="excursion past the mechanical ranges on a fine resample")
-    max_toe_drift_mm: float = _f("max_toe_drift_mm", 1.0, "nonnegative", default=0.1,
+    max_toe_drift: float = _f("max_toe_drift_mm", 1e-3, "nonnegative", default=0.1e-3,
                                  doc="toe motion in stance on a fine resample")
     # the NLP holds the toe above the ground at the flight's collocation points; between them the fine
     # resample must not go below by more than this (0.1 mm, as the stance's drift)
-    max_toe_penetration_mm: float = _f("max_toe_penetration_mm", 1.0, "nonnegative", default=0.1,
+    max_toe_penetration: float = _f("max_toe_penetration_mm", 1e-3, "nonnegative", default=0.1e-3,
                                        doc="flight: the toe below the ground on a fine resample")
     # the replay's stance against the plan's (measured 0.04-0.07 deg, 0 ms at the defaults)
     max_stance_joint_error_deg: float = _f("max_stance_joint_error_deg", 1.0, "positive", default=0.5,
                                            doc="largest joint-angle error of the open-loop replay in stance")
-    max_takeoff_time_error_ms: float = _f("max_takeoff_time_error_ms", 1e-3, "positive", default=1.0,
+    max_takeoff_time_error: float = _f("max_takeoff_time_error_ms", 1e-3, "positive", default=1e-3,
                                           doc="the replay's takeoff time against the plan's")
     # the open-loop flight (the issue's targets for a robot: beta within 2 deg, toe clearance within
     # 3 %, under 1 mJ into the stops); the flight is open-loop unstable, so by default these are
@@ -329,14 +329,15 @@ class Verification:
                                                doc="open-loop flight: beta at the apex against the plan's")
     max_apex_toe_clearance_error_percent: float = _f("max_apex_toe_clearance_error_percent", 1.0, "positive",
                                                      default=3.0, doc="open-loop flight: toe clearance at the apex")
-    max_stop_energy_mJ: float = _f("max_stop_energy_mJ", 1e-3, "nonnegative", default=1.0,
+    max_stop_energy: float = _f("max_stop_energy_mJ", 1e-3, "nonnegative", default=1e-3,
                                    doc="open-loop replay: energy the joint stops absorb")
     open_loop_flight_gates: bool = _f("open_loop_flight_gates", default=False,
                                       doc="let the open-loop flight checks decide the verdict too")
-    # the same flight targets on the plan executed by the tracking controller (tracking.controller) on
-    # the nominal robot: what a robot's flight does, so they gate the verdict
-    tracked_flight_gates: bool = _f("tracked_flight_gates", default=True,
-                                    doc="let the tracked flight's checks (beta, toe, stops) decide the verdict")
+    # robust: the share of the mismatched robots (tracking.trials of them, drawn with tracking.seed) whose
+    # tracked jump succeeds, for a plan to count as robust (issue 28 §2; inferred: a plan nine robots in
+    # ten built within the mismatch bands execute)
+    min_robust_success: float = _f("min_robust_success", 1.0, "fraction", default=0.9,
+                                   doc="robust: share of the mismatched robots whose tracked jump succeeds")
     # a negative f_z between the points would lift the toe off; -1 mN allows IPOPT's tolerance
     min_normal_force_N: float = _f("min_normal_force_N", 1.0, default=-1e-3,
                                    doc="smallest f_z in stance on a fine resample")
@@ -508,10 +509,8 @@ class Tracking:
                                                doc="nominal: beta at the apex against the plan's")
     max_toe_clearance_error_percent: float = _f("max_toe_clearance_error_percent", 1.0, "positive", default=3.0,
                                                 doc="nominal: toe clearance at the apex against the plan's")
-    max_stop_energy_mJ: float = _f("max_stop_energy_mJ", 1e-3, "nonnegative", default=1.0,
+    max_stop_energy: float = _f("max_stop_energy_mJ", 1e-3, "nonnegative", default=1e-3,
                                    doc="nominal: energy the joint stops absorb")
-    min_success_rate: float = _f("min_success_rate", 1.0, "fraction", default=0.9,
-                                 doc="share of the mismatched trials that must succeed")
     # a trial fails on: slip, a fall, an early liftoff, a stop impact (inferred thresholds)
     early_liftoff: float = _f("early_liftoff_ms", 1e-3, "positive", default=10e-3,
                               doc="a takeoff this much before the plan's is an early liftoff")

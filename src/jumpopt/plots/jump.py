@@ -25,6 +25,15 @@ def _ax(ax, figsize=(6, 3.5)):
     return ax.figure, ax
 
 
+def _legend_below(ax, ncol: int = 3):
+    """The legend under the axes, below its x label (a fixed distance, whatever the panel's size): the
+    curves stay uncovered."""
+    from matplotlib.transforms import ScaledTranslation
+    below = ax.transAxes + ScaledTranslation(0, -0.45, ax.figure.dpi_scale_trans)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, 0), bbox_transform=below, ncol=ncol, fontsize=7,
+              frameon=False)
+
+
 def _takeoff(ax, traj, label: str = "takeoff", color="0.5"):
     ax.axvline(traj.t_takeoff, color=color, ls=":", lw=1, label=label)
 
@@ -40,7 +49,7 @@ def _torque_panel(ax, traj, t, s, joint: int, curves, title: str, label: str = "
     ax.plot(t, hi, color=color, lw=0.8, ls="-.")
     _takeoff(ax, traj, f"{label}takeoff", "0.5" if not label else color)
     ax.set(xlabel="time [s]", ylabel=f"{('hip', 'knee')[joint]} torque [Nm]", title=title)
-    ax.legend(fontsize=7)
+    _legend_below(ax)
 
 
 def plot_joint_angles(traj: JumpTrajectory, ax=None, label: str = ""):
@@ -55,7 +64,7 @@ def plot_joint_angles(traj: JumpTrajectory, ax=None, label: str = ""):
             ax.axhline(lim, color=c, lw=0.7, ls="--", alpha=0.6, label=f"{label}{name} limits" if k == 0 else None)
     _takeoff(ax, traj, f"{label}takeoff")
     ax.set(xlabel="time [s]", ylabel="angle [deg]", title="joint and body angles")
-    ax.legend(fontsize=7, ncol=2)
+    _legend_below(ax)
     return fig, ax
 
 
@@ -101,7 +110,7 @@ def plot_forces(traj: JumpTrajectory, ax=None, label: str = "", color="C0"):
     ax.fill_between(t, -mu * fz, mu * fz, color=color, alpha=0.12,
                     label=f"{label}±μ f_z")
     ax.set(xlabel="time [s]", ylabel="ground force [N]", title="ground reaction (Fig. 11c)")
-    ax.legend(fontsize=7)
+    _legend_below(ax)
     return fig, ax
 
 
@@ -114,7 +123,7 @@ def plot_spring(traj: JumpTrajectory, ax=None, label: str = "", color="C0"):
     ax.axhline(0, color="0.7", lw=0.6)
     _takeoff(ax, traj, f"{label}: takeoff" if label else "takeoff", color if label else "0.5")
     ax.set(xlabel="time [s]", ylabel="spring extension Δl [mm]", title="spring extension (Fig. 11b)")
-    ax.legend(fontsize=7)
+    _legend_below(ax)
     return fig, ax
 
 
@@ -146,14 +155,22 @@ def plot_snapshots(traj: JumpTrajectory, ax=None, n: int = 9, title: str = ""):
     fig, ax = _ax(ax, figsize=(10, 4))
     ts = np.linspace(0, traj.t_end, n)
     s = traj.sample(ts)
-    gap = 0.12
-    for i, (t, q) in enumerate(zip(ts, s["q"])):
-        draw_robot(ax, traj.robot, q, color=STANCE_COLOR if t <= traj.t_takeoff else FLIGHT_COLOR, dx=gap * i)
+    spans = []                                   # each figure's x extent (the body's stub included)
+    for q in s["q"]:
+        p = traj.robot.positions(q)
+        xs = [p[k][0] for a in SEGMENTS for k in a] + [p["hip"][0] + 0.04 * np.cos(q[Q["phi"]] + np.pi / 2)]
+        spans.append((min(xs), max(xs), p["hip"][0]))
+    gap, dx, shifts = 0.02, 0.0, []              # side by side, ``gap`` apart: no two figures overlap
+    for i, (lo, _, _) in enumerate(spans):
+        dx = 0.0 if i == 0 else dx + spans[i - 1][1] - lo + gap
+        shifts.append(dx)
+    for t, q, dx in zip(ts, s["q"], shifts):
+        draw_robot(ax, traj.robot, q, color=STANCE_COLOR if t <= traj.t_takeoff else FLIGHT_COLOR, dx=dx)
     ax.axhline(0, color="0.3", lw=1)
     ax.set_aspect("equal")
-    ax.set_xlim(-0.6 * gap, gap * (n - 0.4))
-    ax.set_xticks(gap * np.arange(n), [f"{t:.2f}" for t in ts], fontsize=7)
-    ax.set(xlabel=f"time of the snapshot [s] (snapshots {gap * 1e3:.0f} mm apart in x)", ylabel="height z [m]",
+    ax.set_xlim(spans[0][0] - 3 * gap, shifts[-1] + spans[-1][1] + 3 * gap)
+    ax.set_xticks([dx + hip for dx, (_, _, hip) in zip(shifts, spans)], [f"{t:.2f}" for t in ts], fontsize=7)
+    ax.set(xlabel="time of the snapshot [s] (at its hip; the snapshots spread in x)", ylabel="height z [m]",
            title=title or "motion (Fig. 10)")
     ax.legend(handles=robot_legend_handles(), fontsize=7, loc="upper left")
     return fig, ax
@@ -173,7 +190,7 @@ def plot_summary(traj: JumpTrajectory, title: str = ""):
 
 def plot_comparison(trajs: list, labels: list):
     """Fig. 11 for several models: knee torque, spring extension, ground forces."""
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.5))
+    fig, axes = plt.subplots(1, 3, figsize=(15, 5.5))
     for i, (tr, lab) in enumerate(zip(trajs, labels)):
         c = f"C{i}"
         plot_knee_torque(tr, ax=axes[0], label=f"{lab}: ", color=c)
@@ -183,6 +200,9 @@ def plot_comparison(trajs: list, labels: list):
     if not any(tr.robot.has_spring for tr in trajs):
         axes[1].text(0.5, 0.5, "no model has a spring", transform=axes[1].transAxes, ha="center", va="center")
         axes[1].set(xlabel="time [s]", ylabel="spring extension Δl [mm]", title="spring extension (Fig. 11b)")
+    for ax in axes:                    # one model's entries per column
+        if ax.get_legend() is not None:
+            _legend_below(ax, ncol=len(trajs))
     fig.tight_layout()
     return fig, axes
 
@@ -197,26 +217,46 @@ def plot_strips(trajs: list, labels: list, n: int = 9):
 
 
 def animation_frames(trajs: list, labels: list, fps: int = 25, slow: float = 4.0):
-    """(fig, ax, draw, frames) of the side-by-side animation: ``draw(k)`` draws frame k."""
+    """(fig, ax, draw, frames) of the side-by-side animation: ``draw(k)`` draws frame k. Each model's
+    name, phase and apex height stand under its ground (clear of the legs and of the title); a dotted
+    line marks each one's planned apex height, and the legend below the axes names what is drawn."""
     T = max(tr.t_end for tr in trajs)
     frames = max(2, int(T * slow * fps))
-    fig, ax = plt.subplots(figsize=(3 * len(trajs), 4))
+    gap, n = 0.3, len(trajs)
+    apex = [float(tr.sample([tr.t_end])["q"][0, Q["z_G"]]) for tr in trajs]
     top = max(float(np.max(tr.sample(tr.grid(50, 50))["q"][:, Q["z_G"]])) for tr in trajs) + 0.1
+    bottom = -0.09                                      # room under the ground for the names
+    xlim = (-gap / 2, gap * (n - 1) + gap / 2)
+    ax_h = 4.2                                           # [in]; the width follows from the equal aspect
+    ax_w = ax_h * (xlim[1] - xlim[0]) / (top - bottom)
+    left, right, head, foot = 0.75, 0.25, 0.6, 0.85      # [in] margins: labels, title, axis label + legend
+    fig_w, fig_h = max(ax_w + left + right, 4.0), ax_h + head + foot
+    fig = plt.figure(figsize=(fig_w, fig_h))
+    ax = fig.add_axes(((fig_w - ax_w - right + left) / 2 / fig_w, foot / fig_h, ax_w / fig_w, ax_h / fig_h))
+    handles = [Line2D([], [], color="0.3", lw=3, marker="o", ms=5, label="hip and body"),
+               Line2D([], [], color="C3", ls="none", marker="x", ms=5, label="CoG"),
+               Line2D([], [], color="0.3", ls=":", lw=1.2, label="planned apex of the CoG")]
+    fig.legend(handles=handles, loc="lower center", ncol=3, fontsize=7, frameon=False)
 
     def draw(k):
         ax.clear()
         t = T * k / (frames - 1)
         for i, (tr, lab) in enumerate(zip(trajs, labels)):
             q = tr.sample([min(t, tr.t_end)])["q"][0]
-            draw_robot(ax, tr.robot, q, color=f"C{i}", dx=0.3 * i)
-            ax.text(0.3 * i, top - 0.02, lab, ha="center")
+            dx = gap * i
+            draw_robot(ax, tr.robot, q, color=f"C{i}", dx=dx)
+            ax.plot([dx - 0.4 * gap, dx + 0.4 * gap], [apex[i]] * 2, ":", color=f"C{i}", lw=1.2)
+            phase = "stance" if t <= tr.t_takeoff else ("flight" if t < tr.t_end else "at the apex")
+            ax.text(dx, bottom / 2, f"{lab} ({phase})\napex {apex[i] * 1e3:.0f} mm", ha="center", va="center",
+                    fontsize=8, color=f"C{i}")
         ax.axhline(0, color="0.3")
-        ax.set_xlim(-0.15, 0.3 * (len(trajs) - 1) + 0.15)
-        ax.set_ylim(-0.02, top)
+        ax.set_xlim(*xlim)
+        ax.set_ylim(bottom, top)
         ax.set_aspect("equal")
-        ax.set_title(f"t = {t:.3f} s (played {slow:g}x slower than real time)", fontsize=9)
-        ax.set_xlabel("x [m] (models side by side)")
-        ax.set_ylabel("height z [m]")
+        ax.set_title(f"t = {t:.3f} s\n(played {slow:g}x slower than real time)", fontsize=9)
+        ax.set_xlabel("x [m] (models side by side)", fontsize=9)
+        ax.set_ylabel("height z [m]", fontsize=9)
+        ax.tick_params(labelsize=8)
     return fig, ax, draw, frames
 
 

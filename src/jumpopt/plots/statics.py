@@ -27,8 +27,11 @@ def plot_statics(res: StaticsResult, axes=None):
         t = np.asarray(getattr(res, key))
         ax.plot(k, t[:, U["tau1"]], "C2-", label="hip motor")
         ax.plot(k, t[:, U["tau2"]], "C1-", label="knee motor")
-        ax.axhline(0, color="0.6", lw=0.6)
+        ax.axhline(0, color="0.6", lw=0.6, zorder=0)
         ax.set(xlabel="knee angle θ2 [deg]", ylabel="motor torque [Nm]", title=title)
         ax.legend(fontsize=8)
+    lo, hi = zip(ax1.get_ylim(), ax2.get_ylim())       # one torque scale: the two mechanisms side by side
+    for ax in (ax1, ax2):
+        ax.set_ylim(min(lo), max(hi))
     fig.tight_layout()
     return fig, axes

@@ -202,7 +202,7 @@ def nominal_checks(row: dict, ref: Reference, st: TrackingSettings) -> dict:
             "height_error": at_most(h_err, st.max_height_error_percent / 100),
             "apex_inclination_error_deg": at_most(b_err, st.max_apex_inclination_error_deg),
             "toe_clearance_error": at_most(c_err, st.max_toe_clearance_error_percent / 100),
-            "stop_energy_J": at_most(row["stop_energy_J"], st.max_stop_energy_mJ * 1e-3)}
+            "stop_energy_J": at_most(row["stop_energy_J"], st.max_stop_energy)}
 
 
 def summarize_trials(rows: list, requested: int, plan_apex_height: float | None = None,
