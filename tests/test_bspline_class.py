@@ -149,15 +149,24 @@ def test_exact_shooting_gradient_matches_central_differences(cfg_a, spline_a):
 
 
 def test_the_event_driven_simulator_agrees_with_the_exact_evaluator(cfg_a, spline_a):
-    """The collocation optimum's control points, shot by both: the same trial."""
+    """The collocation optimum's control points, shot by both (CVODES at 1e-8 with Newton-refined events,
+    the event-driven DOP853 at 1e-9): the same jump, its apex height, inclination, takeoff and apex
+    times agreeing to the integrators' tolerances (measured: 4e-8 m, 4e-6 deg, 4e-9 s), and landing on
+    the collocation's own apex within the coarse mesh's error (measured 1e-6 m)."""
     jp, js = spline_a
     prob = ShootingProblem(cfg_a)
     z = np.asarray(js.collocation.parameters[PARAMETER])
     e = prob.exact.evaluate(z)
-    tr = prob.trajectory(z)
-    assert e.status in ("apex", "no clearance")
-    assert tr.sample(tr.t_end)["q"][0, 1] == pytest.approx(e.height if e.height else tr.sample(tr.t_end)["q"][0, 1],
-                                                             abs=1e-4)
+    tr, jump = prob.replay(z)
+    assert e.status == "apex" and jump                   # the optimum jumps, with the toe clearance
+    end = tr.sample(tr.t_end)
+    assert end["phase"][0] == "flight"
+    assert e.height == pytest.approx(end["q"][0, Q["z_G"]], abs=1e-6)
+    assert e.beta_deg == pytest.approx(np.degrees(prob.robot.inclination(end["q"][0])), abs=1e-4)
+    assert e.takeoff_time == pytest.approx(tr.t_takeoff, abs=1e-6)
+    assert e.apex_time == pytest.approx(tr.t_end, abs=1e-6)
+    assert e.height == pytest.approx(js.apex_height_m, abs=1e-5)
+    assert e.takeoff_time == pytest.approx(js.takeoff_time_s, abs=1e-5)
 
 
 def test_stop_reasons():

@@ -52,14 +52,36 @@ def test_state_names_are_written_once():
     assert [STATE_NAMES[i] for i in DIFFERENTIAL["stance"]] == ["theta1", "theta2", "dtheta1", "dtheta2"]
 
 
+def _hand_inclination(cfg, phi, th1, th2) -> float:
+    """beta [rad] of eqs (11)-(13), (43)-(45) by hand: the toe hangs from the hip by the thigh plus the
+    foot past the parallel link's offset (length A, angle phi + theta1) and the shin (length B, angle
+    phi + theta1 - theta2), each link along (sin a, -cos a); beta = atan2(x_toe - x_hip, z_hip - z_toe)."""
+    L = cfg.robot.links
+    A, B = L.thigh.length + L.foot.length - cfg.robot.parallel_link_offset, L.shin.length
+    a1, a2 = phi + th1, phi + th1 - th2
+    return float(np.arctan2(A * np.sin(a1) + B * np.sin(a2), A * np.cos(a1) + B * np.cos(a2)))
+
+
 def test_jump_solution_named_accessors(coarse_a):
+    """Each accessor against the raw decision vector w, read by the NLP's own layout and the paper's
+    variable order written out here (q = [x_G, z_G, phi, theta1, theta2], eq. 28; u = [tau1, tau2];
+    stance z = [ddq (5), f_x, f_z, f_guide]), and the apex inclination by hand."""
     jp, js = coarse_a
-    assert js.apex_height_m == pytest.approx(js.flight.x[-1, X["z_G"]])
-    assert js.takeoff_time_s == pytest.approx(js.stance.tf) and js.apex_time_s > js.takeoff_time_s
-    th = js.state("theta1")
-    assert th.shape == js.times().shape and th[0] == pytest.approx(jp.cfg.initial_posture.hip, abs=1e-9)
-    assert js.algebraic("stance", "f_z")[-1] == pytest.approx(0.0, abs=1e-9)     # takeoff
-    assert abs(js.inclination_deg) < 90
+    w = np.asarray(js.collocation.w, float).ravel()
+    (ls, lf), (ps, pf) = jp.ocp.layout.phases, jp.ocp.phases
+    xs, xf = w[ls.x] * ps.x_scale, w[lf.x] * pf.x_scale
+    us, zs = w[ls.u] * ps.u_scale, w[ls.z] * ps.z_scale
+    T1, T2 = float(w[ls.T][0]), float(w[lf.T][0])
+    assert js.apex_height_m == xf[-1, 1]
+    assert js.takeoff_time_s == pytest.approx(T1, abs=1e-15) and js.apex_time_s == pytest.approx(T1 + T2, abs=1e-15)
+    np.testing.assert_array_equal(js.state("theta1"), np.concatenate([xs[:, 3], xf[:, 3]]))
+    np.testing.assert_array_equal(js.state("dz_G"), np.concatenate([xs[:, 6], xf[:, 6]]))
+    np.testing.assert_array_equal(js.control("tau2"), np.concatenate([us[:, 1], w[lf.u][:, 1] * pf.u_scale[1]]))
+    np.testing.assert_array_equal(js.algebraic("stance", "f_z"), zs[:, 6])
+    assert js.times()[0] == 0.0 and js.times()[-1] == pytest.approx(T1 + T2, abs=1e-15)
+    assert xs[0, 3] == pytest.approx(jp.cfg.initial_posture.hip, abs=1e-9)          # the start posture
+    assert zs[-1, 6] == pytest.approx(0.0, abs=1e-9)                                # f_z = 0 at takeoff
+    assert js.inclination_deg == pytest.approx(np.degrees(_hand_inclination(jp.cfg, *xf[-1, 2:5])), abs=1e-10)
     assert js.collocation is js.trajectory.solution and jp.ocp.phases[0].name == "stance"
 
 
@@ -75,11 +97,22 @@ def test_objective_is_one_casadi_function_used_numerically_and_symbolically(cfg_
         assert "from .jump import" not in (SRC / mod).read_text(), mod
 
 
-def test_inclination_numeric_equals_the_function(robot_a):
-    q = robot_a.posture_q(0.2, 0.4, 1.3)
-    p = robot_a.positions(q)
-    d = p["hip"] - p["toe"]
-    assert robot_a.inclination(q) == pytest.approx(np.arctan2(-d[0], d[1]), abs=1e-14)
+def test_inclination_numeric_equals_the_function(cfg_a, robot_a):
+    """beta at postures with known answers: a straight knee puts the toe on the thigh's line (beta =
+    phi + theta1); the thigh horizontal forward with the shin vertical puts the toe A ahead of and B
+    below the hip (beta = atan(A / B) = 60.3 deg for A = 0.158 m, B = 0.09 m), mirrored when bent back; a
+    generic posture against the hand geometry."""
+    L = cfg_a.robot.links
+    A, B = L.thigh.length + L.foot.length - cfg_a.robot.parallel_link_offset, L.shin.length
+    assert (A, B) == pytest.approx((0.158, 0.09), abs=1e-12)
+
+    def beta(phi, th1, th2):
+        return robot_a.inclination(robot_a.posture_q(phi, th1, th2))
+    assert beta(0.2, 0.4, 0.0) == pytest.approx(0.6, abs=1e-14)
+    assert beta(0.0, np.pi / 2, np.pi / 2) == pytest.approx(np.arctan(A / B), abs=1e-14)
+    assert beta(0.3, np.pi / 2 - 0.3, np.pi / 2) == pytest.approx(np.arctan(A / B), abs=1e-14)
+    assert beta(0.0, -np.pi / 2, -np.pi / 2) == pytest.approx(-np.arctan(A / B), abs=1e-14)
+    assert beta(0.2, 0.4, 1.3) == pytest.approx(_hand_inclination(cfg_a, 0.2, 0.4, 1.3), abs=1e-14)
 
 
 def test_one_posture_solver(robot_a):

@@ -1,5 +1,6 @@
 """The jump NLP: construction for every config, and a coarse solve checked point by point."""
 
+import copy
 import json
 import os
 import shutil
@@ -119,10 +120,40 @@ def test_coarse_solve_satisfies_constraints_at_points(coarse_a, cfg_a):
 
 
 def test_coarse_solve_between_points_and_energy(coarse_a):
-    _, js = coarse_a
-    chk = check_resampled(js.trajectory)
-    assert chk["max_torque_ratio"] <= 1 + 1e-6
-    assert chk["max_friction_ratio"] <= 1 + 1e-6
+    """check_resampled's forces are the forward dynamics at the resampled (q, dq, tau). At the NLP's
+    nodes (where the interpolant is the point values) it must report the known answers of the NLP's own
+    forces and controls: the cone's ratio max |f_x| / (mu f_z) over f_z >= 5 N (0.663), f_z = 0 at
+    the takeoff row, the flat top |tau| = 0.8 x peak the optimum rides (ratio 1 - 2e-7), the toe where the
+    NLP holds it. Between the points (the 2000 + 1000 resample) it measures what the points miss:
+    the cone's ratio reaches 0.848 (the inner points' largest is 0.760), still inside the NLP's 0.9
+    safety factor; the toe drifts by 1e-5 m; the torque stays on the flat top (ratio 1 - 1e-7)."""
+    jp, js = coarse_a
+    tr, st = js.trajectory, js.stance
+    nodes = st.t[::2]                                  # Hermite-Simpson: node, midpoint, node, ...
+    f, u = st.z[::2][:, Z["stance"].forces], st.u[::2]
+    fx, fz = f[:, 0], f[:, 1]
+    mu, top = tr.robot.mu, jp.cfg.robot.motor.max_joint_torque        # gamma x 0.8 x peak
+    loaded = fz >= 5.0
+    at_nodes = copy.copy(tr)
+    at_nodes.grid = lambda n_stance, n_flight: nodes
+    chk = check_resampled(at_nodes)
+    assert chk["max_friction_ratio"] == pytest.approx(np.max(np.abs(fx[loaded]) / (mu * fz[loaded])), abs=1e-9)
+    assert chk["max_friction_ratio"] == pytest.approx(0.6634, abs=1e-4)
+    assert fz[-1] == 0.0 and chk["min_normal_force_N"] == pytest.approx(0.0, abs=1e-8)
+    assert chk["max_torque_ratio"] == pytest.approx(np.max(np.abs(u)) / top, abs=1e-9)
+    assert 1 - 1e-6 < chk["max_torque_ratio"] <= 1.0
+    assert chk["max_toe_drift_m"] < 1e-12 and chk["joint_range_violation_rad"] == 0.0
+
+    chk = check_resampled(tr)
+    f_all = st.z[:, Z["stance"].forces]
+    inner = f_all[f_all[:, 1] >= 5.0]
+    assert np.max(np.abs(inner[:, 0]) / (mu * inner[:, 1])) == pytest.approx(0.7604, abs=1e-4)
+    assert chk["max_friction_ratio"] == pytest.approx(0.8483, abs=2e-4)        # the interpolant: 0.8490
+    assert chk["max_friction_ratio"] < jp.cfg.problem.friction_safety_factor == 0.9
+    assert 1 - 1e-6 < chk["max_torque_ratio"] <= 1.0
+    assert 1e-6 < chk["max_toe_drift_m"] < 1e-4
+    assert chk["min_normal_force_N"] == pytest.approx(0.0, abs=1e-8)
+    assert 0.0 < chk["min_flight_toe_height_m"] < 1e-3 and chk["joint_range_violation_rad"] == 0.0
     eb = energy_balance(js.trajectory)
     # the scheme's quadrature of the actuator power against the change of K + U (issue: under 1 %)
     assert eb["energy_residual_rel"] < 0.01, eb["energy_residual_rel"]

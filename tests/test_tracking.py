@@ -87,16 +87,39 @@ def test_zero_order_hold_and_delay(cfg_a):
     np.testing.assert_allclose(seen[0][1], q0.tolist() + [0.0] * 5)
 
 
+class _TwoInertiaLeg:
+    """A stand-in robot whose joints see a known inertia matrix per phase (kg m^2), under a gravity bias:
+    ddq_joints = M^-1 (tau - g) (the other coordinates move too, as the constraints would make them)."""
+    M = {"stance": np.array([[4e-3, 1e-3], [1e-3, 1e-3]]), "flight": np.array([[2e-3, 5e-4], [5e-4, 2e-3]])}
+    bias = np.array([0.3, -0.1])
+
+    def forward_dynamics(self, q, dq, tau, phase):
+        ddq = np.full(len(Q), 7.0)
+        ddq[Q.joints] = np.linalg.solve(self.M[phase], np.asarray(tau) - self.bias)
+        return ddq, None
+
+
 def test_gains_follow_the_bandwidth_rule(cfg_a):
+    """The joint inertia is the diagonal of the joint-space inertia matrix: stance (4, 1) g m^2, flight
+    (2, 2) g m^2, the smaller per joint (2, 1) g m^2. At 10 Hz, zeta = 0.7: w = 20 pi = 62.832 rad/s,
+    Kp = I w^2 = (7.8957, 3.9478) N m/rad, Kd = 2 zeta I w = (0.17593, 0.087965) N m s/rad. Explicit
+    gains win, joint by joint."""
+    leg, q = _TwoInertiaLeg(), np.zeros(len(Q))
+    I = joint_inertias(leg, q)
+    np.testing.assert_allclose(I["stance"], [4e-3, 1e-3], rtol=1e-12)
+    np.testing.assert_allclose(I["flight"], [2e-3, 2e-3], rtol=1e-12)
+    c = dataclasses.replace(cfg_a.tracking.controller, bandwidth=10.0, damping_ratio=0.7)
+    g = design_gains(leg, q, c)
+    np.testing.assert_allclose(g.kp, [2e-3 * 400 * np.pi ** 2, 1e-3 * 400 * np.pi ** 2], rtol=1e-12)
+    np.testing.assert_allclose(g.kp, [7.895684, 3.947842], rtol=1e-6)
+    np.testing.assert_allclose(g.kd, [2 * 0.7 * 2e-3 * 20 * np.pi, 2 * 0.7 * 1e-3 * 20 * np.pi], rtol=1e-12)
+    np.testing.assert_allclose(g.kd, [0.1759292, 0.0879646], rtol=1e-6)
+    # the real leg at its start posture: designed the same way, each joint far lighter than 10 g m^2
     robot = Robot(cfg_a.robot)
     q0 = robot.initial_q(cfg_a.initial_posture)
     c = cfg_a.tracking.controller
     g = design_gains(robot, q0, c)
-    inertia = np.minimum(*joint_inertias(robot, q0).values())
-    w = 2 * np.pi * c.bandwidth
-    np.testing.assert_allclose(g.kp, inertia * w ** 2)
-    np.testing.assert_allclose(g.kd, 2 * c.damping_ratio * inertia * w)
-    assert np.all(inertia > 1e-5) and np.all(inertia < 1e-2)
+    assert np.all(np.asarray(g.kp) / (2 * np.pi * c.bandwidth) ** 2 < 1e-2)
     given = dataclasses.replace(c, hip_kp=3.0, knee_kd=0.05)
     g2 = design_gains(robot, q0, given)
     assert g2.kp[0] == 3.0 and g2.kd[1] == 0.05 and g2.kp[1] == g.kp[1]

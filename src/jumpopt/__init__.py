@@ -5,7 +5,8 @@ The wings, lowest first (each imports only from those before it; ``docs/architec
 ``baseline``, ``check``, ``plots``, ``app``; and ``workers`` (the task pool baseline and app share).
 """
 
-from jumpopt.check import Verification, track_plan, verify
+from jumpopt.check.tracking import track_plan
+from jumpopt.check.verify import Verification, verify
 from jumpopt.collocation import Guess, MultiPhaseProblem, Phase
 from jumpopt.config import Config, ConfigError, load_config
 from jumpopt.jump import JumpProblem, JumpSolution, JumpTrajectory

@@ -1,8 +1,5 @@
-"""Verdicts on a solved jump: verification (replay, fine resample, energy, tracked flight), metrics, and
-the tracking check (nominal and mismatched robots). Imports: jump, sim and below.
+"""Verdicts on a solved jump: verification (replay, fine resample, energy, tracked flight), metrics, the
+tracking check (nominal and mismatched robots) and the trust levels. Imports: jump, sim and below.
+(Nothing is re-exported here: the function ``verify`` would shadow its module; ``from jumpopt import
+verify`` is the front door.)
 """
-
-from jumpopt.check.tracking import track_plan
-from jumpopt.check.verify import Verification, verify
-
-__all__ = ["Verification", "track_plan", "verify"]
