@@ -129,3 +129,26 @@ def test_the_cycle_check_finds_one():
                                  "mujoco_model", "shooting_exact", "bspline_jump", "commands", "cli", "config"])
 def test_no_flat_module_of_the_old_layout(old):
     assert not (SRC / f"{old}.py").exists()
+
+
+def test_one_robot_per_config_on_a_solve_path(coarse_a, cfg_a, monkeypatch):
+    """verify, the metrics and the tracking check share one robot per spring model (the plan's smoothed
+    spring, the replay's exact one): built once, whichever step asks."""
+    from jumpopt import track_plan, verify
+    from jumpopt.check.metrics import jump_metrics
+    from jumpopt.robot import model
+
+    _, js = coarse_a
+    built = []
+    init = model.Robot.__init__
+
+    def counting(self, params, spring_width=None, guide_friction=(0.0, 0.0)):
+        built.append((id(params), spring_width))
+        init(self, params, spring_width, guide_friction)
+    monkeypatch.setattr(model.Robot, "__init__", counting)
+    model.robot_of.cache_clear()
+    for _ in range(2):
+        verify(js.trajectory, cfg_a)
+        jump_metrics(js.trajectory, cfg_a)
+        track_plan(cfg_a, js.trajectory, trials=0, progress=False)
+    assert len(built) <= 2, built

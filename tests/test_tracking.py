@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.optimize import fsolve
 
-from jumpopt import Robot
+from jumpopt import Robot, load_config
 from jumpopt.robot.layout import Q, X
 from jumpopt.sim.controller import design_gains, joint_inertias
 from jumpopt.sim.mismatch import draw, nominal
@@ -215,19 +215,31 @@ def coarse_result(tmp_path_factory):
 
 @pytest.mark.slow
 def test_track_same_seed_same_trials_whatever_the_workers(coarse_result, tmp_path):
-    outs = []
+    """Two runs, one and two workers, the same seed: byte-identical trials.csv, and the one exit status
+    the trust levels give, from the plan's summary.json, the nominal tracked jump's checks and the
+    trials.csv success column against verification.min_robust_success: 3 not verified (the plan's
+    verification failed, or the nominal tracked jump fails a check), 4 verified but not robust, 0 robust."""
+    import csv
+    import json
+    outs, codes = [], []
     for w in (1, 2):
         out = tmp_path / f"w{w}"
         r = _cli("track", coarse_result, "--trials", 4, "--seed", 11, "--workers", w, "--out", out)
-        assert r.returncode in (0, 3), r.stderr
         outs.append(out)
-    a, b = ((o / "trials.csv").read_text() for o in outs)
+        codes.append(r.returncode)
+    a, b = ((o / "trials.csv").read_bytes() for o in outs)
     assert a == b and len(a.splitlines()) == 1 + 1 + 4          # header, nominal, 4 trials
-    import json
     t = json.loads((outs[0] / "tracking.json").read_text())
     assert t["trials"]["finished"] == 4 and set(t["nominal"]["checks"]) >= {"height_error", "stop_energy_J"}
-    assert t["passed"] == (t["nominal"]["passed"] and t["trials"]["passed"])
-    assert (r.returncode == 0) == t["passed"]
+    rows = list(csv.DictReader((outs[0] / "trials.csv").read_text().splitlines()))
+    assert [row["trial"] for row in rows] == ["nominal", "0", "1", "2", "3"]
+    rate = sum(row["success"] == "True" for row in rows[1:]) / 4
+    need = load_config(outs[0] / "resolved_config.yaml").verification.min_robust_success
+    plan_verified = json.loads((coarse_result / "summary.json").read_text())["verification"]["passed"]
+    nominal_ok = all(c["passed"] for c in t["nominal"]["checks"].values())
+    expected = 3 if not (plan_verified and nominal_ok) else 0 if rate >= need else 4
+    assert codes == [expected, expected], (codes, expected, r.stderr[-2000:])
+    assert t["trust"]["level"] == {3: "planned", 4: "verified", 0: "robust"}[expected]
     for f in ("tracking.png", "heights.png", "resolved_config.yaml"):
         assert (outs[0] / f).is_file()
     # the result is not overwritten without --force

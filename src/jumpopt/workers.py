@@ -7,9 +7,12 @@ the parent alone decides, and terminates them.
 
 from __future__ import annotations
 
+import ast
 import multiprocessing as mp
 import signal
+import sys
 from collections.abc import Callable
+from pathlib import Path
 
 from tqdm import tqdm
 
@@ -35,6 +38,42 @@ def connect(address: str):
     except (OSError, TimeoutError, ValueError) as exc:
         raise SchedulerError(f"--scheduler = {address!r}: expected a reachable Dask scheduler "
                              f"({type(exc).__name__}: {str(exc)[:100]})") from None
+
+
+#: this many tasks or fewer run in this process: a spawned worker costs more to start (imports, CasADi)
+#: than a few tasks take
+IN_PROCESS_MAX_TASKS = 4
+
+
+def main_script_needs_guard(path: str | None) -> bool:
+    """True when ``path``, the main script, runs work at its top level with no ``if __name__ == "__main__":``
+    guard: a spawned pool worker re-imports it and would run that work again (and again, as the pool
+    replaces the workers that fail), so a pool must not be started from it."""
+    if not path or not path.endswith(".py"):
+        return False
+    try:
+        tree = ast.parse(Path(path).read_text())
+    except (OSError, SyntaxError, ValueError):
+        return False
+    for node in tree.body:
+        if (isinstance(node, ast.If) and isinstance(node.test, ast.Compare)
+                and isinstance(node.test.left, ast.Name) and node.test.left.id == "__name__"):
+            return False
+    return any(isinstance(n, ast.Call) for stmt in tree.body
+               if not isinstance(stmt, (ast.Import, ast.ImportFrom, ast.FunctionDef, ast.AsyncFunctionDef,
+                                        ast.ClassDef))
+               for n in ast.walk(stmt))
+
+
+def _unguarded_main(workers: int, n: int) -> bool:
+    """Run in this process instead of a pool when the main script has no __main__ guard, and say so once."""
+    main = sys.modules.get("__main__")
+    if not main_script_needs_guard(getattr(main, "__file__", None)):
+        return False
+    print(f"jumpopt: running {n} tasks in this process, not in {workers} workers: the script has no "
+          "'if __name__ == \"__main__\":' guard, which a process pool needs (add one to use the workers)",
+          file=sys.stderr)
+    return True
 
 
 def run_tasks(fn: Callable, tasks: list, workers: int = 1, scheduler=None, progress: str | None = None,
@@ -66,7 +105,7 @@ def run_tasks(fn: Callable, tasks: list, workers: int = 1, scheduler=None, progr
     try:
         if client is not None:
             _run_dask(client, fn, tasks, done)
-        elif workers <= 1 or len(tasks) <= 1:
+        elif workers <= 1 or len(tasks) <= IN_PROCESS_MAX_TASKS or _unguarded_main(workers, len(tasks)):
             for a in tasks:
                 done(fn(*a))
                 if should_stop is not None and should_stop():

@@ -27,7 +27,7 @@ from jumpopt.app.result_folder import write_result
 from jumpopt.app.track import load_plan
 from jumpopt.config.schema import Config
 from jumpopt.robot.layout import Q
-from jumpopt.robot.model import Robot
+from jumpopt.robot.model import robot_of
 from jumpopt.sim.controller import Reference
 from jumpopt.sim.mujoco_runner import MujocoLeg, MujocoMissing, _mujoco, agreement, track_in_mujoco
 from jumpopt.sim.mujoco_scene import TIMESTEP, mjcf
@@ -47,7 +47,7 @@ SHARED_BY_CONSTRUCTION = (
 )
 #: what MuJoCo computes on its own: all that "MuJoCo agrees" can claim
 INDEPENDENT = (
-    "the contact: MuJoCo's soft contact and friction pyramid on a toe sphere (ours: a pinned toe in stance)",
+    "the contact: MuJoCo's soft contact and elliptic friction cone on a 0.2 mm toe sphere (ours: a pinned toe)",
     f"the integration: MuJoCo's RK4 at {TIMESTEP * 1e3:g} ms (ours: the event-driven simulator)",
     "the joint limits: MuJoCo's soft constraints (ours: the exact stops)",
     "the mass matrix and gravity forces: MuJoCo's from its bodies, mapped to the project's coordinates",
@@ -76,7 +76,7 @@ def mujoco_available() -> bool:
 
 def mujoco_into(folder: Path, cfg: Config, plan, video: bool = False, progress: bool = True) -> dict:
     mc = cfg.mujoco
-    robot = Robot(cfg.robot)
+    robot = robot_of(cfg.robot)
     ref = Reference.from_trajectory(plan, cfg.tracking.controller.sample_time, robot)
     gains = trial_gains(cfg)
     q0 = robot.initial_q(cfg.initial_posture)

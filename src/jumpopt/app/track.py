@@ -34,7 +34,7 @@ from jumpopt.check.trust import level_text, trust
 from jumpopt.config.schema import Config, ConfigError, load_config
 from jumpopt.jump.trajectory import JumpTrajectory
 from jumpopt.plots.tracking import plot_heights, plot_tracking
-from jumpopt.robot.model import Robot
+from jumpopt.robot.model import robot_of
 from jumpopt.sim.trials import BIMODAL_SHARE, LOW_FRACTION, NEAR_PLAN
 
 #: trials.csv's leading columns (the drawn parameters follow, by name)
@@ -64,7 +64,7 @@ def load_plan(result_dir) -> tuple[Config, JumpTrajectory]:
                           "(resolved_config.yaml and trajectory.csv)")
     cfg = load_config(cfg_file)
     data = read_trajectory_csv(d, what="RESULT_DIR")
-    return cfg, JumpTrajectory.from_table(data, Robot(cfg.robot))
+    return cfg, JumpTrajectory.from_table(data, robot_of(cfg.robot))
 
 
 def track_into(folder: Path, cfg: Config, plan: JumpTrajectory, trials=None, seed=None, workers=None,

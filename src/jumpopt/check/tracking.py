@@ -9,7 +9,7 @@ import time
 
 from jumpopt.config.schema import Config
 from jumpopt.jump.trajectory import JumpTrajectory
-from jumpopt.robot.model import Robot
+from jumpopt.robot.model import robot_of
 from jumpopt.sim.controller import Reference
 from jumpopt.sim.trials import FAILURE_MEANING, nominal_checks, run_trial, summarize_trials, trial_gains, trial_row
 from jumpopt.workers import run_tasks
@@ -23,7 +23,7 @@ def track_plan(cfg: Config, plan: JumpTrajectory, trials: int | None = None, see
     trials = st.trials if trials is None else trials
     seed = st.seed if seed is None else seed
     workers = st.workers if workers is None else workers
-    robot = Robot(cfg.robot)
+    robot = robot_of(cfg.robot)
     ref = Reference.from_trajectory(plan, st.controller.sample_time, robot)
     t0 = time.perf_counter()
     nom = run_trial(cfg, ref, None)

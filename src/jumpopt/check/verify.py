@@ -26,7 +26,7 @@ from jumpopt.config.schema import DEG, Config
 from jumpopt.config.schema import Verification as Thresholds
 from jumpopt.jump.trajectory import JumpTrajectory
 from jumpopt.robot.layout import F, Q, U, X
-from jumpopt.robot.model import Robot, range_excursion
+from jumpopt.robot.model import Robot, range_excursion, robot_of
 from jumpopt.robot.motor import torque_ratio
 from jumpopt.sim.controller import Reference
 from jumpopt.sim.simulator import Simulator, range_excursion_deg
@@ -95,7 +95,7 @@ def resimulate(traj: JumpTrajectory, rtol: float = 1e-10, atol: float = 1e-10):
     flight's torques from then (clamped to the flight's start), one that stays down holds the stance's
     last torque, so the takeoff time it reports is the physics', not the plan's."""
     params = traj.robot.params
-    robot = Robot(params, spring_width=0.0)
+    robot = robot_of(params, spring_width=0.0)
     sim = Simulator(robot, rtol=rtol, atol=atol, saturating=True)
 
     def tau_of(t, phase):

@@ -37,12 +37,12 @@ import numpy as np
 from jumpopt.config.schema import Config
 from jumpopt.jump.constraints import joint_ranges
 from jumpopt.robot.layout import Q, U
-from jumpopt.robot.model import Robot
+from jumpopt.robot.model import Robot, robot_of
 
 
 def height_bound(cfg: Config, robot: Robot | None = None) -> dict:
     """The bound of the module docstring for ``cfg``: ``height_bound_m`` and its parts."""
-    r = robot or Robot(cfg.robot)
+    r = robot or robot_of(cfg.robot)
     q0 = r.initial_q(cfg.initial_posture)
     lo, hi = joint_ranges(r, cfg.problem)
     m = cfg.robot.motor

@@ -47,7 +47,7 @@ from jumpopt.jump.objective import inclination_deg_sym, objective_function
 from jumpopt.jump.trajectory import JumpTrajectory
 from jumpopt.robot.design import nominal, with_design
 from jumpopt.robot.layout import CONTROL_NAMES, DIFFERENTIAL, PHASES, STATE_NAMES, U, X, Z
-from jumpopt.robot.model import Robot
+from jumpopt.robot.model import Robot, robot_of
 from jumpopt.robot.motor import motor_speeds
 
 #: typical magnitudes of each variable (inferred from solutions; the NLP works with value / scale)
@@ -174,7 +174,7 @@ class JumpProblem:
         (CasADi's NLP parameter: :meth:`solve`'s ``parameters`` changes it without a rebuild, as
         ``jumpopt sweep`` does). Quantities not named keep the config's values, as constants."""
         self.cfg = cfg
-        self.robot = robot or Robot(cfg.robot)
+        self.robot = robot or robot_of(cfg.robot)
         self.design = dict(design or {})
         for n in self.design:
             if n not in DESIGN:

@@ -16,7 +16,7 @@ numpy-out methods.
 
 from __future__ import annotations
 
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import casadi as ca
 import numpy as np
@@ -438,3 +438,20 @@ class Robot:
         """beta of eqs (43)-(45) [rad]: the hip-toe line against the vertical, positive if the toe is
         ahead of (x greater than) the hip."""
         return float(self.f_inclination(np.asarray(q, float)))
+
+
+def robot_of(params: RobotParams, spring_width: float | None = None,
+             guide_friction: tuple[float, float] = (0.0, 0.0)) -> Robot:
+    """The :class:`Robot` of a config's parameters, built once per process (its symbolic build costs about
+    0.15 s): one robot per config and design on a solve's path, whichever step asks for it. A robot is not
+    changed after it is built, so sharing it is safe."""
+    return _robot_of(params, None if spring_width is None else float(spring_width),
+                     (float(guide_friction[0]), float(guide_friction[1])))
+
+
+@lru_cache(maxsize=16)
+def _robot_of(params, spring_width, guide_friction) -> Robot:
+    return Robot(params, spring_width=spring_width, guide_friction=guide_friction)
+
+
+robot_of.cache_clear = _robot_of.cache_clear

@@ -18,7 +18,7 @@ import numpy as np
 
 from jumpopt.config.schema import Config
 from jumpopt.robot.layout import Q
-from jumpopt.robot.model import Robot
+from jumpopt.robot.model import Robot, robot_of
 
 
 def toe_under_hip_posture(robot: Robot, knee: float, body_angle: float = 0.0) -> np.ndarray:
@@ -73,7 +73,7 @@ class StaticsResult:
 def static_power_analysis(cfg: Config, robot: Robot | None = None,
                           leg_weight: bool = False) -> StaticsResult:
     """Sweep the knee over its range (paper Figs 5-6); ``leg_weight`` as in :func:`static_torques`."""
-    robot = robot or Robot(cfg.robot, spring_width=0.0)
+    robot = robot or robot_of(cfg.robot, spring_width=0.0)
     j = cfg.robot.joints.knee
     step = cfg.statics.knee_step
     n = int(np.floor((j.max - j.min) / step + 1e-9)) + 1

@@ -24,7 +24,7 @@ import numpy as np
 
 from jumpopt.config.schema import Config
 from jumpopt.robot.layout import JOINTS, F, Q, X
-from jumpopt.robot.model import Robot
+from jumpopt.robot.model import Robot, robot_of
 from jumpopt.robot.motor import saturate
 from jumpopt.sim.mujoco_scene import TIMESTEP, mjcf, pretension_force
 
@@ -54,7 +54,7 @@ class MujocoLeg:
         self.xml = mjcf(params, guide=guide, solref_timeconst=solref_timeconst)
         self.model = mj.MjModel.from_xml_string(self.xml)
         self.data = mj.MjData(self.model)
-        self.robot = Robot(params, spring_width=0.0)
+        self.robot = robot_of(params, spring_width=0.0)
         names = ([] if guide else ["x"]) + ["z", "phi", "hip", "knee", "foot", "rl"]
         self.qadr = {n: int(self.model.joint(n).qposadr[0]) for n in names}
         self.vadr = {n: int(self.model.joint(n).dofadr[0]) for n in names}
@@ -161,7 +161,7 @@ def agreement(cfg: Config, postures) -> dict:
         G_ours, G_mj = np.array(ours.f_gravity(q)).ravel(), leg.gravity(q)
         dG = max(dG, float(np.abs(G_mj - G_ours).max() / np.abs(G_ours).max()))
     out = {"mass_matrix_rel_error": dM, "gravity_rel_error": dG, "postures": len(postures)}
-    robot = Robot(cfg.robot, spring_width=0.0)
+    robot = robot_of(cfg.robot, spring_width=0.0)
     q0 = robot.initial_q(cfg.initial_posture)
     if cfg.robot.spring is not None:
         full = MujocoLeg(cfg.robot, guide=False)

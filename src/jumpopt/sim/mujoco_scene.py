@@ -10,8 +10,9 @@ angle is the paper's):
   links keep the thigh's and the shin's directions (eqs 13, 16, 17), by joint equalities
   ``foot = knee`` and ``rl = knee`` (the same kinematics as the project's model, not a loop closure);
 * the toe: a sphere of radius :data:`TOE_RADIUS` centred on the model's toe, on a ground plane lowered
-  by that radius (so the toe touches it at z = 0, whatever the foot's angle), both with mu = 0.69
-  (eq. 42), pyramidal friction, ``condim`` 3;
+  by that radius (so the toe touches it at z = 0, whatever the foot's angle); their one contact is an
+  explicit ``<pair>``: mu = 0.69 (eq. 42), ``condim`` 3, the elliptic (Coulomb) cone, and the friction's
+  own time constant :data:`FRICTION_TIMECONST` (``solreffriction``) beside the contact's normal one;
 * joint ranges as MuJoCo's own limits (soft constraints, not eq. 31's penalty);
 * the thigh spring as a fixed tendon ``spring`` with length r1 (theta10 - theta1) + r2 (theta2 - theta20)
   (eq. 1) and stiffness k, slack below zero extension: a dead band ``springlength = [-1, 0]`` m. Eq. (3)'s
@@ -30,8 +31,20 @@ import numpy as np
 from jumpopt.config.schema import RobotParams
 from jumpopt.robot.model import cog_polar, link_direction
 
-TOE_RADIUS = 0.002          #: [m] the toe sphere (inferred: small against the 235 mm leg, well resolved by contact)
+#: [m] the toe sphere, a stand-in for the model's point toe (eq. 13; inferred). A sphere rolls as the foot turns in
+#: stance, and its centre (the model's toe) moves r per radian: 0.4 mm at r = 2 mm, which moved beta at the apex by
+#: 3.5 deg (the ground force's moment arm about the CoG sets the spin in flight: degrees per mm of toe travel); at
+#: 0.2 mm the roll is 0.04 mm. A sphere's contact with a plane is exact at any radius.
+TOE_RADIUS = 2e-4
 TIMESTEP = 1e-4             #: [s] physics step (inferred: 20 steps per 2 ms control period; RK4)
+#: [s] the time constant of the toe's friction rows (solreffriction; inferred: MuJoCo's floor, 2 physics steps).
+#: MuJoCo imposes a contact on the acceleration J qacc without the velocity-product term dJ/dt qvel and corrects the
+#: drift by the reference acceleration -b v, b = 2 / (dmax timeconst): a toe that the leg's motion accelerates along
+#: the ground (dJ/dt qvel up to ~60 m/s^2 near takeoff) slides steadily at v = dJ/dt qvel / b inside the cone. At the
+#: contact's own 1 ms that is 0.65 mm in stance (5 ms: 3 mm) and beta at the apex off by 5 deg; impratio, the cone,
+#: noslip_iterations, solimp, the timestep and the integrator act on other terms and leave it (measured). At 0.2 ms:
+#: 0.13 mm. The rigid, no-slip toe of the project's model (its toe pinned while |f_x| <= mu f_z) is the reference.
+FRICTION_TIMECONST = 2 * TIMESTEP
 #: MuJoCo's joint order in qpos (with the guide): slide z, pitch, hip, knee, rl, foot
 JOINT_NAMES = ("z", "phi", "hip", "knee", "rl", "foot")
 
@@ -41,10 +54,12 @@ def _f(v: float) -> str:
 
 
 def mjcf(params: RobotParams, guide: bool = True, name: str = "jumpopt_leg",
-         solref_timeconst: float | None = None) -> str:
+         solref_timeconst: float | None = None, friction_timeconst: float | None = FRICTION_TIMECONST) -> str:
     """The MJCF text of the leg for ``params`` (SI). ``guide=False`` frees the hip's x (checks only).
-    ``solref_timeconst`` [s]: the time constant of MuJoCo's soft contact and joint limits (default:
-    MuJoCo's own, 0.02 s); the equalities of the parallel link are always stiff (0.5 ms)."""
+    ``solref_timeconst`` [s]: the time constant of MuJoCo's soft contact (its normal) and joint limits
+    (default: MuJoCo's own, 0.02 s); ``friction_timeconst`` [s]: the contact's friction rows
+    (:data:`FRICTION_TIMECONST`; None: the contact's own, MuJoCo's default); the equalities of the parallel
+    link are always stiff (0.5 ms)."""
     L = params.links
     L5 = params.parallel_link_offset
     mu = params.friction_coefficient
@@ -63,6 +78,7 @@ def mjcf(params: RobotParams, guide: bool = True, name: str = "jumpopt_leg",
     ccw, cw = "0 -1 0", "0 1 0"     # a hinge about -y turns x towards z (the paper's positive angles)
     solref = "" if solref_timeconst is None else f' solref="{_f(solref_timeconst)} 1"'
     solref_limit = "" if solref_timeconst is None else f' solreflimit="{_f(solref_timeconst)} 1"'
+    solref_friction = "" if friction_timeconst is None else f' solreffriction="{_f(friction_timeconst)} 1"'
     x_slide = '' if guide else '<joint name="x" type="slide" axis="1 0 0" damping="0"/>'
     toe = L.foot.length - L5
     spring = ""
@@ -80,14 +96,13 @@ def mjcf(params: RobotParams, guide: bool = True, name: str = "jumpopt_leg",
   </tendon>"""
     return f"""<mujoco model="{name}">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="{_f(TIMESTEP)}" gravity="0 0 {_f(-params.gravity)}" integrator="RK4" cone="pyramidal"/>
+  <option timestep="{_f(TIMESTEP)}" gravity="0 0 {_f(-params.gravity)}" integrator="RK4" cone="elliptic"/>
   <default>
     <geom contype="0" conaffinity="0" rgba="0.3 0.4 0.8 1"{solref}/>
     <joint{solref_limit}/>
   </default>
   <worldbody>
-    <geom name="ground" type="plane" pos="0 0 {_f(-TOE_RADIUS)}" size="2 2 0.1" contype="1" conaffinity="1" condim="3"
-          friction="{_f(mu)} 0.005 0.0001" rgba="0.8 0.8 0.8 1"/>
+    <geom name="ground" type="plane" pos="0 0 {_f(-TOE_RADIUS)}" size="2 2 0.1" rgba="0.8 0.8 0.8 1"/>
     <light pos="0 -1 2" dir="0 1 -1"/>
     <camera name="side" pos="0 -1.3 0.35" xyaxes="1 0 0 0 0 1"/>
     <body name="body" pos="0 0 0">
@@ -108,8 +123,7 @@ def mjcf(params: RobotParams, guide: bool = True, name: str = "jumpopt_leg",
             <joint name="foot" type="hinge" axis="{ccw}"/>
             {inertial(L.foot, cog["foot"])}
             <geom type="capsule" fromto="0 0 0 0 0 {_f(-toe)}" size="0.004"/>
-            <geom name="toe" type="sphere" pos="0 0 {_f(-toe)}" size="{_f(TOE_RADIUS)}" contype="1"
-                  conaffinity="1" condim="3" friction="{_f(mu)} 0.005 0.0001"/>
+            <geom name="toe" type="sphere" pos="0 0 {_f(-toe)}" size="{_f(TOE_RADIUS)}"/>
             <site name="toe" pos="0 0 {_f(-toe)}"/>
           </body>
         </body>
@@ -121,6 +135,10 @@ def mjcf(params: RobotParams, guide: bool = True, name: str = "jumpopt_leg",
       </body>
     </body>
   </worldbody>
+  <contact>
+    <pair geom1="ground" geom2="toe" condim="3" friction="{_f(mu)} {_f(mu)} 0.005 0.0001 0.0001"
+          {solref}{solref_friction}/>
+  </contact>
   <equality>
     <joint joint1="foot" joint2="knee" polycoef="0 1 0 0 0" solref="0.0002 1" solimp="0.9999 0.9999 0.001 0.5 2"/>
     <joint joint1="rl" joint2="knee" polycoef="0 1 0 0 0" solref="0.0002 1" solimp="0.9999 0.9999 0.001 0.5 2"/>

@@ -20,7 +20,7 @@ import numpy as np
 from jumpopt.config.schema import Config
 from jumpopt.config.schema import Tracking as TrackingSettings
 from jumpopt.robot.layout import JOINTS, Q
-from jumpopt.robot.model import Robot
+from jumpopt.robot.model import Robot, robot_of
 from jumpopt.sim.controller import Gains, Reference, TrackingController, design_gains
 from jumpopt.sim.mismatch import RealRobot, draw, nominal
 from jumpopt.sim.simulator import SimResult, Simulator, range_excursion_deg
@@ -146,7 +146,7 @@ def run_trial(cfg: Config, ref: Reference, index: int | None, seed: int = 0) -> 
     """Track the plan on the nominal robot (``index`` None) or on trial ``index``'s draw for ``seed``."""
     st = cfg.tracking
     real = nominal(cfg) if index is None else draw(cfg, st.mismatch, seed, index)
-    robot = Robot(real.params, spring_width=0.0, guide_friction=real.guide_friction)
+    robot = robot_of(real.params, spring_width=0.0, guide_friction=real.guide_friction)
     # gains designed on the model the controller knows (never on the drawn robot)
     gains = trial_gains(cfg)
     envelope = dataclasses.replace(real.params.motor, torque_margin=st.controller.torque_margin)
@@ -167,7 +167,7 @@ def trial_gains(cfg: Config) -> Gains:
     """The gains of eq. (26) for ``cfg`` (designed once per process and config)."""
     key = (cfg.robot, cfg.initial_posture, cfg.tracking.controller)
     if key not in _GAINS:
-        robot = Robot(cfg.robot)
+        robot = robot_of(cfg.robot)
         _GAINS.clear()
         _GAINS[key] = design_gains(robot, robot.initial_q(cfg.initial_posture), cfg.tracking.controller)
     return _GAINS[key]
