@@ -31,7 +31,19 @@ from jumpopt.robot.design import with_design
 
 ROOT = Path(__file__).resolve().parents[1]
 KEY = "robot.spring.stiffness_N_per_mm"
+SWEEP = (0.0, 5.0, 11)                  #: the sweep's k from, to [N/mm] and its number of points
 COLD_POINTS = (0.0, 2.5, 5.0)
+WORDS = ("no", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten")
+
+
+def count(n: int) -> str:
+    """A small count in words (``problem.guesses`` has at most three)."""
+    return WORDS[n] if 0 <= n < len(WORDS) else str(n)
+
+
+def spec() -> str:
+    """The sweep's ``--set`` value."""
+    return f"{KEY}={SWEEP[0]:g}:{SWEEP[1]:g}:{SWEEP[2]}"
 
 
 def cold(cfg, stiffness_N_per_mm: float) -> tuple[float, float, bool]:
@@ -42,7 +54,7 @@ def cold(cfg, stiffness_N_per_mm: float) -> tuple[float, float, bool]:
 
 
 def sweep_timing(cfg, out: Path, check: bool, reference=None) -> tuple[dict, list]:
-    summary = run_sweep(cfg, [f"{KEY}=0:5:11"], out, force=True, check=check, progress=True, reference=reference)
+    summary = run_sweep(cfg, [spec()], out, force=True, check=check, progress=True, reference=reference)
     import csv
     with open(out / "sweep.csv") as fh:
         rows = list(csv.DictReader(fh))
@@ -106,7 +118,7 @@ def main() -> None:
         colds[k] = cold(cfg, k)
         print(f"cold k = {k}: {colds[k][0] * 1e3:.2f} mm in {colds[k][1]:.1f} s", flush=True)
     # 3: the co-design with the stiffness free
-    dcfg = dataclasses.replace(cfg, design=dataclasses.replace(cfg.design, free={KEY: [0.0, 5.0]}))
+    dcfg = dataclasses.replace(cfg, design=dataclasses.replace(cfg.design, free={KEY: [SWEEP[0], SWEEP[1]]}))
     (tmp / "design").mkdir()
     t = time.perf_counter()
     ds = design_into(tmp / "design", dcfg, progress=True)
@@ -143,8 +155,7 @@ def main() -> None:
               "--figure docs/figures/model_a_stiffness_sweep.png` "
               f"(Model A, {cfg.problem.scheme} {cfg.problem.stance_intervals} + {cfg.problem.flight_intervals} "
               "intervals, one machine, one run).\n",
-              "## The stiffness sweep (`jumpopt sweep configs/model_a.yaml --set "
-              f"{KEY}=0:5:11`)\n",
+              f"## The stiffness sweep (`jumpopt sweep configs/model_a.yaml --set {spec()}`)\n",
               "| k [N/mm] | height [mm] | bound [mm] | β [deg] | verified | iterations | wall [s] | warm start |",
               "|---|---|---|---|---|---|---|---|"]
     for r in rows:
@@ -160,7 +171,7 @@ def main() -> None:
                      f"{100 * (hs - h) / h:+.3f} % |")
     best = max(rows, key=lambda r: float(r["jump_height_m"]))
     hb = float(best["jump_height_m"])
-    lines += ["", "## Against the co-design (stiffness free in [0, 5] N/mm)\n",
+    lines += ["", f"## Against the co-design (stiffness free in [{SWEEP[0]:g}, {SWEEP[1]:g}] N/mm)\n",
               f"`jumpopt design` finds k = {ds['optimal_design'][KEY]:.3f} N/mm and {ds['jump_height_m'] * 1e3:.2f} mm "
               f"(nominal {ds['nominal_jump_height_m'] * 1e3:.2f} mm; held by: "
               f"{'; '.join(ds['active_limits']) or 'nothing at a bound'}; verified {ds['verified']}; "
@@ -176,7 +187,8 @@ def main() -> None:
                      f"{r['verified']} | {r['warm_start']} |")
     lbest = max(lrows, key=lambda r: float(r["jump_height_m"]))
     lh = float(lbest["jump_height_m"])
-    lines += ["", f"`jumpopt design configs/model_a_design.yaml` (k free in [0, 10] N/mm) finds k = "
+    llo, lhi = lcfg.design.free[KEY]
+    lines += ["", f"`jumpopt design configs/model_a_design.yaml` (k free in [{llo:g}, {lhi:g}] N/mm) finds k = "
               f"{lds['optimal_design'][KEY]:.3f} N/mm and {lds['jump_height_m'] * 1e3:.2f} mm (nominal "
               f"{lds['nominal_jump_height_m'] * 1e3:.2f} mm, {100 * lds['height_gain_rel']:+.2f} %; held by: "
               f"{'; '.join(lds['active_limits']) or 'nothing at a bound'}; verified {lds['verified']}; "
@@ -184,8 +196,8 @@ def main() -> None:
               "the sweep's best point "
               f"k = {float(lbest[KEY]):g} N/mm, {lh * 1e3:.2f} mm: "
               f"{100 * (lh - lds['jump_height_m']) / lds['jump_height_m']:+.3f} % (the config frees k up to "
-              "10 N/mm, beyond the sweep's 5: not the same set, so not the agreement check; that is the "
-              f"section above). Model B (no spring): {hb_model_b * 1e3:.2f} mm.\n",
+              f"{lhi:g} N/mm, beyond the sweep's {SWEEP[1]:g}: not the same set, so not the agreement check; that "
+              f"is the section above). Model B (no spring): {hb_model_b * 1e3:.2f} mm.\n",
               "![Model A: height against the spring's stiffness](figures/model_a_stiffness_sweep.png)\n",
               "## What a sweep point costs\n",
               "| path | cold solve [s] | sweep point's solve, mean [s] | ratio "
@@ -197,8 +209,11 @@ def main() -> None:
               f"{mean(crows, 'solve_time_s') / ccold_wall:.2f} | - |",
               "", f"The compiled path's first compile of both libraries (plain and with the stiffness as the "
               f"NLP's parameter) took {first_compile:.0f} s; a sweep compiles once, whatever its number of points. "
-              "A cold solve tries the config's three guesses; a sweep point one warm start from its neighbour "
-              "(the guesses only if that fails).\n"]
+              f"A cold solve tries the config's {count(len(cfg.problem.guesses))} guesses; a sweep point one warm "
+              "start from its neighbour (the guesses only if that fails).\n",
+              "The gear ratio freed alone (`jumpopt design configs/model_a_gear_design.yaml`): "
+              "[gear-ratio](gear-ratio.md), generated by `python benchmarks/gear_design.py --markdown "
+              "docs/gear-ratio.md`.\n"]
     text = "\n".join(lines)
     print(text)
     if a.markdown:

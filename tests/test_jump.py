@@ -1,6 +1,7 @@
 """The jump NLP: construction for every config, and a coarse solve checked point by point."""
 
 import copy
+import dataclasses
 import json
 import os
 import shutil
@@ -24,14 +25,60 @@ from .helpers import quick_config
 
 @pytest.mark.parametrize("name", sorted(p.name for p in CONFIGS.glob("*.yaml")))
 def test_nlp_builds_for_every_config(name):
+    """Each config's NLP holds that config: two phases (stance, flight) on the config's mesh; at every
+    point the joint bounds are its ranges less its margin, the torque its flat top gamma x 0.8 x peak
+    (a design quantity is a constant here: only ``jumpopt design`` frees it); f_z >= its contact margin
+    in stance and f_z = f_x = 0 at takeoff; the spring in the dynamics exactly where the config has one
+    (base and Model A; Model B has none): the stance residual at
+    rest at the start posture differs from a spring-less twin's by the spring's joint torques
+    f_s (-r1, r2), f_s = k dl + f_pre, dl = r1 (theta10 - theta1) + r2 (theta2 - theta20) (eq. 1-2)."""
+    from jumpopt.collocation.phase import call
     cfg = load_config(CONFIGS / name)
     jp = JumpProblem(cfg, stance_intervals=8, flight_intervals=4)
     jp.ocp.build()
-    lay = jp.ocp.layout
+    lay, ocp = jp.ocp.layout, jp.ocp
     # HS: 2N + 1 points per phase; stance z = [a (5), f (3)], flight z = [a (5), f_guide]
-    expected = (1 + 17 * (10 + 2 + 8)) + (1 + 9 * (10 + 2 + 6))
+    expected = (1 + 17 * (10 + 2 + 8)) + (1 + 9 * (10 + 2 + 6)) + len(lay.p)
     assert lay.n_w == expected
     assert lay.phases[0].x.shape == (17, 10) and lay.phases[1].z.shape == (9, 6)
+    assert [ph.name for ph in ocp.phases] == ["stance", "flight"]
+    assert [ph.intervals for ph in JumpProblem(cfg, robot=jp.robot).ocp.phases] == [cfg.problem.stance_intervals,
+                                                                                    cfg.problem.flight_intervals]
+    pr, jn = cfg.problem, cfg.robot.joints
+    assert np.degrees([jn.hip.min, jn.hip.max, jn.knee.min, jn.knee.max]) == pytest.approx([-110, 102, 39, 129])
+    lo = np.array([jn.hip.min, jn.knee.min]) + pr.joint_limit_margin
+    hi = np.array([jn.hip.max, jn.knee.max]) - pr.joint_limit_margin
+    for ph, pl in zip(ocp.phases, lay.phases):
+        th = pl.x[:, X.joints]
+        np.testing.assert_allclose(ocp.lbw[th] * ph.x_scale[X.joints], np.broadcast_to(lo, th.shape), rtol=1e-12)
+        np.testing.assert_allclose(ocp.ubw[th] * ph.x_scale[X.joints], np.broadcast_to(hi, th.shape), rtol=1e-12)
+        top = 5 * 0.8 * 0.66                           # gamma x margin x peak of base.yaml: 2.64 N m
+        np.testing.assert_allclose(ocp.ubw[pl.u] * ph.u_scale, top, rtol=1e-12)
+        np.testing.assert_allclose(ocp.lbw[pl.u] * ph.u_scale, -top, rtol=1e-12)
+    st, ps = lay.phases[0], ocp.phases[0]
+    fz, fx = st.z[:, Z["stance"]["f_z"]], st.z[:, Z["stance"]["f_x"]]
+    sz = ps.z_scale[Z["stance"]["f_z"]]
+    np.testing.assert_allclose(ocp.lbw[fz[:-1]] * sz, pr.min_normal_force, rtol=1e-12)
+    assert pr.min_normal_force == (10.0 if "robust" in name else 1.0)
+    assert ocp.lbw[fz[-1]] == ocp.ubw[fz[-1]] == 0.0 and ocp.lbw[fx[-1]] == ocp.ubw[fx[-1]] == 0.0
+    # the spring, through the NLP's own stance residual: M a + H + G - B u - E^T f at rest, a = u = f = 0
+    from jumpopt.robot.model import Robot
+    q0 = jp.robot.initial_q(cfg.initial_posture)
+    x0, p0 = np.concatenate([q0, np.zeros(len(q0))]), np.concatenate([pa.guess for pa in ocp.parameters] or [[]])
+    res = np.array(call(ps.algebraic, x0, np.zeros(2), np.zeros(len(Z["stance"])), 0.0, p0)).ravel()[:len(q0)]
+    bare = Robot(dataclasses.replace(cfg.robot, spring=None))
+    G = np.array(bare.f_inverse_dynamics(q0, np.zeros(len(q0)), np.zeros(len(q0)))).ravel()
+    spring = np.zeros(len(q0))
+    no_spring = name.startswith("model_b")
+    assert (cfg.robot.spring is None) == no_spring and jp.robot.has_spring != no_spring
+    if cfg.robot.spring is not None:
+        sp = cfg.robot.spring
+        th1, th2 = cfg.initial_posture.hip, cfg.initial_posture.knee
+        dl = sp.hip_pulley_radius * (sp.hip_natural_angle - th1) + sp.knee_pulley_radius * (th2 - sp.knee_natural_angle)
+        assert dl == pytest.approx(0.0119, abs=1e-4)            # taut: 60 x the smoothing width
+        fs = sp.stiffness * dl + sp.pretension
+        spring[X.joints] = fs * np.array([-sp.hip_pulley_radius, sp.knee_pulley_radius])
+    np.testing.assert_allclose(res - G, spring, rtol=2e-4, atol=1e-12)
 
 
 @pytest.mark.parametrize("sch,points", [("trapezoidal", 1), ("radau-3", 3)])

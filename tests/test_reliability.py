@@ -222,23 +222,37 @@ def test_yaml_12_numbers_are_numbers(tmp_path):
 
 @pytest.mark.slow
 def test_baseline_counts_only_real_jumps_and_keeps_its_budget(tmp_path):
+    """Deterministic (seed 0; the two starts are the config's guesses, medium and deep): both use up the
+    40-simulation budget and jump (measured: 309 and 326 mm, toe 84 and 122 mm, 66 simulations each);
+    the summary counts the starts whose apex clears the toe by 10 mm, names the best of them (deep), and
+    its jump is that start's control points replayed; exit 0."""
     out = tmp_path / "bl"
     budget = 40
     cfg = quick_config(tmp_path, baseline={"max_simulations_per_start": budget})
     r = jumpopt("baseline", cfg, "--starts", 2, "--out", out)
-    assert r.returncode in (0, 1), r.stderr[-800:]
+    assert r.returncode == 0, r.stderr[-800:]
     import csv
     rows = list(csv.DictReader(open(out / "starts.csv")))
+    assert [(row["start"], row["origin"], row["status"], row["stop_reason"]) for row in rows] == [
+        ("0", "guess medium", "apex", "budget"), ("1", "guess deep", "apex", "budget")]
     # no evaluation starts past the budget; one evaluation is at most 1 + 2 x 16 runs (the differences
     # fallback of a trial that enters a joint stop, jumpopt.baseline.exact_gradient)
-    assert all(int(row["simulations"]) <= budget + 32 for row in rows), [row["simulations"] for row in rows]
-    assert all(row["stop_reason"] in ("converged", "budget", "line search", "abnormal") for row in rows)
-    for row in rows:
-        if row["status"] == "apex":
-            assert float(row["toe_clearance_m"]) >= 0.010
+    sims = [int(row["simulations"]) for row in rows]
+    assert all(budget <= n <= budget + 32 for n in sims), sims
+    assert all(f"budget ({budget}) used up" in row["optimizer_message"] for row in rows)
+    heights, clearances = ([float(row[k]) for row in rows] for k in ("jump_height_m", "toe_clearance_m"))
+    assert heights == pytest.approx([0.309, 0.326], abs=3e-3) and clearances == pytest.approx([0.084, 0.122], abs=5e-3)
     s = json.loads((out / "summary.json").read_text())
-    if s["success"]:
-        assert s["com_rise_m"] > 0 and s["toe_clearance_m"] >= 0.010
+    real = [row for row in rows if row["status"] == "apex" and float(row["toe_clearance_m"]) >= 0.010]
+    best = min(real, key=lambda row: float(row["objective"]))
+    assert s["success"] is True and s["status"] == "ok" and s["successful_starts"] == len(real) == 2
+    assert s["simulations"] == sum(sims) and s["stop_reasons"] == {"converged": 0, "budget": 2, "line search": 0,
+                                                                    "abnormal": 0}
+    assert s["best_start"] == int(best["start"]) == 1 and s["best_starts_whose_replay_did_not_jump"] == []
+    # the summary's jump is the best start replayed by the event-driven simulator (CVODES's trial: 3e-5 m off)
+    assert s["jump_height_m"] == pytest.approx(float(best["jump_height_m"]), abs=2e-4)
+    assert s["toe_clearance_m"] == pytest.approx(float(best["toe_clearance_m"]), abs=2e-4)
+    assert s["com_rise_m"] > 0.1 and (out / "trajectory.csv").is_file()
 
 
 # ------------------------------------------------------------------------------------------------

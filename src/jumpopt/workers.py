@@ -31,7 +31,17 @@ def _call(args):
     return fn(*a)
 
 
+def require_dask(address) -> None:
+    """Dask importable, before any work starts: else a one-line :class:`SchedulerError` saying what to install."""
+    try:
+        import dask.distributed  # noqa: F401
+    except ImportError:
+        raise SchedulerError(f"--scheduler = {str(address)!r}: expected Dask installed to reach a scheduler "
+                             "(pip install -e '.[dask]')") from None
+
+
 def connect(address: str):
+    require_dask(address)
     from dask.distributed import Client
     try:
         return Client(address, timeout="5s")

@@ -2,8 +2,9 @@
 
 Exit status: 0 a verified result; 1 the solver found no optimum (IPOPT failed, or no shooting start
 succeeded); 2 bad input (one line on stderr naming what was wrong); 3 an optimum that failed its
-verification (summary.json says which check); 130 interrupted (Ctrl-C: nothing of the run is kept,
-except the finished starts of ``baseline``, marked interrupted).
+verification (summary.json says which check); 130 interrupted (Ctrl-C), 143 terminated (SIGTERM): nothing
+of the run is kept, except the finished starts of ``baseline`` and trials of ``track``, marked interrupted,
+and the finished points of ``sweep``.
 """
 
 from __future__ import annotations
@@ -23,15 +24,15 @@ from jumpopt.app.compare import compare
 from jumpopt.app.exit_status import EXIT, exit_for_level
 from jumpopt.app.jump_files import GRIDS, TrajectoryFileError
 from jumpopt.app.mujoco import MujocoMissing, run_mujoco
-from jumpopt.app.result_folder import OutputError, ResultExistsError
+from jumpopt.app.result_folder import WRITE_ERRNOS, OutputError, ResultExistsError
 from jumpopt.app.solve import run_solve
 from jumpopt.app.statics import run_statics
 from jumpopt.app.track import run_track
 from jumpopt.check.trust import level_text
 from jumpopt.collocation import SolverAborted
 from jumpopt.collocation.codegen import CompilerError
-from jumpopt.config.schema import ConfigError, load_config
-from jumpopt.workers import SchedulerError
+from jumpopt.config.schema import ConfigError, load_config, short_path
+from jumpopt.workers import SchedulerError, require_dask
 
 MAX_MESSAGE = 300
 
@@ -296,31 +297,74 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _one_line(exc) -> str:
-    text = " ".join(str(exc).split())
+    # a long word (a path) cut in the middle, so its start and its file name stay readable
+    text = " ".join(w if len(w) <= 100 else short_path(w, 100) for w in str(exc).split())
     # "jumpopt: error: " (16) + the text stays under MAX_MESSAGE characters
     return text if len(text) < MAX_MESSAGE - 16 else text[:MAX_MESSAGE - 21] + " ..."
+
+
+class _Stderr:
+    """sys.stderr while a command runs: CasADi's warning that an interrupt stopped IPOPT (written in pieces)
+    is left out once the run was signalled, since the command says so in its own one line."""
+
+    def __init__(self, stream, stopped):
+        self._stream, self._stopped, self._line = stream, stopped, None
+
+    def write(self, text: str) -> int:
+        if self._line is None and not text.startswith("CasADi - "):
+            return self._stream.write(text)
+        self._line = (self._line or "") + text
+        if "\n" in self._line:
+            line, self._line = self._line, None
+            if not (self._stopped() and "KeyboardInterruptException" in line):
+                self._stream.write(line)
+        return len(text)
+
+    def close_line(self) -> None:
+        if self._line is not None:
+            self._stream.write(self._line)
+            self._line = None
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    hit = {"n": 0}
+    hit = {"n": 0, "signal": None}
 
-    def on_sigint(signum, frame):
-        # the first Ctrl-C stops the run (CasADi turns it into an aborted solve); a second one while
-        # the run cleans up ends the process at once
+    def on_signal(signum, frame):
+        # the first Ctrl-C or SIGTERM stops the run (CasADi turns it into an aborted solve, the pool's
+        # workers are terminated, the staging folder removed); a second one while the run cleans up ends
+        # the process at once (the next run on its folder removes what it left)
         hit["n"] += 1
+        hit["signal"] = hit["signal"] or signum
         if hit["n"] > 1:
-            os._exit(EXIT["interrupted"])
+            os._exit(status_of_signal())
         raise KeyboardInterrupt
 
     def stop() -> bool:
         return hit["n"] > 0
 
+    def status_of_signal() -> int:
+        return EXIT["terminated"] if hit["signal"] == signal.SIGTERM else EXIT["interrupted"]
+
+    def interrupted() -> int:
+        what = "terminated by SIGTERM" if hit["signal"] == signal.SIGTERM else "interrupted"
+        print(f"jumpopt: {what} (nothing of this run was kept)", file=sys.stderr)
+        return status_of_signal()
+
     matplotlib.use("Agg")            # the CLI draws into files only
-    previous = signal.signal(signal.SIGINT, on_sigint)
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    stderr = sys.stderr
+    sys.stderr = _Stderr(stderr, stop)
     try:
-        return args.func(args, stop)
+        if getattr(args, "scheduler", None):     # an optional dependency missing: before anything is written
+            require_dask(args.scheduler)
+        status = args.func(args, stop)
+        # a command that keeps what finished (baseline, track, sweep) says "interrupted": by which signal
+        return status_of_signal() if status == EXIT["interrupted"] else status
     except (ConfigError, UsageError, ResultExistsError, OutputError, TrajectoryFileError, SchedulerError,
             MujocoMissing) as exc:
         print(f"jumpopt: error: {_one_line(exc)}", file=sys.stderr)
@@ -329,25 +373,29 @@ def main(argv: list[str] | None = None) -> int:
         print(f"jumpopt: error: solver.codegen = true: {_one_line(exc)}", file=sys.stderr)
         return EXIT["bad_input"]
     except KeyboardInterrupt:
-        print("jumpopt: interrupted (nothing of this run was kept)", file=sys.stderr)
-        return EXIT["interrupted"]
+        return interrupted()
     except SolverAborted as exc:
         if stop():
-            print("jumpopt: interrupted (nothing of this run was kept)", file=sys.stderr)
-            return EXIT["interrupted"]
+            return interrupted()
         print(f"jumpopt: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT["solve_failed"]
     except OSError as exc:
-        where = f" {exc.filename}" if exc.filename else ""
-        print(f"jumpopt: error: cannot write{where}: {exc.strerror or exc}", file=sys.stderr)
+        if stop():
+            return interrupted()
+        # a failed write of a result is an OutputError (app.result_folder.write_error): what is left is a read
+        verb = "write" if exc.errno in WRITE_ERRNOS else "read"
+        where = f" {short_path(os.fsdecode(exc.filename))!r}" if exc.filename else ""
+        print(f"jumpopt: error: cannot {verb}{where}: {_one_line(exc.strerror or exc)}", file=sys.stderr)
         return EXIT["bad_input"]
     except Exception:
         if stop():            # an interrupt surfaced through a CasADi call as another exception
-            print("jumpopt: interrupted (nothing of this run was kept)", file=sys.stderr)
-            return EXIT["interrupted"]
+            return interrupted()
         raise
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        sys.stderr.close_line()
+        sys.stderr = stderr
 
 
 if __name__ == "__main__":

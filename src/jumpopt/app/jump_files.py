@@ -17,6 +17,7 @@ two takeoff rows.
 from __future__ import annotations
 
 import csv
+import math
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -25,7 +26,7 @@ import numpy as np
 from jumpopt.app.atomic_files import atomic_write_text, save_figure, write_csv, write_json
 from jumpopt.check.metrics import spring_signals
 from jumpopt.collocation import Guess
-from jumpopt.config.schema import Config, dump_config
+from jumpopt.config.schema import Config, dump_config, short
 from jumpopt.jump.guesses import table_guess
 from jumpopt.jump.trajectory import JumpTrajectory
 from jumpopt.plots.jump import plot_summary
@@ -93,45 +94,111 @@ def write_statics_files(folder: Path, cfg: Config, res: StaticsResult, leg: Stat
     write_config(folder, cfg)
 
 
-def read_trajectory_csv(path: str | Path, what: str = "--warm-start") -> dict:
+#: trajectory.csv's columns that hold numbers (every cell of them is checked)
+NUMERIC_COLUMNS = [c for c in CSV_COLUMNS if c not in ("phase", "point")]
+#: how far the first stance row may be from t = 0 and the first flight row from the takeoff [s]
+TIME_TOLERANCE = 1e-9
+#: relative slack on the config's duration bounds (the solver meets its bounds to its tolerance)
+DURATION_SLACK = 1e-6
+
+
+def read_trajectory_csv(path: str | Path, what: str = "--warm-start", problem=None) -> dict:
     """A ``trajectory.csv`` (or the result folder holding one) as arrays per phase:
-    ``{phase: {"t", "x", "u"}}``. Raises :class:`TrajectoryFileError` for anything else."""
+    ``{phase: {"t", "x", "u", "rows"}}`` (``rows``: each row's number in the file, 1 the first after the header).
+
+    The whole file is checked here, once, as input: the columns :data:`CSV_COLUMNS` (``point`` optional),
+    every cell of :data:`NUMERIC_COLUMNS` a finite number, ``phase`` stance or flight with every stance row
+    before the flight rows, at least 2 rows per phase with strictly increasing times, the stance from
+    t = 0 and the flight from the takeoff (the last stance row's time); with ``problem`` (a config's
+    ``problem``: :class:`~jumpopt.config.schema.Problem`) each phase lasting within its
+    ``stance_duration_min/max_s`` or ``flight_duration_min/max_s``. Anything else is a one-line
+    :class:`TrajectoryFileError` naming the row and the column."""
     p = Path(path)
     f = p / "trajectory.csv" if p.is_dir() else p
+    where = f"{what} = {str(path)!r}"
     if not f.is_file():
-        raise TrajectoryFileError(f"{what} = {str(path)!r}: expected a result folder with trajectory.csv")
+        raise TrajectoryFileError(f"{where}: expected a result folder with trajectory.csv")
     try:
         with open(f, newline="", encoding="utf-8") as fh:
             reader = csv.DictReader(fh)
             missing = [c for c in CSV_COLUMNS if c not in (reader.fieldnames or []) and c != "point"]
             if missing:
-                raise TrajectoryFileError(f"{what} = {str(path)!r}: expected a jumpopt trajectory.csv "
+                raise TrajectoryFileError(f"{where}: expected a jumpopt trajectory.csv "
                                           f"(columns {', '.join(missing[:4])}{' ...' if len(missing) > 4 else ''} "
                                           "missing)")
             rows = list(reader)
     except (UnicodeDecodeError, csv.Error) as exc:
-        raise TrajectoryFileError(f"{what} = {str(path)!r}: expected a CSV text file ({exc})"[:250]) from None
-    out = {}
+        raise TrajectoryFileError(f"{where}: expected a CSV text file ({exc})"[:250]) from None
+
+    def bad(i: int, column: str, value, expected: str):
+        raise TrajectoryFileError(f"{where}: row {i + 1} (line {i + 2}), column {column} = {short(value)}: "
+                                  f"expected {expected}")
+    values = np.empty((len(rows), len(NUMERIC_COLUMNS)))
+    phase = []
+    for i, r in enumerate(rows):
+        if None in r:
+            bad(i, "<beyond the header>", ",".join(r[None]), f"{len(reader.fieldnames)} cells, as the header")
+        ph = r["phase"]
+        if ph not in PHASES:
+            bad(i, "phase", ph, " or ".join(PHASES))
+        if phase and phase[-1] == "flight" and ph == "stance":
+            bad(i, "phase", ph, "every stance row before the flight rows")
+        phase.append(ph)
+        for j, c in enumerate(NUMERIC_COLUMNS):
+            try:
+                v = float(r[c])
+            except (TypeError, ValueError):
+                bad(i, c, r[c], "a number")
+            if not math.isfinite(v):
+                bad(i, c, r[c], "a finite number")
+            values[i, j] = v
+    phase = np.array(phase)
+    col = {c: j for j, c in enumerate(NUMERIC_COLUMNS)}
+
+    def bad_time(i: int, expected: str):
+        bad(i, "t", rows[i]["t"], expected)
+    out, first, last = {}, {}, {}
     for ph in PHASES:
-        rr = [r for r in rows if r["phase"] == ph]
-        if len(rr) < 2:
-            raise TrajectoryFileError(f"{what} = {str(path)!r}: expected at least 2 rows of phase {ph} "
-                                      f"(found {len(rr)})")
-        try:
-            t = np.array([float(r["t"]) for r in rr])
-            x = np.array([[float(r[k]) for k in STATE_NAMES] for r in rr])
-            u = np.array([[float(r[k]) for k in CONTROL_NAMES] for r in rr])
-        except (TypeError, ValueError):
-            raise TrajectoryFileError(f"{what} = {str(path)!r}: expected numbers in every row") from None
-        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(u)) and np.all(np.diff(t) >= 0)):
-            raise TrajectoryFileError(f"{what} = {str(path)!r}: expected finite values and rising times")
-        out[ph] = {"t": t, "x": x, "u": u}
-    if out["flight"]["t"][-1] <= out["stance"]["t"][-1] or out["stance"]["t"][-1] <= 0:
-        raise TrajectoryFileError(f"{what} = {str(path)!r}: expected a stance phase followed by a flight phase")
+        idx = np.flatnonzero(phase == ph)
+        if len(idx) < 2:
+            raise TrajectoryFileError(f"{where}: column phase: expected at least 2 rows of phase {ph} "
+                                      f"(found {len(idx)})")
+        t = values[idx, col["t"]]
+        step = np.flatnonzero(np.diff(t) <= 0)
+        if len(step):
+            k = step[0] + 1
+            bad_time(idx[k], f"a time after the row before's ({float(t[k - 1])!r}): times rise within a phase")
+        out[ph] = {"t": t, "x": values[np.ix_(idx, [col[k] for k in STATE_NAMES])],
+                   "u": values[np.ix_(idx, [col[k] for k in CONTROL_NAMES])], "rows": idx + 1}
+        first[ph], last[ph] = int(idx[0]), int(idx[-1])
+    st, fl = out["stance"], out["flight"]
+    if abs(st["t"][0]) > TIME_TOLERANCE:
+        bad_time(first["stance"], "0 (the stance starts the jump at t = 0)")
+    t_to = float(st["t"][-1])
+    if abs(fl["t"][0] - t_to) > TIME_TOLERANCE:
+        bad_time(first["flight"], f"the takeoff, the last stance row's time ({t_to!r}): the flight starts there")
+    if problem is not None:
+        for ph, d in out.items():
+            lo, hi = getattr(problem, f"{ph}_duration_min"), getattr(problem, f"{ph}_duration_max")
+            T = float(d["t"][-1] - d["t"][0])
+            if not lo * (1 - DURATION_SLACK) <= T <= hi * (1 + DURATION_SLACK):
+                bad_time(last[ph], f"a {ph} lasting problem.{ph}_duration_min_s ... {ph}_duration_max_s "
+                                   f"({lo:g} ... {hi:g} s), not {T:g} s")
     return out
 
 
-def warm_start_guess(robot, path: str | Path) -> list[Guess]:
-    """A trajectory file as the initial guess of a jump NLP, one :class:`Guess` per phase, with the
-    algebraic variables (accelerations, constraint forces) consistent with the dynamics."""
-    return table_guess(robot, read_trajectory_csv(path))
+def warm_start_guess(robot, path: str | Path, problem=None, what: str = "--warm-start", table: dict | None = None
+                     ) -> list[Guess]:
+    """A trajectory file (:func:`read_trajectory_csv`, its durations within ``problem``'s bounds when given; or
+    the ``table`` it read) as the initial guess of a jump NLP, one :class:`Guess` per phase, with the algebraic
+    variables (accelerations, constraint forces) consistent with the dynamics; a row whose dynamics are not
+    finite is a :class:`TrajectoryFileError` (a solve from it would stop at its first evaluation)."""
+    data = read_trajectory_csv(path, what, problem) if table is None else table
+    guesses = table_guess(robot, data)
+    for ph, g in zip(PHASES, guesses):
+        nonfinite = np.flatnonzero(~np.all(np.isfinite(g.z), axis=1))
+        if len(nonfinite):
+            i = int(data[ph]["rows"][nonfinite[0]]) if "rows" in data[ph] else int(nonfinite[0]) + 1
+            raise TrajectoryFileError(f"{what} = {str(path)!r}: row {i} (line {i + 1}): expected states and "
+                                      f"torques whose {ph} dynamics are finite")
+    return guesses

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from jumpopt.app.exit_status import exit_for_level
 from jumpopt.app.jump_files import (
+    read_trajectory_csv,
     warm_start_guess,
     write_jump_files,
 )
@@ -53,8 +54,10 @@ def _progress_printer(prefix: str = ""):
 def solve_jump(cfg: Config, warm_start=None, progress: bool = False, problem: JumpProblem | None = None):
     """Build (or reuse) the jump NLP and solve it from the config's guesses or a result folder.
     Returns (problem, solution)."""
+    # the file is input: read and checked whole (its durations within the config's bounds) before any build
+    table = None if warm_start is None else read_trajectory_csv(warm_start, "--warm-start", cfg.problem)
     jp = problem or JumpProblem(cfg)
-    guess = "auto" if warm_start is None else warm_start_guess(jp.robot, warm_start)
+    guess = "auto" if warm_start is None else warm_start_guess(jp.robot, warm_start, table=table)
     return jp, jp.solve(guess, progress=_progress_printer("  ") if progress else None,
                         from_optimum=warm_start is not None)
 

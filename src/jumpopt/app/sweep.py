@@ -13,12 +13,25 @@ per worker, each with its own build and warm-start chain. Resumable: each finish
 the same ``--out`` and the same sweep skips those; a different sweep into a folder that holds one
 needs ``--force``. Writes ``sweep.csv`` (one row per point), ``sweep.json`` (the sweep and its
 summary), ``resolved_config.yaml`` and ``sweep.png``.
+
+Every grid value is checked against its key's own check (an integer key takes integers only) before
+the first point is solved. A folder resumed is input, checked before anything is solved or written:
+``sweep.json`` a JSON mapping (its ``spec`` this sweep's); in ``points/`` only ``<index>.json`` and
+``<index>.csv`` files of this grid's points (names starting with a dot, an interrupted write's
+temporaries, are passed over); each finished point's JSON a mapping with its row's keys, its own index
+and grid values; the trajectory file a piece starts from checked as any trajectory
+(:func:`~jumpopt.app.jump_files.read_trajectory_csv`, within its point's duration bounds). A file that
+is not so is refused, not repaired or skipped: one line naming it, exit status 2, the folder left as it
+was; remove the file to solve its point again, or start afresh with ``--force``. (A point with only one
+of its two files did not finish: it is solved again.)
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import math
+import re
 import shutil
 import time
 from dataclasses import dataclass
@@ -28,12 +41,12 @@ import numpy as np
 from tqdm import tqdm
 
 from jumpopt.app.atomic_files import save_figure, write_csv, write_json
-from jumpopt.app.jump_files import CSV_COLUMNS, trajectory_rows, warm_start_guess, write_config
-from jumpopt.app.result_folder import ResultExistsError
+from jumpopt.app.jump_files import CSV_COLUMNS, read_trajectory_csv, trajectory_rows, warm_start_guess, write_config
+from jumpopt.app.result_folder import FolderLock, ResultExistsError, write_error
 from jumpopt.check.metrics import spring_signals
 from jumpopt.check.verify import verify
 from jumpopt.config.design_space import BY_KEY
-from jumpopt.config.schema import Config, ConfigError, dump_config, with_key
+from jumpopt.config.schema import Config, ConfigError, check_value, dump_config, short, with_key
 from jumpopt.jump.bound import height_bound
 from jumpopt.jump.problem import JumpProblem, JumpSolution
 
@@ -163,23 +176,97 @@ def solve_piece(cfg: Config, axes: list[Axis], points: list[int], out: str | Non
 # the command
 # --------------------------------------------------------------------------------------------------
 
-def _finished(out: Path) -> dict:
+class SweepFolderError(ResultExistsError):
+    """A sweep folder to resume holds a file that is not what the sweep writes (one line: the file, what is
+    wrong, how to go on; exit status 2, as any folder not to be written over without --force)."""
+
+
+#: a point's two files in ``points/``
+POINT_FILE = re.compile(r"(0|[1-9][0-9]*)\.(json|csv)")
+AGAIN, STRAY, FRESH = "remove it to solve the point again, or --force", "remove it, or --force", "--force starts afresh"
+
+
+def _refuse(out: Path, name: str, expected: str, hint: str):
+    raise SweepFolderError(f"--out {out}: {name}: expected {expected} ({hint})")
+
+
+def _read_json(out: Path, name: str, hint: str):
+    try:
+        return json.loads((out / name).read_bytes().decode("utf-8"))
+    except json.JSONDecodeError as exc:
+        _refuse(out, name, f"a JSON file ({exc.msg[:40]} at line {exc.lineno}, column {exc.colno})", hint)
+    except (UnicodeDecodeError, ValueError, RecursionError) as exc:
+        _refuse(out, name, f"a JSON file ({type(exc).__name__}: {str(exc)[:50]})", hint)
+    except OSError as exc:
+        _refuse(out, name, f"a readable file ({exc.strerror})", hint)
+
+
+def _number(v, finite: bool) -> bool:
+    """A JSON number (finite), or else (``finite`` False) one of the strings write_json writes for inf and nan."""
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        return math.isfinite(v) or not finite
+    return not finite and v in ("nan", "inf", "-inf")
+
+
+def _point_row(out: Path, name: str, i: int, values: tuple, axes: list[Axis]) -> dict:
+    """A finished point's JSON (``points/<i>.json``) checked as input: its row."""
+    row = _read_json(out, name, AGAIN)
+    if not isinstance(row, dict):
+        _refuse(out, name, f"a point's JSON mapping (it holds a {type(row).__name__})", AGAIN)
+    keys = [a.key for a in axes]
+    missing = [k for k in COLUMNS + keys if k not in row]
+    if missing:
+        _refuse(out, name, f"a point's keys ({', '.join(missing[:3])}{' ...' if len(missing) > 3 else ''} "
+                           "missing)", AGAIN)
+    if isinstance(row["point"], bool) or row["point"] != i:
+        _refuse(out, name, f"point = {i}, as its name (not {short(row['point'])})", AGAIN)
+    for k, v in zip(keys, values):
+        if isinstance(row[k], bool) or row[k] != v:
+            _refuse(out, name, f"{k} = {v!r}, the grid's value at point {i} (not {short(row[k])})", AGAIN)
+    if not isinstance(row["success"], bool) or not (row["verified"] is None or isinstance(row["verified"], bool)):
+        _refuse(out, name, f"success true or false, verified true, false or null (not {short(row['success'])}, "
+                           f"{short(row['verified'])})", AGAIN)
+    for k in ("jump_height_m", "height_bound_m"):
+        if not _number(row[k], finite=row["success"]):
+            _refuse(out, name, f"{k} a {'finite ' if row['success'] else ''}number (not {short(row[k])})", AGAIN)
+    return row
+
+
+def _finished(out: Path, path: list[tuple], axes: list[Axis]) -> dict:
+    """The finished points of a folder to resume (both files there), index -> row, each file checked."""
+    d = out / "points"
+    if not d.exists():
+        return {}
+    if not d.is_dir():
+        _refuse(out, "points", "a folder of the points' files", FRESH)
     done = {}
-    for f in sorted((out / "points").glob("*.json")):
-        if (out / "points" / f"{f.stem}.csv").exists():
-            done[int(f.stem)] = json.loads(f.read_text())
+    for f in sorted(d.iterdir()):
+        if f.name.startswith("."):            # an atomic write's temporary, left by an interrupted write
+            continue
+        m = POINT_FILE.fullmatch(f.name)
+        if m is None or not f.is_file():
+            _refuse(out, f"points/{short(f.name)[1:-1]}", "only the points' files, <index>.json and <index>.csv",
+                    STRAY)
+        i = int(m.group(1))
+        if i >= len(path):
+            _refuse(out, f"points/{f.name}", f"a point of this sweep's grid (index 0 ... {len(path) - 1})", STRAY)
+        if m.group(2) == "json" and (d / f"{i}.csv").is_file():
+            done[i] = _point_row(out, f"points/{f.name}", i, path[i], axes)
     return done
 
 
 def _prepare(out: Path, spec: dict, force: bool) -> None:
     manifest = out / "sweep.json"
     if out.exists() and any(out.iterdir()):
-        same = manifest.exists() and json.loads(manifest.read_text()).get("spec") == spec
-        if not same and not force:
-            raise ResultExistsError(f"--out {out}: holds another sweep or other results: expected an empty folder, "
-                                    "the same sweep (to resume it) or --force")
-        if not same or force:
+        if force:
             shutil.rmtree(out)
+        else:
+            data = _read_json(out, "sweep.json", FRESH) if manifest.exists() else None
+            if data is not None and not isinstance(data, dict):
+                _refuse(out, "sweep.json", f"a JSON mapping (it holds a {type(data).__name__})", FRESH)
+            if data is None or data.get("spec") != spec:
+                raise ResultExistsError(f"--out {out}: holds another sweep or other results: expected an empty "
+                                        "folder, the same sweep (to resume it) or --force")
     out.mkdir(parents=True, exist_ok=True)
     if not manifest.exists():
         write_json(manifest, {"spec": spec, "finished": False})
@@ -189,7 +276,7 @@ def run_sweep(cfg: Config, sets: list[str], out, force: bool = False, workers: i
               check: bool = True, progress: bool = True, figure: bool = True, reference: dict | None = None) -> dict:
     """``jumpopt sweep``: the grid of ``sets`` (``KEY=START:STOP:N``, one or two) into ``out``.
     ``reference``: optional heights to mark on the figure (label -> height [m], e.g. Model B's)."""
-    from jumpopt.workers import run_tasks
+    from jumpopt.workers import require_dask
     if not 1 <= len(sets) <= 2:
         raise ConfigError(f"--set: {len(sets)} given: expected one (a 1-D sweep) or two (2-D)")
     axes = [Axis.parse(s) for s in sets]
@@ -201,18 +288,40 @@ def run_sweep(cfg: Config, sets: list[str], out, force: bool = False, workers: i
     for ax in axes:                            # every value must make a valid config (one line if not)
         for v in (ax.values[0], ax.values[-1]):
             with_key(cfg, ax.key, v)
+        for j, v in enumerate(ax.values):      # and pass its key's own check, before the first solve
+            check_value(ax.key, v, f"--set (value {j + 1} of {len(ax.values)}): ")
+    if isinstance(scheduler, str):
+        require_dask(scheduler)                # an optional dependency missing: before the folder is made
     out = Path(out)
+    with FolderLock(out):                      # a second writer is refused (before --force removes anything)
+        try:
+            return _sweep_locked(cfg, axes, path, out, force, workers, scheduler, check, progress, figure, reference)
+        except OSError as exc:                 # writing into the folder failed: one line naming the file
+            err = write_error(exc, out)
+            if err is exc:
+                raise
+            raise err from None
+
+
+def _sweep_locked(cfg: Config, axes: list[Axis], path: list[tuple], out: Path, force: bool, workers: int, scheduler,
+                  check: bool, progress: bool, figure: bool, reference: dict | None) -> dict:
+    """:func:`run_sweep` once it holds the folder's lock."""
+    from jumpopt.workers import run_tasks
     spec = _spec(cfg, axes)
     _prepare(out, spec, force)
-    write_config(out, cfg)
-    done = _finished(out)
+    done = _finished(out, path, axes)          # a folder resumed is input: checked before anything is written
     todo = [i for i in range(len(path)) if i not in done]
+    pieces = _pieces(todo, 1 if scheduler is None and (workers or 1) <= 1 else max(1, workers or 1), done, out)
+    for _, start in pieces:                    # the files the pieces start from, checked whole before any solve
+        if start is not None:
+            before = path[int(Path(start).stem)]
+            read_trajectory_csv(start, "--out point", point_config(cfg, axes, before).problem)
+    write_config(out, cfg)
     t0 = time.perf_counter()
     if progress:
         mode = "one build, the points as NLP parameters" if design_values(axes, path[0]) else "a build per point"
         print(f"{cfg.name}: sweep of {' x '.join(f'{a.key} ({len(a.values)})' for a in axes)} = {len(path)} points "
               f"({mode}); {len(done)} finished before, {len(todo)} to solve", flush=True)
-    pieces = _pieces(todo, 1 if scheduler is None and (workers or 1) <= 1 else max(1, workers or 1), done, out)
     interrupted = False
     if todo:
         if scheduler is None and (workers or 1) <= 1:

@@ -63,7 +63,7 @@ def load_plan(result_dir) -> tuple[Config, JumpTrajectory]:
         raise ConfigError(f"RESULT_DIR = {str(result_dir)!r}: expected a result folder of jumpopt solve "
                           "(resolved_config.yaml and trajectory.csv)")
     cfg = load_config(cfg_file)
-    data = read_trajectory_csv(d, what="RESULT_DIR")
+    data = read_trajectory_csv(d, what="RESULT_DIR", problem=cfg.problem)    # checked whole, its durations too
     return cfg, JumpTrajectory.from_table(data, robot_of(cfg.robot))
 
 

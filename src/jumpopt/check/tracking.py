@@ -46,7 +46,11 @@ def track_plan(cfg: Config, plan: JumpTrajectory, trials: int | None = None, see
                                      "cog_rise_m": ref.apex["apex_height_m"] - ref.initial_cog_height,
                                      "takeoff_time_s": ref.t_takeoff, "apex_time_s": ref.t_end},
         "controller": {"law": "eq. (26): tau = tau_ff + Kp (theta_ref - theta) + Kd (dtheta_ref - dtheta), "
-                              "zero-order hold, on the plan of the phase the robot is in",
+                              f"theta measured {c.delay * 1e3:g} ms old, held {c.sample_time * 1e3:g} ms "
+                              f"(zero-order hold), saturated at {100 * c.torque_margin:g} % of the motor envelope; "
+                              + ("the plan's stance until the plan's takeoff, then its flight (time-indexed, no "
+                                 "contact sensor)" if c.phase_source == "plan" else
+                                 "on the plan of the phase the robot is in (a contact sensor)"),
                        "sample_time_s": c.sample_time, "measurement_delay_s": c.delay, "bandwidth_Hz": c.bandwidth,
                        "damping_ratio": c.damping_ratio, "torque_margin": c.torque_margin, **gains.to_dict()},
         "nominal": {"passed": nominal_ok, "checks": checks,

@@ -13,9 +13,11 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import errno
 import functools
 import math
 import re
+import stat
 import types
 import typing
 from dataclasses import dataclass, field
@@ -303,8 +305,9 @@ class Verification:
     # |f_x| / (mu f_z) on a fine resample with the measured mu (the optimiser used 0.9 mu)
     max_friction_ratio: float = _f("max_friction_ratio", 1.0, "positive", default=1.0,
                                    doc="largest |f_x| / (mu f_z) where f_z >= 5 N")
-    # the envelope of eqs (39)-(41) on a fine resample; IPOPT's feasibility tolerance allows 1e-8
-    max_torque_ratio: float = _f("max_torque_ratio", 1.0, "ratio", default=1.001,
+    # the envelope of eqs (39)-(41) on a fine resample: 1 + 1e-6 covers IPOPT's constraint tolerance
+    # (1e-8) on the envelope rows plus the interpolation's round-off; the default optima measure 1 - 6e-8
+    max_torque_ratio: float = _f("max_torque_ratio", 1.0, "ratio", default=1 + 1e-6,
                                  doc="largest share of the motor envelope used")
     # work-energy balance, share of the actuators' positive work; measured 0.05 %
     max_energy_residual_percent: float = _f("max_energy_residual_percent", 1.0, "positive", default=1.0,
@@ -441,7 +444,8 @@ class Controller:
     """The tracking controller of eq. (26), Fig. 7: planned torque + joint PD, sampled with a zero-order hold."""
     sample_time: float = _f("sample_time_ms", 1e-3, "positive", default=2e-3,
                             doc="control period (§IV-D: 2 ms)")
-    # inferred: the paper states no delay; one sample is what an encoder read and a bus write cost
+    # inferred: the paper states no delay, and none is the default (the joint state read at the tick);
+    # an encoder read and a bus write would cost up to one period (2 ms): set it here to see what it does
     delay: float = _f("measurement_delay_ms", 1e-3, "nonnegative", default=0.0,
                       doc="the measured joint state is this old")
     # inferred (the paper gives no gains): Kp = I w^2, Kd = 2 zeta I w per joint, I the joint's
@@ -649,23 +653,84 @@ def _build(cls, data: Any, path: str, src: str):
         if dataclasses.is_dataclass(tp):
             kwargs[f.name] = _build(tp, value, kp, src)
             continue
-        if tp is float:
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                fail(kp, value, "a finite number")
-            value = float(value)
-        elif tp is int:
-            if isinstance(value, bool) or not isinstance(value, int):
-                fail(kp, value, "an integer")
-        elif tp in (bool, str, dict, list) and not isinstance(value, tp):
-            fail(kp, value, _type_name(tp))
-        check = f.metadata.get("check")
-        if check is not None:
-            ok, expected = CHECKS[check]
-            if not ok(value):
-                fail(kp, value, expected)
-        scale = f.metadata.get("scale", 1.0)
-        kwargs[f.name] = value * scale if tp is float else value
+        kwargs[f.name] = _scalar(tp, f, value, kp, fail)
     return cls(**kwargs)
+
+
+def _scalar(tp, f, value: Any, kp: str, fail) -> Any:
+    """A YAML value of the field ``f`` (type ``tp``) checked, in SI: its type, a finite number, the field's
+    check, then finite (and within the check) again after the unit scale: 1e307 N/mm is finite, but
+    1e310 N/m, its SI value, is not. ``fail(key_path, value, expected)`` raises."""
+    check = f.metadata.get("check")
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            fail(kp, value, "a finite number")
+        try:
+            value = float(value)
+        except OverflowError:                 # an integer beyond a float's range
+            fail(kp, value, "a finite number")
+        if not math.isfinite(value):
+            fail(kp, value, "a finite number")
+    elif tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            fail(kp, value, "an integer")
+    elif tp in (bool, str, dict, list) and not isinstance(value, tp):
+        fail(kp, value, _type_name(tp))
+    ok, expected = CHECKS[check] if check is not None else (lambda v: True, "")
+    if not ok(value):
+        fail(kp, value, expected)
+    if tp is not float:
+        return value
+    scale = f.metadata.get("scale", 1.0)
+    si = value * scale
+    if not math.isfinite(si):
+        fail(kp, value, f"a number finite in SI (x {scale:g} overflows)")
+    if not ok(si):
+        fail(kp, value, f"{expected} in SI too (x {scale:g} gives {si:g})")
+    return si
+
+
+def _finite(v) -> bool:
+    """math.isfinite, False for an integer beyond a float's range (where it raises)."""
+    try:
+        return math.isfinite(v)
+    except OverflowError:
+        return False
+
+
+@functools.cache
+def key_field(key: str):
+    """(field, type) of the scalar at the dotted YAML key ``key`` (e.g. ``robot.spring.stiffness_N_per_mm``),
+    None where the schema has no such scalar key."""
+    cls, parts = Config, key.split(".")
+    for i, part in enumerate(parts):
+        hints = typing.get_type_hints(cls)
+        f = next((f for f in dataclasses.fields(cls) if f.metadata.get("key") == part), None)
+        if f is None or f.metadata.get("internal"):
+            return None
+        tp, _ = unwrap_optional(hints[f.name])
+        if i == len(parts) - 1:
+            return None if dataclasses.is_dataclass(tp) else (f, tp)
+        if not dataclasses.is_dataclass(tp):
+            return None
+        cls = tp
+    return None
+
+
+def check_value(key: str, value: Any, where: str = "") -> Any:
+    """``value`` (in the key's unit) checked as a loaded file's value at the dotted YAML key ``key`` is (its
+    type, finite, the key's check, finite in SI; a float with an integer value passes for an integer key);
+    returns it in SI. One-line :class:`ConfigError` otherwise, prefixed by ``where``."""
+    found = key_field(key)
+    if found is None:
+        raise ConfigError(f"{where}{key} = {short(value)}: expected a config key that holds a number")
+    f, tp = found
+
+    def fail(kp, v, expected):
+        raise ConfigError(f"{where}{kp} = {short(v)}: expected {expected}")
+    if tp is int and isinstance(value, float) and value.is_integer():
+        value = int(value)
+    return _scalar(tp, f, value, key, fail)
 
 
 def _validate(cfg: Config, src: str) -> None:
@@ -830,15 +895,46 @@ def parse_yaml(text: str, where: str) -> Any:
         at = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "?"
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
         raise ConfigError(f"{where}: <yaml syntax> at {at}: expected valid YAML ({problem[:120]})") from None
+    except ValueError as exc:            # an integer of more digits than Python converts (sys.int_info)
+        why = str(exc).split(";")[0][:90]
+        raise ConfigError(f"{where}: <yaml value>: expected numbers Python can read ({why})") from None
+
+
+def short_path(path: str | Path, limit: int = 80) -> str:
+    """``path`` as text, a long one cut in the middle (its start and its file name stay readable), so
+    that a message naming it stays one short line."""
+    s = str(path)
+    if len(s) <= limit:
+        return s
+    head = (limit - 3) // 2
+    return f"{s[:head]}...{s[len(s) - (limit - 3 - head):]}"
+
+
+def _resolve(path: Path, where: str) -> Path:
+    """``path`` absolute, its links followed; a one-line :class:`ConfigError` saying why it cannot be read."""
+    if "\x00" in str(path):
+        raise ConfigError(f"{where}: expected a path without a NUL byte (cannot read it)")
+    try:
+        return path.resolve()
+    except RuntimeError:                      # a symlink loop (Python < 3.13)
+        raise ConfigError(f"{where}: expected a readable YAML file (cannot read it: a symlink loop)") from None
+    except OSError as exc:
+        raise ConfigError(f"{where}: expected a readable YAML file (cannot read it: {exc.strerror or exc})") from None
 
 
 def _read_yaml(path: Path, chain: tuple = ()) -> dict:
     if path in chain:
-        raise ConfigError(f"{chain[-1]}: extends = {str(path)!r}: expected no cycle of extends "
+        raise ConfigError(f"{short_path(chain[-1])}: extends = {short_path(path)!r}: expected no cycle of extends "
                           f"({' -> '.join(p.name for p in chain + (path,))})")
-    where = f"{chain[-1]}: extends = {str(path)!r}" if chain else f"{path}: <file>"
-    if not path.is_file():
-        raise ConfigError(f"{where}: expected an existing YAML file (not found)")
+    where = f"{short_path(chain[-1])}: extends = {short_path(path)!r}" if chain else f"{short_path(path)}: <file>"
+    try:                                      # not found, or not readable at all (a loop, a name too long)
+        st = path.stat()
+    except OSError as exc:
+        if exc.errno in (errno.ENOENT, errno.ENOTDIR):
+            raise ConfigError(f"{where}: expected an existing YAML file (not found)") from None
+        raise ConfigError(f"{where}: expected a readable YAML file (cannot read it: {exc.strerror})") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise ConfigError(f"{where}: expected an existing YAML file (not a regular file)")
     try:
         if path.stat().st_size > MAX_CONFIG_BYTES:
             raise ConfigError(f"{where}: expected a config of at most {MAX_CONFIG_BYTES} bytes "
@@ -848,16 +944,17 @@ def _read_yaml(path: Path, chain: tuple = ()) -> dict:
         raise ConfigError(f"{where}: expected a UTF-8 text file (byte {exc.start} is not UTF-8)") from None
     except OSError as exc:
         raise ConfigError(f"{where}: expected a readable file ({exc.strerror})") from None
-    data = parse_yaml(text, str(path))
+    data = parse_yaml(text, short_path(path))
     if data is None:
         data = {}
     if not isinstance(data, dict):
-        raise ConfigError(f"{path}: <top level> = {type(data).__name__}: expected a mapping")
+        raise ConfigError(f"{short_path(path)}: <top level> = {type(data).__name__}: expected a mapping")
     parent = data.pop("extends", None)
     if parent is not None:
         if not isinstance(parent, str):
-            raise ConfigError(f"{path}: extends = {short(parent)}: expected a path string")
-        base = _read_yaml((path.parent / parent).resolve(), chain + (path,))
+            raise ConfigError(f"{short_path(path)}: extends = {short(parent)}: expected a path string")
+        base = _read_yaml(_resolve(path.parent / parent, f"{short_path(path)}: extends = {short_path(parent)!r}"),
+                          chain + (path,))
         data = _deep_merge(base, data)
     return data
 
@@ -871,7 +968,7 @@ def load_config_dict(data: dict, source: str = "<dict>") -> Config:
 
 def load_config(path: str | Path) -> Config:
     """Read, merge (``extends``) and validate a YAML config into SI-valued typed objects."""
-    p = Path(path).resolve()
+    p = _resolve(Path(path), f"{short_path(path)}: <file>")
     raw = _read_yaml(p)
     return load_config_dict(raw, str(path))
 
@@ -934,15 +1031,21 @@ def free_bounds(cfg: Config, src: str = "") -> dict:
         if q.field_path[1] == "spring" and cfg.robot.spring is None:
             raise ConfigError(f"{where}{kp}: expected a config with a spring (robot.spring is absent)")
         ok = (isinstance(value, list) and len(value) == 2
-              and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value))
+              and all(isinstance(v, (int, float)) and not isinstance(v, bool) and _finite(v) for v in value))
         if not ok or value[0] > value[1]:
-            raise ConfigError(f"{where}{kp} = {value!r}: expected [lower, upper], two numbers, lower <= upper")
+            raise ConfigError(f"{where}{kp} = {short(value)}: expected [lower, upper], two numbers, lower <= upper")
+        field_, _ = key_field(key)
+
+        def own(kp_, v, expected, key=key):
+            raise ConfigError(f"{where}{kp_} = {short(v)}: expected {expected} (as {key} itself)")
+        for j, v in enumerate(value):             # each bound within the key's own range, finite in SI
+            _scalar(float, field_, v, f"{kp}[{j}]", own)
         nom = functools.reduce(getattr, q.field_path, cfg) / q.to_si
         if not value[0] - 1e-12 <= nom <= value[1] + 1e-12:
-            raise ConfigError(f"{where}{kp} = {value!r}: expected bounds that hold the config's own {key} "
+            raise ConfigError(f"{where}{kp} = {short(value)}: expected bounds that hold the config's own {key} "
                               f"({nom:g}), so the nominal design is feasible")
         if q.name == "gear_ratio" and value[0] <= 0:
-            raise ConfigError(f"{where}{kp} = {value!r}: expected a lower bound > 0")
+            raise ConfigError(f"{where}{kp} = {short(value)}: expected a lower bound > 0")
         out[q.name] = (value[0] * q.to_si, value[1] * q.to_si)
     return out
 

@@ -120,9 +120,13 @@ class Reference:
 
 
 class TrackingController:
-    """Eq. (26) on the reference's ticks, on the plan of the phase the robot is in: contact tells the
-    controller which half of the plan to follow, so a takeoff that comes a little late (or early) does
-    not apply the flight's torques to a leg still on the ground. Within a phase the plan's clock runs."""
+    """Eq. (26) on the reference's ticks; ``phase_source`` picks which half of the plan it follows. The
+    trials pass ``tracking.controller.phase_source``, by default "plan": the paper's time-indexed
+    controller (no contact sensor) follows the plan's stance until the plan's takeoff tick, then its flight,
+    whatever the toe does. "contact" (this class's own default when built directly) follows the plan of the
+    phase the robot is in, so a late (or early) takeoff does not apply the flight's torques to a leg still
+    on the ground. Within a phase the plan's clock runs (with "contact", ``flight_clock`` "takeoff" starts
+    the flight's at the tick the takeoff is seen)."""
 
     def __init__(self, reference: Reference, gains: Gains, phase_source: str = "contact",
                  flight_clock: str = "takeoff"):
