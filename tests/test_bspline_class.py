@@ -76,6 +76,7 @@ def spline_a(cfg_a):
     return jp, jp.solve("deep")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model", ["a", "b"])
 def test_the_spline_class_solves_verifies_and_is_a_subset_of_free_torques(model, cfg_a, cfg_b, coarse_a, spline_a):
     """Both models from the default guess (coarse mesh, deep squat): verified like the jump, the
@@ -113,6 +114,7 @@ def _enters_a_stop(prob, z) -> bool:
     return bool(np.any(q > r.joint_max + 1e-6) or np.any(q < r.joint_min - 1e-6))
 
 
+@pytest.mark.slow
 def test_exact_shooting_gradient_matches_central_differences(cfg_a, spline_a):
     """The exact gradient (CVODES sensitivities, implicit switching times) against central
     differences of the same evaluator: at jumps (the collocation optimum's control points, and
@@ -148,6 +150,7 @@ def test_exact_shooting_gradient_matches_central_differences(cfg_a, spline_a):
     assert kinds == {"exact", "differences"}
 
 
+@pytest.mark.slow
 def test_the_event_driven_simulator_agrees_with_the_exact_evaluator(cfg_a, spline_a):
     """The collocation optimum's control points, shot by both (CVODES at 1e-8 with Newton-refined events,
     the event-driven DOP853 at 1e-9): the same jump, its apex height, inclination, takeoff and apex
@@ -178,6 +181,7 @@ def test_stop_reasons():
     assert stop_reason(R("ABNORMAL_TERMINATION_IN_LNSRCH", 2)) == "line search"
 
 
+@pytest.mark.slow
 def test_baseline_command_solves_the_class_by_collocation(tmp_path):
     """``jumpopt baseline CONFIG --method collocation``: a verified B-spline optimum, its control
     points in the summary, exit 0; a bad baseline.method is one line and exit 2."""

@@ -34,8 +34,8 @@ INDEX = re.compile(r"\b(x|xf|x0|q|dq|z|u|f|tau|e\.x0|e\.xf)\[\d+(:\d*)?\]|\[:, \
 
 def test_no_integer_index_into_the_jump_variables_outside_the_layout():
     hits = []
-    for p in SRC.glob("*.py"):
-        if p.name == "layout.py":
+    for p in SRC.rglob("*.py"):
+        if p.name == "layout.py" or p.parent.name == "collocation":     # the generic layer has no jump layout
             continue
         for n, line in enumerate(p.read_text().splitlines(), 1):
             if INDEX.search(line.split("#")[0]):
@@ -93,8 +93,8 @@ def test_objective_is_one_casadi_function_used_numerically_and_symbolically(cfg_
     num = ca.Function("e", [h, b], [expr])(0.6, 3.0)
     assert float(num) == pytest.approx(objective_value(cfg_a.problem.objective, 0.6, 3.0))
     assert objective_value(cfg_a.problem.objective, 0.6, 3.0) == pytest.approx(0.8 * 0.4 + 0.2 * 9 / 8100)
-    for mod in ("shooting.py", "metrics.py"):
-        assert "from .jump import" not in (SRC / mod).read_text(), mod
+    for mod in ("baseline/shooting.py", "check/metrics.py"):
+        assert "jumpopt.jump.problem" not in (SRC / mod).read_text(), mod
 
 
 def test_inclination_numeric_equals_the_function(cfg_a, robot_a):
@@ -116,7 +116,7 @@ def test_inclination_numeric_equals_the_function(cfg_a, robot_a):
 
 
 def test_one_posture_solver(robot_a):
-    text = "".join(p.read_text() for p in SRC.glob("*.py"))
+    text = "".join(p.read_text() for p in SRC.rglob("*.py"))
     assert text.count("brentq(") == 1
     q = robot_a.posture_with_toe_at(0.01, 1.4, hip=0.5, bracket=(-1.2, 1.2))
     p = robot_a.positions(q)
@@ -229,7 +229,7 @@ def test_energy_balance_trapezoidal_branch(robot_a):
     traj = JumpTrajectory(robot_a, 0.2, 0.5, sampler, "test")
     W, Wp = _power_quadrature(traj, 2000, 2000)
     assert W == pytest.approx(3.5 * 0.5 ** 2, rel=1e-3) and Wp == pytest.approx(W)
-    assert "np.trapezoid" not in (SRC / "verify.py").read_text()
+    assert "np.trapezoid" not in (SRC / "check" / "verify.py").read_text()
 
 
 def test_last_index_equal_to_degree_is_refused(tmp_path):
@@ -364,8 +364,8 @@ def test_an_infinite_torque_ratio_fails_its_check():
 
 
 def test_robot_model_knows_nothing_about_nlps():
-    text = (SRC / "model.py").read_text()
-    assert "from .collocation" not in text and "nlpsol" not in text and "from .jump" not in text
+    text = (SRC / "robot" / "model.py").read_text()
+    assert "jumpopt.collocation" not in text and "nlpsol" not in text and "jumpopt.jump" not in text
     assert "Robot" in dir(__import__("jumpopt")) and Robot
 
 

@@ -40,6 +40,7 @@ def test_the_spring_design_inputs_are_the_models_and_their_force_is_minus_the_en
     assert np.abs(change).max() > 0.1              # the design moved the spring's force
 
 
+@pytest.mark.slow
 def test_a_design_parameter_is_the_config_it_stands_for(cfg_a, coarse_a):
     """The jump with the stiffness a fixed NLP parameter: at the config's value it is the plain jump
     (same optimum, same iterations); set to 3 N/mm without a rebuild it is the jump of a config with
@@ -70,6 +71,7 @@ def test_the_design_section_is_checked(tmp_path, capsys):
     assert "robot.spring is absent" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_the_codesign_jumps_at_least_as_high_and_its_config_solves_to_it(tmp_path):
     """The stiffness free under a spring-force limit: the nominal is a feasible point (so
     the co-design is at least as high), the limit holds the optimum, optimal_config.yaml re-solves
@@ -97,6 +99,7 @@ def test_the_codesign_jumps_at_least_as_high_and_its_config_solves_to_it(tmp_pat
     assert (out / "nominal" / "summary.json").exists() and (out / "jump.png").exists()
 
 
+@pytest.mark.slow
 def test_sweep_writes_resumes_and_refuses_another_sweep(tmp_path, capsys):
     """A 3-point stiffness sweep (one build): sweep.csv, sweep.json and the figure; every point under the
     physical bound; a rerun solves nothing; another sweep into the folder needs --force."""

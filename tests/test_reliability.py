@@ -104,7 +104,7 @@ def test_ctrl_c_stops_solve(tmp_path):
     assert not _group_alive(pgid)
     assert not out.exists()                    # nothing of the run kept, no failed-solve summary
     assert "Traceback" not in text and "interrupted" in text
-    assert not list(tmp_path.glob(".out*")), list(tmp_path.iterdir())     # no staging folder left
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".")) == [], list(tmp_path.iterdir())
 
 
 @pytest.mark.slow

@@ -90,6 +90,7 @@ def test_slip_is_a_failed_trial(small_cfg):
     assert tr.objective > 1.0
 
 
+@pytest.mark.slow
 def test_dask_local_cluster(small_cfg):
     distributed = pytest.importorskip("dask.distributed")
     cfg, _ = small_cfg
@@ -104,6 +105,7 @@ def test_dask_local_cluster(small_cfg):
     assert [r["objective"] for r in res] == [r["objective"] for r in local]
 
 
+@pytest.mark.slow
 def test_interrupt_keeps_finished_starts(tmp_path):
     cfg = quick_config(tmp_path, baseline={"max_simulations_per_start": 8, "starts": 200, "workers": 1})
     out = tmp_path / "bl"

@@ -8,9 +8,11 @@ the parent alone decides, and terminates them.
 from __future__ import annotations
 
 import ast
+import contextlib
 import multiprocessing as mp
 import signal
 import sys
+import threading
 from collections.abc import Callable
 from pathlib import Path
 
@@ -86,16 +88,52 @@ def _unguarded_main(workers: int, n: int) -> bool:
     return True
 
 
+def _polled(it, seconds: float, beat: Callable):
+    """The results of a pool's ``imap_unordered`` iterator, calling ``beat()`` each ``seconds`` without one."""
+    while True:
+        try:
+            yield it.next(timeout=seconds)
+        except StopIteration:
+            return
+        except mp.TimeoutError:
+            beat()
+
+
+@contextlib.contextmanager
+def _ticking(seconds: float, beat: Callable | None):
+    """``beat()`` every ``seconds`` from a daemon thread while the block runs (None: nothing)."""
+    if beat is None:
+        yield
+        return
+    stop = threading.Event()
+
+    def loop():
+        while not stop.wait(seconds):
+            beat()
+    thread = threading.Thread(target=loop, name="jumpopt-heartbeat", daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        thread.join()
+
+
 def run_tasks(fn: Callable, tasks: list, workers: int = 1, scheduler=None, progress: str | None = None,
               unit: str = "task", on_result: Callable | None = None, postfix: Callable | None = None,
-              should_stop: Callable | None = None) -> tuple[list, bool]:
+              should_stop: Callable | None = None, heartbeat: Callable | None = None,
+              heartbeat_seconds: float = 1.0) -> tuple[list, bool]:
     """``fn(*args)`` for each ``args`` in ``tasks``; returns (results in completion order, interrupted).
 
     ``fn`` must be importable (a module-level function) for a pool or a cluster. ``scheduler``: a Dask
     address or Client (then ``workers`` is ignored). ``progress``: the bar's label (None: no bar);
-    ``postfix(results)`` -> dict shown beside it. ``should_stop``: checked between in-process tasks (a
-    signal that arrives while CasADi computes cannot raise there; the caller's handler can set what it
-    returns). A KeyboardInterrupt ends the run: pool workers are terminated, futures cancelled.
+    ``postfix(results)`` -> dict shown beside it. ``heartbeat(results)``: polled while tasks run, every
+    ``heartbeat_seconds`` (in a pool: when no result came within that time; in this process: from a
+    thread, while a task computes); a dict it returns becomes the bar's postfix (progress inside a long
+    task, which the task reports by its own means). Not polled on a Dask cluster. ``should_stop``: checked
+    between in-process tasks (a signal that arrives while CasADi computes cannot raise there; the caller's
+    handler can set what it returns). A KeyboardInterrupt ends the run: pool workers are terminated,
+    futures cancelled.
     """
     results: list = []
     interrupted = False
@@ -112,18 +150,28 @@ def run_tasks(fn: Callable, tasks: list, workers: int = 1, scheduler=None, progr
             if postfix is not None:
                 bar.set_postfix(postfix(results))
             bar.update(1)
+
+    def beat():
+        try:
+            shown = heartbeat(list(results))
+        except Exception:          # a progress display must not end the run
+            return
+        if bar is not None and shown:
+            bar.set_postfix(shown)
     try:
         if client is not None:
             _run_dask(client, fn, tasks, done)
         elif workers <= 1 or len(tasks) <= IN_PROCESS_MAX_TASKS or _unguarded_main(workers, len(tasks)):
-            for a in tasks:
-                done(fn(*a))
-                if should_stop is not None and should_stop():
-                    raise KeyboardInterrupt
+            with _ticking(heartbeat_seconds, beat if heartbeat is not None else None):
+                for a in tasks:
+                    done(fn(*a))
+                    if should_stop is not None and should_stop():
+                        raise KeyboardInterrupt
         else:
             pool = mp.get_context("spawn").Pool(min(workers, len(tasks)), initializer=_ignore_sigint)
             try:
-                for r in pool.imap_unordered(_call, [(fn, a) for a in tasks]):
+                it = pool.imap_unordered(_call, [(fn, a) for a in tasks])
+                for r in (_polled(it, heartbeat_seconds, beat) if heartbeat is not None else it):
                     done(r)
                 pool.close()
             except BaseException:

@@ -3,7 +3,8 @@ recomputes it, so a table whose inputs moved is caught as stale (issue 28 §6).
 
 The fingerprint hashes the **resolved** configs (every default filled in, as ``resolved_config.yaml`` holds
 them) and the source of the wings that determine the numbers: the collocation layer, the robot model, the
-jump's NLP, the simulator and the tracking controller, and the checks. Source is hashed by its syntax
+jump's NLP, the simulator and the tracking controller, the checks, and the baseline (the decomposition
+table's shooting). Source is hashed by its syntax
 tree without docstrings, so a comment or a docstring does not make a table stale, while any change of code
 does.
 """
@@ -18,7 +19,7 @@ from jumpopt.config.schema import dump_config, load_config
 
 PACKAGE = Path(__file__).resolve().parents[1]
 #: the wings whose code determines a comparison's numbers
-RESULT_WINGS = ("collocation", "robot", "jump", "sim", "check")
+RESULT_WINGS = ("collocation", "robot", "jump", "sim", "check", "baseline")
 
 
 def _code(path: Path) -> str:

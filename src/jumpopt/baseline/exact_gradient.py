@@ -184,6 +184,9 @@ class ExactShooting:
         self.t_max = b.max_time
         self.min_clearance = b.min_toe_clearance
         self.evaluations = 0
+        #: None, or a callable: ``on_run(k)`` during the central differences of an evaluation, with the k
+        #: simulations this evaluation has run so far (progress within a long evaluation)
+        self.on_run = None
 
     # ------------------------------------------------------------------------------------------
     def _scan(self, phase: str, z, x_start, t_start):
@@ -280,6 +283,8 @@ class ExactShooting:
                 d = np.zeros(self.nz)
                 d[i] = h
                 g[i] = (self._safe(z + d, False).objective - self._safe(z - d, False).objective) / (2 * h)
+                if self.on_run is not None:
+                    self.on_run(1 + 2 * (i + 1))
             e.gradient, e.gradient_kind = g, "differences"
             self.evaluations += 2 * self.nz
         return e
