@@ -28,9 +28,10 @@ COMMAND = "python benchmarks/gear_design.py --markdown docs/gear-ratio.md"
 RUN = "gear_design_run.json"          #: beside the result folder: the run's date, commit and wall time
 
 #: how a check's value (and threshold) reads: (unit, scale); checks not named here are shown as they are
-CHECK_UNITS = {"tracked_apex_inclination_error": ("°", 1.0), "apex_inclination_error": ("°", 1.0),
-               "tracked_stop_energy": ("mJ", 1e3), "stop_energy": ("mJ", 1e3),
-               "tracked_apex_toe_clearance_error": ("%", 100.0), "apex_toe_clearance_error": ("%", 100.0),
+CHECK_UNITS = {"tracked_apex_inclination_error_deg": ("°", 1.0), "apex_inclination_error": ("°", 1.0),
+               "tracked_height_error": ("%", 100.0),
+               "tracked_stop_energy_J": ("mJ", 1e3), "stop_energy": ("mJ", 1e3),
+               "tracked_toe_clearance_error": ("%", 100.0), "apex_toe_clearance_error": ("%", 100.0),
                "replay_height_error": ("%", 100.0), "energy_residual": ("%", 100.0),
                "refined_height_change": ("%", 100.0), "optimal_config_resolves": ("%", 100.0),
                "takeoff_time_error": ("ms", 1e3), "toe_drift": ("mm", 1e3), "flight_toe_height": ("mm", 1e3),

@@ -21,8 +21,9 @@ def test_compare_writes_tables_figures_and_gif(tmp_path):
     r = subprocess.run([sys.executable, "-m", "jumpopt", "compare", str(a), str(b), "--out", str(out),
                         "--baseline-starts", "1", "--track-trials", "3", "--paper-class"], capture_output=True,
                        text=True)
-    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
     res = json.loads((out / "comparison.json").read_text())
+    # the exit status is the trust level reached (3 mismatched trials: robust or only verified)
+    assert r.returncode == res["exit_status"] in (0, 4), r.stdout[-2000:] + r.stderr[-2000:]
     ma, mb = res["models"]
     assert ma["name"] == "Model A" and ma["height_ratio_to_first"] == 1.0
     assert mb["height_ratio_to_first"] == pytest.approx(mb["jump_height_m"] / ma["jump_height_m"])
@@ -37,7 +38,20 @@ def test_compare_writes_tables_figures_and_gif(tmp_path):
     r2 = subprocess.run([sys.executable, "-m", "jumpopt", "compare", str(a), str(b), "--out", str(out)],
                         capture_output=True, text=True)
     assert r2.returncode == 2 and "--force" in r2.stderr
-    assert res["ok"] is True and ma["verified"] and mb["verified"]
+    assert ma["verified"] and mb["verified"] and res["ok"] is (res["exit_status"] == 0)
+    for m in (ma, mb):
+        assert m["trust"]["level"] in ("verified", "robust") and m["trust"]["robust"]["trials"] == 3
+    assert "trust level" in md and ("**verified**" in md or "**robust**" in md)
+    # one plan, one answer: the plan compare tracked is the one jumpopt track reads from the folder
+    r3 = subprocess.run([sys.executable, "-m", "jumpopt", "track", str(out / "model_a"), "--trials", "3",
+                         "--out", str(tmp_path / "track_a")], capture_output=True, text=True)
+    assert r3.returncode == ma["exit_status"], r3.stderr[-2000:]
+    again = json.loads((tmp_path / "track_a" / "tracking.json").read_text())
+    mine = json.loads((out / "model_a" / "tracking" / "tracking.json").read_text())
+    h = again["nominal"]["apex_height_m"]
+    assert h == mine["nominal"]["apex_height_m"] == ma["tracking"]["nominal_apex_height_m"]
+    trials = (out / "model_a" / "tracking" / "trials.csv").read_bytes()
+    assert (tmp_path / "track_a" / "trials.csv").read_bytes() == trials
     assert "mesh hermite-simpson 60+30" in md and "commit " in md
     # each optimum tracked (nominal + 3 mismatched trials) and re-solved with the body held within +-30 deg
     for m in (ma, mb):

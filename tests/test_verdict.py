@@ -114,7 +114,7 @@ def test_the_tracked_flight_gates_on_every_failure_kind(coarse_a, cfg_a, monkeyp
     monkeypatch.setattr(ver, "run_trial", lambda *a, **k: type(real)(**{**real.__dict__, "row": row}))
     v = verify(js.trajectory, cfg_a)
     assert "tracked_failures" in v.failed_checks and not v.passed
-    assert [c for c in v.checks if c.name == "tracked_apex_inclination_error"][0].passed
+    assert [c for c in v.checks if c.name == "tracked_apex_inclination_error_deg"][0].passed
 
 
 def test_verify_cannot_skip_the_flight(coarse_a, cfg_a):
@@ -123,8 +123,8 @@ def test_verify_cannot_skip_the_flight(coarse_a, cfg_a):
         verify(js.trajectory, cfg_a.verification)
     v = verify(js.trajectory, cfg_a)
     names = {c.name for c in v.checks}
-    assert {"tracked_reaches_apex", "tracked_failures", "tracked_apex_inclination_error",
-            "tracked_apex_toe_clearance_error", "tracked_stop_energy"} <= names
+    assert {"tracked_reaches_apex", "tracked_failures", "tracked_height_error", "tracked_apex_inclination_error_deg",
+            "tracked_toe_clearance_error", "tracked_stop_energy_J"} <= names
 
 
 def _tracking(rate, requested=10, nominal=True, threshold=0.9):

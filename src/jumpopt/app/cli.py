@@ -31,7 +31,14 @@ from jumpopt.app.track import run_track
 from jumpopt.check.trust import level_text
 from jumpopt.collocation import SolverAborted
 from jumpopt.collocation.codegen import CompilerError
-from jumpopt.config.schema import ConfigError, load_config, short_path
+from jumpopt.config.schema import (
+    PAPER_SIMULATIONS_PER_START,
+    PAPER_STARTS,
+    Baseline,
+    ConfigError,
+    load_config,
+    short_path,
+)
 from jumpopt.workers import SchedulerError, require_dask
 
 MAX_MESSAGE = 300
@@ -48,6 +55,18 @@ def _default_out(cfg_path: str, sub: str) -> Path:
 def _count(name: str, value, lo: int = 1, hi: int = 10 ** 6):
     if value is not None and not lo <= value <= hi:
         raise UsageError(f"--{name} = {value}: expected an integer in {lo} ... {hi}")
+
+
+def _integer(name: str, text: str | None, lo: int = 1, hi: int = 10 ** 6) -> int | None:
+    """An option read as text (so that a word is one line, not argparse's usage) as a :func:`_count`ed integer."""
+    if text is None:
+        return None
+    try:
+        value = int(text)
+    except ValueError:
+        raise UsageError(f"--{name} = {text!r}: expected an integer in {lo} ... {hi}") from None
+    _count(name, value, lo, hi)
+    return value
 
 
 def cmd_statics(args, stop) -> int:
@@ -85,9 +104,12 @@ def cmd_baseline(args, stop) -> int:
     _count("starts", args.starts)
     _count("workers", args.workers, hi=256)
     _count("seed", args.seed, lo=0, hi=2 ** 32 - 1)
+    budget = _integer("budget", args.budget)
     cfg = load_config(args.config)
     if args.method:
         cfg = dataclasses.replace(cfg, baseline=dataclasses.replace(cfg.baseline, method=args.method))
+    if budget is not None:
+        cfg = dataclasses.replace(cfg, baseline=dataclasses.replace(cfg.baseline, max_simulations_per_start=budget))
     out = Path(args.out) if args.out else _default_out(args.config, "baseline")
     summary = run_baseline(cfg, out, force=args.force, starts=args.starts, workers=args.workers,
                            seed=args.seed, scheduler=args.scheduler, should_stop=stop)
@@ -240,7 +262,13 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("config", help="YAML config")
     s.add_argument("--method", choices=("shooting", "collocation"),
                    help="how the B-spline class is solved (default: baseline.method)")
-    s.add_argument("--starts", type=int, metavar="N", help="number of starts (default: baseline.starts)")
+    s.add_argument("--starts", type=int, metavar="N",
+                   help=f"number of starts (default: baseline.starts = {Baseline.starts}, about ten minutes on 2 "
+                        f"cores with the default budget; the paper's scale: {PAPER_STARTS})")
+    s.add_argument("--budget", metavar="N",
+                   help=f"simulations per start (default: baseline.max_simulations_per_start = "
+                        f"{Baseline.max_simulations_per_start}; the paper's scale: {PAPER_SIMULATIONS_PER_START}, "
+                        "fmincon's MaxFunctionEvaluations)")
     s.add_argument("--workers", type=int, metavar="W", help="parallel processes (default: baseline.workers)")
     s.add_argument("--seed", type=int, metavar="S", help="seed of the Sobol starts (default: baseline.seed)")
     s.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler address (pip install -e '.[dask]')")

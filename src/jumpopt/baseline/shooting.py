@@ -28,17 +28,23 @@ of fmincon's interior point for simple bounds), with ``baseline.gradient``:
   docs/shooting.md), 1 + 16 simulations per gradient, at most ``max_rhs_per_simulation``
   right-hand sides per simulation (past it: "timeout").
 
-Budgets (stated in the config, fmincon's defaults): ``max_simulations_per_start`` (3000) and
-``max_iterations`` (1000) per local optimisation; each start's stopping reason is recorded
-(:func:`stop_reason`). Multistart: scrambled Sobol starts (scipy.stats.qmc) in parallel processes,
-or on a Dask cluster.
+Budgets (stated in the config): ``max_simulations_per_start`` (a quick 125 by default; fmincon's default,
+the paper's, is 3000: ``jumpopt baseline --budget 3000``) and ``max_iterations`` (1000, fmincon's) per
+local optimisation; each start's stopping reason is recorded (:func:`stop_reason`). Multistart: scrambled
+Sobol starts (scipy.stats.qmc) in parallel processes, or on a Dask cluster; the progress bar shows the
+simulations inside the starts (:class:`StartsProgress`).
 """
 
 from __future__ import annotations
 
+import json
+import os
+import shutil
+import tempfile
 import time
 import warnings
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from scipy.optimize import minimize
@@ -173,7 +179,7 @@ class ShootingProblem:
             self._exact = ExactShooting(self, tolerance=self.cfg.baseline.sensitivity_tolerance)
         return self._exact
 
-    def local_solve(self, z0, max_iterations: int | None = None, trace=None) -> dict:
+    def local_solve(self, z0, max_iterations: int | None = None, trace=None, progress=None) -> dict:
         """One local optimisation from z0 by L-BFGS-B within the points' bounds, with
         ``baseline.gradient``: "exact" (CVODES sensitivities, :mod:`jumpopt.baseline.exact_gradient`; one
         simulation per evaluation) or "finite-differences" (forward differences of
@@ -182,7 +188,9 @@ class ShootingProblem:
         At most ``baseline.max_simulations_per_start`` simulations. ``stop_reason``: converged (L-BFGS-B's
         tolerances met), budget (simulations or iterations used up), line search (no descent found
         along its direction: in practice a gradient that is noise), or abnormal. ``trace(simulations,
-        objective)`` is called after every simulation with the best objective so far. ``improvements``
+        objective)`` is called after every simulation with the best objective so far;
+        ``progress(simulations, objective, height)`` too, with the best trial's height (None before a
+        jump), and also within an exact evaluation's central differences (up to 32 runs). ``improvements``
         in the result: [simulations, seconds, objective, height] at each new best (the start's
         time-to-height curve).
         """
@@ -202,6 +210,8 @@ class ShootingProblem:
                 improvements.append([self.nsim - n0, time.perf_counter() - t, tr.objective, tr.height])
             if trace is not None:
                 trace(self.nsim - n0, best[0])
+            if progress is not None:
+                progress(self.nsim - n0, best[0], None if best[2] is None else best[2].height)
 
         def f(z):
             key = np.asarray(z).tobytes()
@@ -226,12 +236,18 @@ class ShootingProblem:
             opts.update(gtol=b.gradient_tolerance, ftol=b.objective_tolerance)
         else:
             opts["eps"] = b.fd_step
+        if exact and progress is not None:
+            self.exact.on_run = lambda k: progress(self.nsim - n0 + k, best[0],
+                                                   None if best[2] is None else best[2].height)
         try:
             r = minimize(f, np.asarray(z0, float), method="L-BFGS-B", jac=exact, bounds=bounds, options=opts)
             nit, msg = int(r.nit), str(r.message)
             stop = stop_reason(r)
         except _OutOfBudget:
             nit, msg, stop = -1, f"simulation budget ({budget}) used up", "budget"
+        finally:
+            if self._exact is not None:
+                self._exact.on_run = None
         # the best trial simulated (L-BFGS-B's own x was evaluated too): no simulation past the budget
         z_best, final = best[1], best[2]
         if final is None:
@@ -287,10 +303,39 @@ def shooting_problem(cfg: Config) -> ShootingProblem:
     return _CACHE[key]
 
 
-def run_start(cfg: Config, index: int, z0, origin: str = "sobol") -> dict:
-    """Run start ``index`` from ``z0`` (picklable entry point for process pools and Dask)."""
+#: a start writes its progress into its heartbeat file at most this often [s]
+HEARTBEAT_SECONDS = 2.0
+
+
+class Heartbeat:
+    """A start's progress, ``progress(simulations, objective, height)`` of
+    :meth:`ShootingProblem.local_solve`, written into ``folder/<index>.json`` (replaced whole, so a reader
+    never sees half of it) at most every ``every`` seconds (None: :data:`HEARTBEAT_SECONDS`); a folder gone
+    (the run ended) is ignored."""
+
+    def __init__(self, folder, index: int, every: float | None = None):
+        self.path = Path(folder) / f"{index}.json"
+        self.every, self.last = HEARTBEAT_SECONDS if every is None else every, -float("inf")
+
+    def __call__(self, simulations: int, objective: float, height: float | None) -> None:
+        now = time.monotonic()
+        if now - self.last < self.every:
+            return
+        self.last = now
+        part = self.path.with_suffix(".part")
+        try:
+            part.write_text(json.dumps({"simulations": int(simulations), "objective": float(objective),
+                                        "height": None if height is None else float(height)}))
+            os.replace(part, self.path)
+        except OSError:
+            pass
+
+
+def run_start(cfg: Config, index: int, z0, origin: str = "sobol", heartbeat_dir: str | None = None) -> dict:
+    """Run start ``index`` from ``z0`` (picklable entry point for process pools and Dask); with
+    ``heartbeat_dir``, its progress goes into a :class:`Heartbeat` file there."""
     prob = shooting_problem(cfg)
-    out = prob.local_solve(z0)
+    out = prob.local_solve(z0, progress=None if heartbeat_dir is None else Heartbeat(heartbeat_dir, index))
     out["start"] = index
     out["origin"] = origin
     out["z0"] = list(map(float, z0))
@@ -318,6 +363,50 @@ def cluster_optima(results: list, tau_max: float, tol_objective: float = 2e-3, t
     return [{k: v for k, v in c.items() if k != "_z"} for c in clusters]
 
 
+def _clock(seconds: float) -> str:
+    m, s = divmod(int(round(seconds)), 60)
+    return f"{m // 60}:{m % 60:02d}:{s:02d}" if m >= 60 else f"{m}:{s:02d}"
+
+
+class StartsProgress:
+    """The multistart's progress for its bar, from the starts' :class:`Heartbeat` files in a temporary
+    ``folder`` (None: the finished starts alone) and the finished starts' results: :meth:`postfix`."""
+
+    def __init__(self, starts: int, budget: int, folder: str | None = None):
+        self.starts, self.budget, self.folder = starts, budget, folder
+        self.t0 = time.perf_counter()
+
+    def reports(self, results: list) -> dict:
+        """{start: (simulations, best objective, its height or None, finished)}."""
+        out = {}
+        for p in Path(self.folder).glob("*.json") if self.folder is not None else ():
+            try:
+                d = json.loads(p.read_text())
+                out[int(p.stem)] = (int(d["simulations"]), float(d["objective"]), d["height"], False)
+            except (OSError, ValueError, KeyError, TypeError):
+                continue
+        for r in results:
+            out[r["start"]] = (int(r["simulations"]), float(r["objective"]), r["jump_height_m"], True)
+        return out
+
+    def postfix(self, results: list) -> dict:
+        """best: the best objective so far; height: its jump's height; sims: simulations done of starts x
+        budget; eta: the time left if every unfinished start uses its whole budget at the speed so far (a
+        start that converges ends sooner)."""
+        rep = self.reports(results)
+        done = sum(v[0] for v in rep.values())
+        left = sum(max(self.budget - v[0], 0) for v in rep.values() if not v[3]) \
+            + self.budget * (self.starts - len(rep))
+        best = min(rep.values(), key=lambda v: v[1], default=None)
+        jumps = [v for v in rep.values() if v[2] is not None]
+        height = min(jumps, key=lambda v: v[1])[2] if jumps else None
+        elapsed = time.perf_counter() - self.t0
+        return {"best": "-" if best is None or not np.isfinite(best[1]) else f"{best[1]:.4f}",
+                "height": "-" if height is None else f"{height * 1e3:.0f} mm",
+                "sims": f"{done}/{self.starts * self.budget}",
+                "eta": _clock(left * elapsed / done) if done else "?"}
+
+
 def multistart(cfg: Config, starts: int, workers: int, seed: int, scheduler: str | None = None,
                progress: bool = True, on_result=None, should_stop=None) -> tuple[list, bool]:
     """Run the starts (:func:`jumpopt.workers.run_tasks`); returns (results by start, interrupted).
@@ -326,16 +415,27 @@ def multistart(cfg: Config, starts: int, workers: int, seed: int, scheduler: str
     and the finished starts are returned with ``interrupted = True``. ``should_stop``: a callable
     checked between simulations of in-process starts (a signal that arrives while CasADi computes
     cannot raise there; the caller's handler can set what it returns).
+
+    With ``progress``, the bar shows progress inside the starts too (:class:`StartsProgress`: the
+    simulations done of starts x budget, the best height so far, an ETA), refreshed every second from the
+    starts' heartbeat files (written at most every :data:`HEARTBEAT_SECONDS`) in a temporary folder made
+    and removed here; in this process and in a process pool. On a Dask cluster (``scheduler``) the
+    workers may be other machines: the bar moves per finished start only.
     """
     prob = shooting_problem(cfg)
     Z0, origins = prob.starts(starts, seed)
     prob.should_stop = should_stop
+    folder = tempfile.mkdtemp(prefix="jumpopt-starts-") if progress and scheduler is None else None
+    watch = StartsProgress(starts, cfg.baseline.max_simulations_per_start, folder)
     try:
         results, interrupted = run_tasks(
-            run_start, [(cfg, i, Z0[i], origins[i]) for i in range(starts)], workers=workers, scheduler=scheduler,
-            progress=f"{cfg.name}: shooting starts" if progress else None, unit="start", on_result=on_result,
-            postfix=lambda rs: {"best": f"{min(x['objective'] for x in rs):.4f}"}, should_stop=should_stop)
+            run_start, [(cfg, i, Z0[i], origins[i], folder) for i in range(starts)], workers=workers,
+            scheduler=scheduler, progress=f"{cfg.name}: shooting starts" if progress else None, unit="start",
+            on_result=on_result, postfix=watch.postfix, should_stop=should_stop,
+            heartbeat=watch.postfix if folder is not None else None)
     finally:
         prob.should_stop = None
+        if folder is not None:
+            shutil.rmtree(folder, ignore_errors=True)
     results.sort(key=lambda r: r["start"])
     return results, interrupted

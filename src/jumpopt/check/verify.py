@@ -30,7 +30,7 @@ from jumpopt.robot.model import Robot, range_excursion, robot_of
 from jumpopt.robot.motor import torque_ratio
 from jumpopt.sim.controller import Reference
 from jumpopt.sim.simulator import Simulator, range_excursion_deg
-from jumpopt.sim.trials import apex_errors, at_most, run_trial
+from jumpopt.sim.trials import at_most, nominal_checks, run_trial
 
 
 @dataclass
@@ -182,8 +182,9 @@ def energy_balance(traj: JumpTrajectory, n_stance: int = 4000, n_flight: int = 2
 def tracked_flight(traj: JumpTrajectory, cfg, th: Thresholds) -> tuple[dict, list]:
     """The plan executed by the tracking controller of eq. (26) on the nominal robot
     (:mod:`jumpopt.sim.controller`, ``cfg.tracking.controller``): the numbers, plan against tracked, and the
-    flight checks (beta and toe clearance at the apex, energy into the stops) at the verification's
-    thresholds: what the open-loop flight cannot show."""
+    checks of the nominal tracked jump (no failure of any kind; the apex height, beta and toe clearance at
+    the apex, energy into the stops, at ``tracking``'s thresholds, the ones ``jumpopt track`` applies):
+    what the open-loop flight cannot show."""
     ref = Reference.from_trajectory(traj, cfg.tracking.controller.sample_time, traj.robot)
     row = run_trial(cfg, ref, None).row
     plan = ref.apex
@@ -193,12 +194,12 @@ def tracked_flight(traj: JumpTrajectory, cfg, th: Thresholds) -> tuple[dict, lis
               **{f"tracked_{k}": row[k] for k in ("apex_height_m", "apex_inclination_deg", "apex_toe_clearance_m",
                                                    "takeoff_time_s", "stop_energy_J", "range_excursion_deg",
                                                    "stance_joint_error_max_deg", "flight_joint_error_max_deg")}}
-    _, beta_err, toe_err = (float("inf") if e is None else e for e in apex_errors(row, plan))
+    # the nominal tracked jump's checks are jumpopt track's own (tracking's thresholds, named once): a plan
+    # solve verifies is one whose nominal tracked jump track accepts
+    nominal = nominal_checks(row, ref, cfg.tracking)
     checks = [Check("tracked_reaches_apex", row["status"], "apex", apex),
               Check("tracked_failures", row["failures"] or "none", "none", not row["failures"]),
-              _at_most("tracked_apex_inclination_error", beta_err, th.max_apex_inclination_error_deg),
-              _at_most("tracked_apex_toe_clearance_error", toe_err, th.max_apex_toe_clearance_error_percent / 100),
-              _at_most("tracked_stop_energy", row["stop_energy_J"], th.max_stop_energy)]
+              *[Check(f"tracked_{k}", **c) for k, c in nominal.items() if k != "succeeded"]]
     return values, checks
 
 

@@ -355,6 +355,12 @@ class Verification:
                                                   doc="jumpopt design: optimal_config.yaml re-solved, height change")
 
 
+#: the paper's scale of the shooting baseline (§IV-C): 100,000 initial values, each optimised by fmincon
+#: with its default budget (MaxFunctionEvaluations 3000); ``jumpopt baseline --starts 100000 --budget 3000``
+PAPER_STARTS = 100_000
+PAPER_SIMULATIONS_PER_START = 3000
+
+
 @dataclass(frozen=True, kw_only=True)
 class Baseline:
     """The paper's B-spline single shooting, eqs (35)-(38)."""
@@ -370,7 +376,11 @@ class Baseline:
     fixed_end: int = _f("fixed_end_points", check="nonnegative", default=3,
                         doc="last control points held at fixed_end_value")
     end_value: str = _f("fixed_end_value", default="zero", doc="zero or holding")
-    starts: int = _f("starts", check="starts", default=64, doc="multistart: number of starts")
+    # Inferred (a quick default, not the paper's 100,000: PAPER_STARTS): the default multistart ends in about
+    # ten minutes on 2 cores: starts x max_simulations_per_start x s/simulation / 2 cores = 8 x 125 x 1.1 s
+    # / 2 = 550 s (1.1 s per simulation with the exact gradient on model_a, CPU time measured on a loaded
+    # machine, ~2.1 s wall there); a start that converges or fails early ends sooner
+    starts: int = _f("starts", check="starts", default=8, doc="multistart: number of starts")
     workers: int = _f("workers", check="positive_int", default=2, doc="parallel processes")
     seed: int = _f("seed", check="nonnegative", default=0, doc="seed of the scrambled Sobol starts")
     # Inferred (ours; the paper draws its starts at random): random control points all hop at once
@@ -399,8 +409,11 @@ class Baseline:
     atol: float = _f("atol", 1.0, "positive", default=1e-3, doc="RK45 absolute tolerance")   # §IV-C: 0.001
     max_time: float = _f("max_time_s", 1.0, "positive", default=1.0, doc="simulated time per trial")
     # Inferred budgets (ours): simulations per local optimisation, and RK45 rhs evaluations per
-    # simulation (past it the trial fails: the eq. (31) stop makes RK45 crawl)
-    max_simulations_per_start: int = _f("max_simulations_per_start", check="positive_int", default=3000,
+    # simulation (past it the trial fails: the eq. (31) stop makes RK45 crawl). Simulations: a quick
+    # default, not fmincon's 3000 (PAPER_SIMULATIONS_PER_START, which at 1.1 s each is 55 min per start):
+    # 8 starts x 125 x 1.1 s / 2 cores = 550 s, about ten minutes (see starts); the last evaluation may
+    # overrun it by up to 32 runs (an exact gradient's central differences)
+    max_simulations_per_start: int = _f("max_simulations_per_start", check="positive_int", default=125,
                                         doc="simulations per local optimisation")
     max_rhs_per_simulation: int = _f("max_rhs_per_simulation", check="positive_int", default=4000,
                                      doc="RK45 rhs evaluations per simulation")
