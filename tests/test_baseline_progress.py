@@ -81,12 +81,13 @@ def test_an_in_process_start_shows_its_progress(tmp_path, monkeypatch, capsys):
 
 
 def test_a_real_start_writes_its_heartbeat(tmp_path):
-    """run_start with a 2-simulation budget on model_a (the exact gradient): its heartbeat file holds the
-    simulations done and the best trial."""
+    """run_start with a 2-simulation budget on model_a (the exact gradient), from its fourth start (a Sobol
+    point whose trials enter no joint stop: one run per evaluation, measured 0.2 s each): its heartbeat file
+    holds the simulations done and the best trial."""
     cfg = load_config(MODEL_A)
     cfg = dataclasses.replace(cfg, baseline=dataclasses.replace(cfg.baseline, max_simulations_per_start=2))
-    z0, origins = shooting.shooting_problem(cfg).starts(1, 0)
-    out = shooting.run_start(cfg, 0, z0[0], origins[0], heartbeat_dir=str(tmp_path))
+    z0, origins = shooting.shooting_problem(cfg).starts(4, 0)
+    out = shooting.run_start(cfg, 0, z0[3], origins[3], heartbeat_dir=str(tmp_path))
     beat = json.loads((tmp_path / "0.json").read_text())
     assert 1 <= beat["simulations"] <= out["simulations"] and np.isfinite(beat["objective"])
     watch = shooting.StartsProgress(1, 2, str(tmp_path))
@@ -112,4 +113,4 @@ def test_help_states_the_quick_defaults_and_the_papers_scale(capsys):
     assert f"baseline.max_simulations_per_start = {Baseline.max_simulations_per_start}" in text
     assert f"the paper's scale: {PAPER_SIMULATIONS_PER_START}" in text and "--budget N" in text
     assert (Baseline.starts, Baseline.max_simulations_per_start, PAPER_STARTS, PAPER_SIMULATIONS_PER_START) == (
-        8, 125, 100_000, 3000)
+        8, 100, 100_000, 3000)

@@ -28,7 +28,7 @@ of fmincon's interior point for simple bounds), with ``baseline.gradient``:
   docs/shooting.md), 1 + 16 simulations per gradient, at most ``max_rhs_per_simulation``
   right-hand sides per simulation (past it: "timeout").
 
-Budgets (stated in the config): ``max_simulations_per_start`` (a quick 125 by default; fmincon's default,
+Budgets (stated in the config): ``max_simulations_per_start`` (a quick 100 by default; fmincon's default,
 the paper's, is 3000: ``jumpopt baseline --budget 3000``) and ``max_iterations`` (1000, fmincon's) per
 local optimisation; each start's stopping reason is recorded (:func:`stop_reason`). Multistart: scrambled
 Sobol starts (scipy.stats.qmc) in parallel processes, or on a Dask cluster; the progress bar shows the

@@ -377,9 +377,10 @@ class Baseline:
                         doc="last control points held at fixed_end_value")
     end_value: str = _f("fixed_end_value", default="zero", doc="zero or holding")
     # Inferred (a quick default, not the paper's 100,000: PAPER_STARTS): the default multistart ends in about
-    # ten minutes on 2 cores: starts x max_simulations_per_start x s/simulation / 2 cores = 8 x 125 x 1.1 s
-    # / 2 = 550 s (1.1 s per simulation with the exact gradient on model_a, CPU time measured on a loaded
-    # machine, ~2.1 s wall there); a start that converges or fails early ends sooner
+    # ten minutes on 2 cores: starts x max_simulations_per_start x s/simulation / 2 cores = 8 x 100 x 1.3 s
+    # / 2 = 520 s (1.3 s per simulation: the CPU time of 15 model_a starts of 40 simulations with the exact
+    # gradient, 415 simulations in 521 s, measured on a loaded machine where one took 2.1 s wall); a start
+    # that converges or fails early ends sooner (9 of those 15 did, within 13 simulations)
     starts: int = _f("starts", check="starts", default=8, doc="multistart: number of starts")
     workers: int = _f("workers", check="positive_int", default=2, doc="parallel processes")
     seed: int = _f("seed", check="nonnegative", default=0, doc="seed of the scrambled Sobol starts")
@@ -410,10 +411,10 @@ class Baseline:
     max_time: float = _f("max_time_s", 1.0, "positive", default=1.0, doc="simulated time per trial")
     # Inferred budgets (ours): simulations per local optimisation, and RK45 rhs evaluations per
     # simulation (past it the trial fails: the eq. (31) stop makes RK45 crawl). Simulations: a quick
-    # default, not fmincon's 3000 (PAPER_SIMULATIONS_PER_START, which at 1.1 s each is 55 min per start):
-    # 8 starts x 125 x 1.1 s / 2 cores = 550 s, about ten minutes (see starts); the last evaluation may
-    # overrun it by up to 32 runs (an exact gradient's central differences)
-    max_simulations_per_start: int = _f("max_simulations_per_start", check="positive_int", default=125,
+    # default, not fmincon's 3000 (PAPER_SIMULATIONS_PER_START, which at 1.3 s each is 65 min per start):
+    # 8 starts x 100 x 1.3 s / 2 cores = 520 s, about ten minutes (see starts); the last evaluation may
+    # overrun it by up to 32 runs (an exact gradient's central differences: 8 x 132 x 1.3 / 2 = 690 s)
+    max_simulations_per_start: int = _f("max_simulations_per_start", check="positive_int", default=100,
                                         doc="simulations per local optimisation")
     max_rhs_per_simulation: int = _f("max_rhs_per_simulation", check="positive_int", default=4000,
                                      doc="RK45 rhs evaluations per simulation")
