@@ -49,6 +49,9 @@ GENERATORS = [
      "about a minute", "results/compare/model_a, results/compare/model_b (their plans and resolved configs)"),
     ("docs/config-reference.md", "python -m jumpopt.config.reference > docs/config-reference.md", "seconds",
      "src/jumpopt/config/schema.py"),
+    ("docs/reliability.md", "python benchmarks/reliability_doc.py --markdown docs/reliability.md", "seconds "
+     "(pytest's collection of the fault tests)", "tests/test_faults.py, tests/test_input_faults.py, "
+     "tests/test_process_faults.py, tests/test_script_pool.py, tests/test_baseline_progress.py"),
     ("docs/design.md", "python benchmarks/design_sweep.py --markdown docs/design.md "
      "--figure docs/figures/model_a_stiffness_sweep.png", "about 20 min (four 11-point sweeps, cold solves, "
      "two co-designs, a compile)", f"configs/model_a.yaml, configs/model_a_design.yaml, configs/model_b.yaml, {CODE}"),

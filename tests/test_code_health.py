@@ -378,7 +378,7 @@ def test_a_guess_that_fails_verification_yields_to_one_that_passes(coarse_a, tmp
     other = jp.solve("medium")
     js.runners_up = [other]
 
-    def fake_verify(traj, thresholds, config=None):
+    def fake_verify(traj, config, thresholds=None):
         ok = traj is other.trajectory
         return Verification({"resim_status": "apex"}, [Check("replay_height_error", 0.0 if ok else 0.5, 0.02, ok)])
     monkeypatch.setattr(cmd, "verify", fake_verify)

@@ -13,6 +13,7 @@ from jumpopt.check.verify import check_resampled, verify
 from jumpopt.jump.trajectory import JumpTrajectory
 from jumpopt.robot.layout import Q
 from jumpopt.sim.simulator import Simulator
+from jumpopt.sim.trials import FAILURES
 
 
 def perturbed(traj: JumpTrajectory, tau=None, q=None) -> JumpTrajectory:
@@ -100,14 +101,44 @@ def test_the_replay_switches_to_the_flight_torques_at_its_own_takeoff(coarse_a, 
     assert late.any() and np.abs(res.tau[late]).min() > 0.1
 
 
-def test_the_tracked_flight_gates_on_every_failure_kind(coarse_a, cfg_a, monkeypatch):
-    """A nominal tracked jump that lifts off early but lands its apex on the plan fails the verdict."""
+def test_a_replay_that_takes_off_late_fails_the_takeoff_time(coarse_a, cfg_a):
+    """The stance torques played 3 % slower: the replay (on its own contact event) leaves the ground later
+    than the plan says, and verify's takeoff_time_error fails."""
+    _, js = coarse_a
+    traj = js.trajectory
+    base = traj._sampler
+
+    def sampler(ts, phases):
+        s = dict(base(ts, phases))
+        st = np.asarray(phases) == "stance"
+        if st.any():
+            s["tau"] = s["tau"].copy()
+            s["tau"][st] = base(np.minimum(0.97 * ts[st], traj.t_takeoff), phases[st])["tau"]
+        return s
+    slow = JumpTrajectory(traj.robot, traj.t_takeoff, traj.t_end, sampler, "perturbed", None)
+    v = verify(slow, cfg_a)
+    rep = v["replay"]
+    assert rep["replay_takeoff_time_s"] - rep["plan_takeoff_time_s"] > cfg_a.verification.max_takeoff_time_error
+    assert "takeoff_time_error" in v.failed_checks
+
+
+def test_the_flight_holds_the_toe_above_the_ground_at_its_points(coarse_a):
+    jp, js = coarse_a
+    flight = jp.ocp.phases[1]
+    assert "toe above ground" in [c.name for c in flight.path]
+    toe = [float(jp.robot.positions(x[:5])["toe"][1]) for x in js.collocation.phases[1].x]
+    assert min(toe) >= -1e-8
+
+
+@pytest.mark.parametrize("kind", FAILURES)
+def test_the_tracked_flight_gates_on_every_failure_kind(coarse_a, cfg_a, monkeypatch, kind):
+    """A nominal tracked jump with a failure of any kind, whose apex lands on the plan, fails the verdict."""
     import jumpopt.check.verify as ver
     from jumpopt.sim.controller import Reference
     _, js = coarse_a
     ref = Reference.from_trajectory(js.trajectory, cfg_a.tracking.controller.sample_time, js.trajectory.robot)
     real = ver.run_trial(cfg_a, ref, None)
-    row = dict(real.row, failures="early_liftoff", success=False)
+    row = dict(real.row, failures=kind, success=False)
     for k in ("apex_height_m", "apex_inclination_deg", "apex_toe_clearance_m"):
         row[k] = ref.apex[k]
     row["stop_energy_J"] = 0.0

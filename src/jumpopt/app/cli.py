@@ -1,10 +1,11 @@
 """The ``jumpopt`` command: a thin layer over the same API the examples use (:mod:`jumpopt.app.solve`).
 
-Exit status: 0 a verified result; 1 the solver found no optimum (IPOPT failed, or no shooting start
-succeeded); 2 bad input (one line on stderr naming what was wrong); 3 an optimum that failed its
-verification (summary.json says which check); 130 interrupted (Ctrl-C), 143 terminated (SIGTERM): nothing
-of the run is kept, except the finished starts of ``baseline`` and trials of ``track``, marked interrupted,
-and the finished points of ``sweep``.
+Exit status, by the trust level reached (planned, verified on the model, robust): 0 the level the command
+assesses (solve, design, sweep: verified; track, compare: robust); 4 verified on the model but not robust;
+3 planned but not verified (summary.json says which check); 1 the solver found no optimum (IPOPT failed,
+or no shooting start succeeded); 2 bad input (one line on stderr naming what was wrong); 130 interrupted
+(Ctrl-C), 143 terminated (SIGTERM): nothing of the run is kept, except the finished starts of ``baseline``
+and trials of ``track``, marked interrupted, and the finished points of ``sweep``.
 """
 
 from __future__ import annotations

@@ -14,7 +14,7 @@ from jumpopt.app.atomic_files import atomic_write_text, save_figure, write_json
 from jumpopt.app.baseline import baseline_into
 from jumpopt.app.exit_status import exit_for_level
 from jumpopt.app.mujoco import mujoco_available, mujoco_into
-from jumpopt.app.provenance import RESULT_WINGS, fingerprint
+from jumpopt.app.provenance import RESULT_MODULES, RESULT_WINGS, fingerprint
 from jumpopt.app.result_folder import write_result
 from jumpopt.app.solve import solve_into
 from jumpopt.app.track import load_plan, track_into
@@ -48,7 +48,10 @@ def trust_cell(m: dict) -> str:
     if r["reached"] is not None:
         rate = r["success_rate"]
         robust += (f" ({'–' if rate is None else f'{100 * rate:.0f}'} % of {r['trials']} succeed, needs "
-                   f"{100 * r['min_robust_success']:.0f} %)")
+                   f"{100 * r['min_robust_success']:.0f} %"
+                   + (f"; their apex median {_fmt(r['successful_median_height_m'], 1e3)} mm, 5th percentile "
+                      f"{_fmt(r['successful_q05_height_m'], 1e3)} mm" if r.get("successful_median_height_m") else "")
+                   + ")")
     return f"**{t['level']}**: {yes[t['planned']['reached']]} / {yes[t['verified']['reached']]} / {robust}"
 
 
@@ -162,8 +165,8 @@ def comparison_markdown(result: dict) -> str:
         if prov.get("fingerprint"):
             lines.append("")
             lines.append(f"Fingerprint `{prov['fingerprint']}` of the resolved configs and of the code of the "
-                         f"{', '.join(RESULT_WINGS)} wings (`jumpopt.app.provenance`); a fast test fails when "
-                         "it no longer matches the tree.")
+                         f"{', '.join(RESULT_WINGS)} wings and of {', '.join(RESULT_MODULES)} "
+                         "(`jumpopt.app.provenance`); a fast test fails when it no longer matches the tree.")
     st = result.get("statics")
     if st:
         lines.append("")

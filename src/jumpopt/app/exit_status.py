@@ -8,15 +8,14 @@ the highest level the command assesses, and otherwise says which level it did re
 
 from __future__ import annotations
 
+from jumpopt.check.trust import LEVELS
+
 EXIT = {"ok": 0, "solve_failed": 1, "bad_input": 2, "verification_failed": 3, "not_robust": 4, "interrupted": 130,
         "terminated": 143}
 
 #: the exit status for the level reached, when the command assesses up to "robust" / up to "verified"
 _BY_LEVEL = {"none": EXIT["solve_failed"], "planned": EXIT["verification_failed"],
              "verified": EXIT["not_robust"], "robust": EXIT["ok"]}
-
-
-LEVELS = ("none", "planned", "verified", "robust")
 
 
 def exit_for_level(level: str, assessed: str) -> int:

@@ -70,6 +70,8 @@ def level_text(t: dict) -> str:
             parts.append("robustness not assessed")
     else:
         rate = r["success_rate"]
+        h, q = r.get("successful_median_height_m"), r.get("successful_q05_height_m")
         parts.append(f"{'-' if rate is None else f'{100 * rate:.0f}'} % of {r['trials']} mismatched robots succeed "
-                     f"(robust needs {100 * r['min_robust_success']:.0f} %)")
+                     f"(robust needs {100 * r['min_robust_success']:.0f} %)"
+                     + (f", their apex median {h * 1e3:.1f} mm, 5th percentile {q * 1e3:.1f} mm" if h and q else ""))
     return "; ".join(parts)

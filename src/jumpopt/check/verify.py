@@ -179,7 +179,7 @@ def energy_balance(traj: JumpTrajectory, n_stance: int = 4000, n_flight: int = 2
             "energy_residual_rel": float(abs(W - (E1 - E0)) / max(W_pos, 1e-12))}
 
 
-def tracked_flight(traj: JumpTrajectory, cfg, th: Thresholds) -> tuple[dict, list]:
+def tracked_flight(traj: JumpTrajectory, cfg) -> tuple[dict, list]:
     """The plan executed by the tracking controller of eq. (26) on the nominal robot
     (:mod:`jumpopt.sim.controller`, ``cfg.tracking.controller``): the numbers, plan against tracked, and the
     checks of the nominal tracked jump (no failure of any kind; the apex height, beta and toe clearance at
@@ -256,7 +256,7 @@ def verify(traj: JumpTrajectory, config, thresholds: Thresholds | None = None) -
         v.checks += flight
     else:
         v.reported = flight
-    values, checks = tracked_flight(traj, config, th)
+    values, checks = tracked_flight(traj, config)
     values["checks"] = {c.name: c.to_dict() for c in checks}
     values["passed"] = all(c.passed for c in checks)
     v.values["tracked"] = values

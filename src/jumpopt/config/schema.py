@@ -43,6 +43,15 @@ class ConfigError(ValueError):
 # field helpers
 # --------------------------------------------------------------------------------------------------
 
+#: keys of earlier versions (a result folder's resolved_config.yaml may hold them): what to write instead
+RENAMED = {
+    "tracking.min_success_rate": "verification.min_robust_success (renamed: the share of mismatched robots a "
+                                 "robust plan needs; re-solve, or rename the key in the file)",
+    "verification.tracked_flight_gates": "no such key (removed: the tracked flight always decides the verdict; "
+                                         "delete the line, or re-solve)",
+}
+
+
 def _f(key: str, scale: float = 1.0, check: str | None = None, default: Any = dataclasses.MISSING,
        factory: Any = dataclasses.MISSING, doc: str = ""):
     """A dataclass field read from YAML key ``key`` and multiplied by ``scale`` to reach SI.
@@ -647,8 +656,10 @@ def _build(cls, data: Any, path: str, src: str):
     known = {f.metadata["key"]: f for f in fields}
     for key in data:
         if key not in known:
-            fail(f"{path}.{short(key) if not isinstance(key, str) else key[:MAX_VALUE_CHARS]}".lstrip("."),
-                 data[key], f"one of the known keys ({', '.join(sorted(known))}); unknown key")
+            kp = f"{path}.{short(key) if not isinstance(key, str) else key[:MAX_VALUE_CHARS]}".lstrip(".")
+            if kp in RENAMED:
+                fail(kp, data[key], RENAMED[kp])
+            fail(kp, data[key], f"one of the known keys ({', '.join(sorted(known))}); unknown key")
     kwargs = {}
     for f in fields:
         key = f.metadata["key"]
@@ -815,7 +826,6 @@ def _validate(cfg: Config, src: str) -> None:
         fail("baseline.method", b.method, "shooting or collocation")
     if b.end_value not in ("zero", "holding"):
         fail("baseline.fixed_end_value", b.end_value, "zero or holding")
-    from jumpopt.config.schema import free_bounds  # design names its quantities from this module's fields
     free_bounds(cfg, src)
     if cfg.solver.name not in SOLVERS:
         fail("solver.name", cfg.solver.name, " or ".join(SOLVERS))

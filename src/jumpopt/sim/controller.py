@@ -10,8 +10,8 @@ hold) and the motor's full envelope (eqs 39-41 without the plan's 20 % reserve, 
 the joint receives. The robot is simulated by :meth:`jumpopt.sim.simulator.Simulator.run_sampled`: exact
 spring and joint stops, events located by root finding, the phase switching when the physics says so.
 
-A *trial* runs the controller on a robot drawn by :mod:`jumpopt.sim.mismatch` (or on the model itself, the
-*nominal* trial) and classifies the outcome: success, or one or more failure kinds (:data:`FAILURES`).
+Here: the law (:class:`TrackingController`), its gains (:func:`design_gains`) and its reference
+(:class:`Reference`); a *trial* on one robot and its verdict: :mod:`jumpopt.sim.trials`.
 """
 
 from __future__ import annotations
