@@ -143,9 +143,9 @@ def test_the_tracked_flight_gates_on_every_failure_kind(coarse_a, cfg_a, monkeyp
         row[k] = ref.apex[k]
     row["stop_energy_J"] = 0.0
     monkeypatch.setattr(ver, "run_trial", lambda *a, **k: type(real)(**{**real.__dict__, "row": row}))
-    v = verify(js.trajectory, cfg_a)
-    assert "tracked_failures" in v.failed_checks and not v.passed
-    assert [c for c in v.checks if c.name == "tracked_apex_inclination_error_deg"][0].passed
+    _, checks = ver.tracked_flight(js.trajectory, cfg_a)          # the checks verify adds to its verdict
+    failed = [c.name for c in checks if not c.passed]
+    assert failed == ["tracked_failures"], failed
 
 
 def test_verify_cannot_skip_the_flight(coarse_a, cfg_a):
