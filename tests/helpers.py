@@ -1,6 +1,7 @@
 """Small configs for quick solves in tests (coarse meshes, few starts)."""
 
 import importlib.util
+import os
 from pathlib import Path
 
 import yaml
@@ -23,3 +24,12 @@ def quick_config(tmp_path, base="model_a.yaml", name="quick", **sections):
     p = tmp_path / f"{name.replace(' ', '_')}.yaml"
     p.write_text(yaml.safe_dump(data))
     return p
+
+
+def group_alive(pgid: int) -> bool:
+    """Whether a process group still has a live member."""
+    try:
+        os.killpg(pgid, 0)
+    except ProcessLookupError:
+        return False
+    return True

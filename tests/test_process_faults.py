@@ -23,6 +23,7 @@ import pytest
 from jumpopt.config.schema import short_path
 
 from .helpers import CONFIGS, quick_config
+from .helpers import group_alive as _group_alive
 
 #: the classes of issue 30 this file covers (a generated table counts the cases per class from the ids)
 CLASSES = {"3": "a second writer", "6": "file-system errors", "7": "SIGTERM and kill -9"}
@@ -64,14 +65,6 @@ def _one_line(stderr: str) -> str:
     assert len(lines) == 1, stderr[-2000:]
     assert len(lines[0]) < 300, lines[0]
     return lines[0]
-
-
-def _group_alive(pgid: int) -> bool:
-    try:
-        os.killpg(pgid, 0)
-    except ProcessLookupError:
-        return False
-    return True
 
 
 class Run:

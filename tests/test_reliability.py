@@ -12,20 +12,13 @@ import time
 import pytest
 
 from .helpers import CONFIGS, quick_config
+from .helpers import group_alive as _group_alive
 
 CLI = [sys.executable, "-m", "jumpopt"]
 
 
 def jumpopt(*args, timeout=600, **kw):
     return subprocess.run([*CLI, *map(str, args)], capture_output=True, text=True, timeout=timeout, **kw)
-
-
-def _group_alive(pgid: int) -> bool:
-    try:
-        os.killpg(pgid, 0)
-    except ProcessLookupError:
-        return False
-    return True
 
 
 # ------------------------------------------------------------------------------------------------
