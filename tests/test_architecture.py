@@ -131,6 +131,7 @@ def test_no_flat_module_of_the_old_layout(old):
     assert not (SRC / f"{old}.py").exists()
 
 
+@pytest.mark.slow
 def test_one_robot_per_config_on_a_solve_path(coarse_a, cfg_a, monkeypatch):
     """verify, the metrics and the tracking check share one robot per spring model (the plan's smoothed
     spring, the replay's exact one): built once, whichever step asks."""

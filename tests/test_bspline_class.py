@@ -235,6 +235,7 @@ def test_guess_starts_come_first_and_jump(cfg_a):
     assert origins2 == ["sobol"] * 3 and np.allclose(Z2, sobol_starts(prob.dimension, 3, 0, prob.tau_max))
 
 
+@pytest.mark.slow
 def test_joint_range_penalty_is_the_excursion_integral_and_its_gradient(cfg_a):
     """baseline.joint_range_penalty_per_rad2_s: the objective grows by w times the integral of the
     squared excursion beyond the jump's ranges (CVODES's quadrature, against the trapezoid of the

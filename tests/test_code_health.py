@@ -255,6 +255,7 @@ def test_library_leaves_the_matplotlib_backend_alone():
     assert r.stdout.strip() == "svg", r.stderr[-500:]
 
 
+@pytest.mark.slow
 def test_multistart_leaves_sigint_alone_and_stops_on_request(cfg_a):
     import dataclasses
 

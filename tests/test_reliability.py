@@ -28,6 +28,7 @@ def jumpopt(*args, timeout=600, **kw):
 COARSE20 = {"problem": {"stance_intervals": 20, "flight_intervals": 10}}
 
 
+@pytest.mark.slow
 def test_a_solve_that_fails_verification_exits_3_and_says_which_check(tmp_path):
     """20 + 10 intervals: IPOPT converges (its medium guess to a 1.8 m 'jump' the scheme's error
     makes possible), the verification does not pass it."""
@@ -171,6 +172,7 @@ def test_compare_refuses_two_configs_of_one_name(tmp_path):
     assert r.returncode == 2 and "name = 'Same'" in r.stderr and not (tmp_path / "cmp").exists()
 
 
+@pytest.mark.slow
 def test_baseline_force_without_a_success_leaves_no_stale_files(tmp_path):
     out = tmp_path / "bl"
     out.mkdir()

@@ -87,6 +87,7 @@ def test_old_files_without_the_point_column_still_read(coarse_a, tmp_path):
     assert set(read_trajectory_csv(p)) == {"stance", "flight"}
 
 
+@pytest.mark.slow
 def test_replay_report_plan_against_replay(coarse_a, cfg_a):
     """The open-loop replay reported in full; the stance checks gate the verdict, the open-loop flight
     is judged and shown, and gates it only when the config says so."""

@@ -101,6 +101,7 @@ def test_the_replay_switches_to_the_flight_torques_at_its_own_takeoff(coarse_a, 
     assert late.any() and np.abs(res.tau[late]).min() > 0.1
 
 
+@pytest.mark.slow
 def test_a_replay_that_takes_off_late_fails_the_takeoff_time(coarse_a, cfg_a):
     """The stance torques played 3 % slower: the replay (on its own contact event) leaves the ground later
     than the plan says, and verify's takeoff_time_error fails."""
