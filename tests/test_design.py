@@ -78,8 +78,11 @@ def test_the_codesign_jumps_at_least_as_high_and_its_config_solves_to_it(tmp_pat
     to the co-design's height within verification.max_design_resolve_change_percent, and the jump
     passes its verification on the robot of the optimal design. (Not every co-designed plan does: at
     130 N on this coarse mesh its tracked flight touches a joint stop, 0.18 J, and the verification
-    says so; measured.)"""
-    p = quick_config(tmp_path, name="design", **QUICK,
+    says so; measured.) The mesh is 60 + 30: at 40 + 20 the nominal plan's tracked apex misses the plan by
+    just over tracking's 1 %, and the verdict (which now applies that check) says it is not verified; at
+    60 + 30 the nominal and the co-design verify (measured at stop 27)."""
+    p = quick_config(tmp_path, name="design", problem={"stance_intervals": 60, "flight_intervals": 30,
+                                                       "guesses": ["deep"]},
                      design={"free": {"robot.spring.stiffness_N_per_mm": [0.0, 6.0]}, "max_spring_force_N": 140.0})
     cfg = load_config(p)
     assert set(free_bounds(cfg)) == {"stiffness"}
