@@ -323,6 +323,32 @@ def test_sigterm_stops_a_solve(tmp_path, result, runs, case):
     assert _snapshot(out) == before and _listing(out.parent) == ["out"]
 
 
+@pytest.mark.parametrize("case", ["7-sigterm-swallowed"])
+def test_a_signal_that_c_code_swallowed_still_stops_the_commit(result, monkeypatch, capsys, case):
+    """SIGTERM arriving while C code runs can be caught there (CasADi turns it into a failed evaluation, which
+    IPOPT or a caller may step over) and never reach Python as an interrupt: seen on CI, where ``solve`` then
+    went on to exit 0 and replace the earlier result. The run must still end as terminated, that result
+    byte-identical, no staging folder or lock left."""
+    import jumpopt.app.statics as statics
+    from jumpopt.app.cli import main
+
+    out, before = result
+    write = statics.write_statics_files
+
+    def write_after_a_swallowed_signal(*args, **kw):
+        try:
+            os.kill(os.getpid(), signal.SIGTERM)       # the handler raises here; C code would catch it
+            time.sleep(0.5)
+        except KeyboardInterrupt:
+            pass
+        return write(*args, **kw)
+
+    monkeypatch.setattr(statics, "write_statics_files", write_after_a_swallowed_signal)
+    assert main(["statics", str(MODEL_A), "--out", str(out), "--force"]) == 143
+    assert "terminated by SIGTERM" in _one_line(capsys.readouterr().err)
+    assert _snapshot(out) == before and _listing(out.parent) == ["out"]
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("case", ["7-sigterm-track"])
 def test_sigterm_stops_track_and_its_workers(tmp_path, solved, runs, case):

@@ -25,7 +25,7 @@ from jumpopt.app.compare import compare
 from jumpopt.app.exit_status import EXIT, exit_for_level
 from jumpopt.app.jump_files import GRIDS, TrajectoryFileError
 from jumpopt.app.mujoco import MujocoMissing, run_mujoco
-from jumpopt.app.result_folder import WRITE_ERRNOS, OutputError, ResultExistsError
+from jumpopt.app.result_folder import STOP_REQUESTED, WRITE_ERRNOS, OutputError, ResultExistsError
 from jumpopt.app.solve import run_solve
 from jumpopt.app.statics import run_statics
 from jumpopt.app.track import run_track
@@ -227,6 +227,11 @@ DEFAULTS_NOTE = ("Defaults: each command's own --help lists its options' default
                  "and provenance are in docs/config-reference.md (python -m jumpopt.config.reference).")
 
 
+#: the commands that keep what finished when stopped (marked interrupted; they poll their stop between
+#: trials, starts or points): for the others a stop refuses the commit (app.result_folder.STOP_REQUESTED)
+KEEPS_WHAT_FINISHED = frozenset({"track", "baseline", "sweep"})
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="jumpopt", description=__doc__.split("\n\n")[0].replace("``", ""),
                                 epilog=__doc__.split("\n\n")[1].replace("``", "") + "\n\n" + DEFAULTS_NOTE,
@@ -369,6 +374,8 @@ def main(argv: list[str] | None = None) -> int:
         # the process at once (the next run on its folder removes what it left)
         hit["n"] += 1
         hit["signal"] = hit["signal"] or signum
+        if args.command not in KEEPS_WHAT_FINISHED:
+            STOP_REQUESTED.set()       # no result is committed after this, whatever C code did with the raise
         if hit["n"] > 1:
             os._exit(status_of_signal())
         raise KeyboardInterrupt
@@ -385,6 +392,7 @@ def main(argv: list[str] | None = None) -> int:
         return status_of_signal()
 
     matplotlib.use("Agg")            # the CLI draws into files only
+    STOP_REQUESTED.clear()
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     stderr = sys.stderr
     sys.stderr = _Stderr(stderr, stop)
@@ -421,6 +429,7 @@ def main(argv: list[str] | None = None) -> int:
             return interrupted()
         raise
     finally:
+        STOP_REQUESTED.clear()
         for s, handler in previous.items():
             signal.signal(s, handler)
         sys.stderr.close_line()

@@ -24,6 +24,7 @@ import os
 import re
 import shutil
 import tempfile
+import threading
 from pathlib import Path
 
 from jumpopt.app.atomic_files import _umask
@@ -31,6 +32,14 @@ from jumpopt.config.schema import short_path
 
 #: errors that can only come from writing (whatever the file)
 WRITE_ERRNOS = frozenset({errno.ENOSPC, errno.EROFS, errno.EDQUOT, errno.EFBIG})
+
+
+#: set by the command line's signal handler (:func:`jumpopt.app.cli.main`) when Ctrl-C or SIGTERM arrives. A
+#: signal that lands while C code runs (CasADi, IPOPT, scipy) can be caught there and never reach Python as an
+#: interrupt, and the run then goes on to a result it was asked not to keep, whose checks the lost interrupt
+#: may have cut short; so a commit after it is refused. (Not set for the commands that keep what finished,
+#: marked interrupted: ``track``, ``baseline``, ``sweep``, which poll their stop and write that on purpose.)
+STOP_REQUESTED = threading.Event()
 
 
 class ResultExistsError(RuntimeError):
@@ -234,7 +243,8 @@ class ResultFolder:
 
 def write_result(out: str | Path, force: bool, work):
     """``work(folder)`` into a staged :class:`ResultFolder` for ``out``, committed if it returns;
-    returns what ``work`` returned."""
+    returns what ``work`` returned. Once :data:`STOP_REQUESTED` is set the commit is refused with a
+    KeyboardInterrupt (``out`` stays as it was)."""
     with ResultFolder(out, force) as folder:
         try:
             result = work(folder.path)
@@ -243,6 +253,8 @@ def write_result(out: str | Path, force: bool, work):
             if err is exc:
                 raise
             raise err from None
+        if STOP_REQUESTED.is_set():
+            raise KeyboardInterrupt
         folder.commit()
     return result
 
