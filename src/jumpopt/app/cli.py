@@ -23,6 +23,7 @@ import matplotlib
 from jumpopt.app.baseline import run_baseline
 from jumpopt.app.compare import compare
 from jumpopt.app.exit_status import EXIT, exit_for_level
+from jumpopt.app.export import run_export
 from jumpopt.app.jump_files import GRIDS, TrajectoryFileError
 from jumpopt.app.mujoco import MujocoMissing, run_mujoco
 from jumpopt.app.result_folder import STOP_REQUESTED, WRITE_ERRNOS, OutputError, ResultExistsError
@@ -134,6 +135,17 @@ def cmd_track(args, stop) -> int:
     if status != EXIT["ok"]:
         print(f"jumpopt: trust level: {level_text(t)}", file=sys.stderr)
     return status
+
+
+def cmd_export(args, stop) -> int:
+    rate = None
+    if args.rate_hz is not None:
+        try:
+            rate = float(args.rate_hz)
+        except ValueError:
+            raise UsageError(f"--rate-hz = {args.rate_hz!r}: expected a rate in Hz (a number)") from None
+    run_export(args.result_dir, out=args.out, force=args.force, rate_hz=rate, fmt=args.format)
+    return EXIT["ok"]
 
 
 def cmd_mujoco(args, stop) -> int:
@@ -294,6 +306,16 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("result_dir", metavar="RESULT_DIR", help="a result folder of jumpopt solve")
     s.add_argument("--video", action="store_true", help="also render mujoco.gif offscreen (needs OpenGL)")
     out_force(s, "RESULT_DIR/mujoco")
+
+    s = command("export", "the table a robot's controller runs: per tick the reference angles and rates and the "
+                          "feed-forward torques of eq. (26), the gains, the phase switch and the envelope", cmd_export)
+    s.add_argument("result_dir", metavar="RESULT_DIR", help="a result folder of jumpopt solve (or of one compared "
+                                                            "model)")
+    s.add_argument("--rate-hz", metavar="HZ",
+                   help="control rate (default: the config's tracking.controller.sample_time_ms)")
+    s.add_argument("--format", default="csv", metavar="FORMAT",
+                   help="csv, json or c-header (default: csv)")
+    out_force(s, "RESULT_DIR/export")
 
     s = command("design", "the jump and the free design quantities (design.free) optimised together, "
                           "against the nominal design", cmd_design)
