@@ -5,20 +5,26 @@ trial code ``track`` runs gives the same tracked jump, every number of the trial
 the table's floats are written to the last digit), nominal and mismatched, at the config's rate and at
 another. The C header is compiled and its arrays printed back equal the csv's."""
 
+import dataclasses
+import hashlib
 import json
 import shutil
 import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from jumpopt.app.export import HALVES, build_table, read_table, run_export
-from jumpopt.app.jump_files import write_jump_files
+from jumpopt.app.export import HALVES, QUANTITIES, build_table, read_table, run_export
+from jumpopt.app.jump_files import write_config, write_jump_files
 from jumpopt.app.track import load_plan
 from jumpopt.check.tracking import track_plan
+from jumpopt.robot.layout import X
 from jumpopt.robot.model import robot_of
 from jumpopt.sim.controller import Reference
-from jumpopt.sim.trials import run_trial, trial_gains
+from jumpopt.sim.mismatch import draw, nominal
+from jumpopt.sim.simulator import Simulator
+from jumpopt.sim.trials import classify, trial_gains
 
 SEED, TRIALS = 5, 2
 
@@ -33,18 +39,86 @@ def solved(tmp_path_factory, coarse_a, cfg_a):
     return folder
 
 
-def _rows_equal(a: dict, b: dict) -> None:
-    assert a.keys() == b.keys()
-    for k in a:
-        assert a[k] == b[k] or (a[k] != a[k] and b[k] != b[k]), (k, a[k], b[k])     # NaN == NaN
+class TablePolicy:
+    """Eq. (26) written from the exported table alone (its columns and header), as a robot's controller would
+    run it: independent of :class:`jumpopt.sim.controller.TrackingController`."""
+
+    def __init__(self, table):
+        h, d = table.header, table.data
+        self.T, self.n, self.switch = h["sample_time_s"], table.n_ticks, h["plan_flight_tick"]
+        self.contact, self.plan_phase = h["phase_source"] == "contact", d["plan_phase"]
+        self.kp, self.kd = (np.array(h["gains"][k]) for k in ("kp_Nm_per_rad", "kd_Nm_s_per_rad"))
+        self.col = {half: {q: np.column_stack([d[f"{half}_{j}_{q}_{u}"] for j in h["joints"]]) for q, u in QUANTITIES}
+                    for half in HALVES}
+        self.shift = None
+
+    def __call__(self, t, x, phase):
+        k = min(round(t / self.T), self.n - 1)
+        if not self.contact:
+            half = "flight" if self.plan_phase[k] else "stance"
+        else:                              # a contact sensor, and the flight's clock from the first tick seen in flight
+            half = "flight" if phase == "flight" else "stance"
+            if half == "flight":
+                if self.shift is None:
+                    self.shift = k - self.switch
+                k = int(np.clip(k - self.shift, 0, self.n - 1))
+        c = self.col[half]
+        return (c["tau_ff"][k] + self.kp * (c["theta_ref"][k] - x[X.joints])
+                + self.kd * (c["dtheta_ref"][k] - x[X.joint_rates]))
+
+
+def run_from_table(cfg, table, index=None, seed=0) -> dict:
+    """A trial run by :class:`TablePolicy` on track's robot (the nominal one or trial ``index``'s draw), at the
+    table's period and delay, judged as track judges."""
+    st, h = cfg.tracking, table.header
+    real = nominal(cfg) if index is None else draw(cfg, st.mismatch, seed, index)
+    robot = robot_of(real.params, spring_width=0.0, guide_friction=real.guide_friction)
+    motor = dataclasses.replace(real.params.motor, torque_margin=h["envelope"]["torque_margin"])
+    sim = Simulator(robot, rtol=st.rtol, atol=st.atol, saturating=True, torque_gain=real.torque_gain, motor=motor,
+                    slip_force_min=cfg.baseline.slip_force_min)
+    res = sim.run_sampled(TablePolicy(table), robot.initial_q(real.initial_posture), t_max=float(table.data["t_s"][-1]),
+                          sample_time=h["sample_time_s"], delay=h["measurement_delay_s"])
+    return classify(res, robot, table.reference(), st)
+
+
+def _same_trial(from_table: dict, tracked: dict) -> None:
+    tracked = {k: v for k, v in tracked.items() if k in from_table}
+    assert from_table.keys() == tracked.keys()
+    for k in from_table:
+        a, b = from_table[k], tracked[k]
+        assert a == b or (a != a and b != b), (k, a, b)           # NaN == NaN
+
+
+@pytest.mark.parametrize("source", ["plan", "contact"])
+def test_a_controller_written_from_the_table_alone_runs_the_tracked_jump(solved, tmp_path, cfg_a, source):
+    """The csv read back and run by TablePolicy (nothing of jumpopt's controller): the nominal robot and two
+    mismatched ones, every number of each trial's row as track's, with the time-indexed switch and with a contact
+    sensor (the flight's clock shift)."""
+    folder = solved
+    if source == "contact":
+        c = cfg_a.tracking.controller
+        cfg = dataclasses.replace(cfg_a, tracking=dataclasses.replace(
+            cfg_a.tracking, controller=dataclasses.replace(c, phase_source="contact")))
+        folder = tmp_path / "contact"
+        shutil.copytree(solved, folder)
+        write_config(folder, cfg)
+    info = run_export(folder, out=tmp_path / "ex", progress=False)
+    table = read_table(tmp_path / "ex" / info["file"])
+    cfg, plan = load_plan(folder)
+    assert table.header["phase_source"] == source
+    tracked = track_plan(cfg, plan, trials=TRIALS, seed=SEED, workers=1, progress=False)
+    _same_trial(run_from_table(cfg, table), tracked["_nominal"].row)
+    for i in range(TRIALS):
+        _same_trial(run_from_table(cfg, table, i, SEED), tracked["_rows"][i])
+    # the export's own verdict: the nominal robot tracked from the table
+    assert info["tracked_from_this_table"]["outcome"] == (tracked["_nominal"].row["failures"] or "success")
 
 
 @pytest.mark.parametrize("fmt", ["csv", "json"])
-def test_the_exported_table_replays_the_tracked_jump_exactly(solved, tmp_path, fmt):
+def test_the_table_reads_back_to_the_reference_track_runs(solved, tmp_path, fmt):
     info = run_export(solved, out=tmp_path / "ex", fmt=fmt, progress=False)
     table = read_table(tmp_path / "ex" / info["file"])
     cfg, plan = load_plan(solved)
-    # the table holds what track's controller reads, to the last bit
     ref = Reference.from_trajectory(plan, cfg.tracking.controller.sample_time, robot_of(cfg.robot))
     back = table.reference()
     assert np.array_equal(back.t, ref.t) and back.t_takeoff == ref.t_takeoff and back.apex == ref.apex
@@ -52,15 +126,17 @@ def test_the_exported_table_replays_the_tracked_jump_exactly(solved, tmp_path, f
         for name in ("theta", "dtheta", "tau_ff"):
             assert np.array_equal(getattr(back, name)[half], getattr(ref, name)[half]), (half, name)
     assert table.gains() == trial_gains(cfg)
-    switch = int(np.argmax(table.data["plan_phase"]))
-    assert switch == table.header["plan_flight_tick"] and table.data["plan_phase"][switch - 1] == 0
-    assert np.allclose(table.data["stance_theta1_tau_ff_motor_Nm"] * cfg.robot.motor.gear_ratio,
-                       table.data["stance_theta1_tau_ff_Nm"], rtol=1e-15, atol=0)
-    # fed through the simulator: the tracked jumps of track, row for row
-    tracked = track_plan(cfg, plan, trials=TRIALS, seed=SEED, workers=1, progress=False)
-    _rows_equal(run_trial(cfg, back, None).row, tracked["_nominal"].row)
-    for i in range(TRIALS):
-        _rows_equal(run_trial(cfg, back, i, SEED).row, tracked["_rows"][i])
+    # the switch tick is the first tick at or after the plan's takeoff
+    k = table.header["plan_flight_tick"]
+    T = table.header["sample_time_s"]
+    assert (k - 1) * T < plan.t_takeoff <= k * T + 1e-12
+    assert table.data["plan_phase"][k] == 1 and table.data["plan_phase"][k - 1] == 0
+    g = cfg.robot.motor.gear_ratio
+    assert np.array_equal(table.data["stance_theta2_tau_ff_motor_Nm"], table.data["stance_theta2_tau_ff_Nm"] / g)
+    # provenance: what the table was made from
+    rd = Path(solved)
+    assert table.header["provenance"]["trajectory_sha256"] == hashlib.sha256(
+        (rd / "trajectory.csv").read_bytes()).hexdigest()
 
 
 def test_another_rate_is_the_plan_sampled_at_it(solved, tmp_path):
@@ -70,17 +146,16 @@ def test_another_rate_is_the_plan_sampled_at_it(solved, tmp_path):
     assert cfg500.tracking.controller.sample_time == pytest.approx(2e-3)
     assert t1k.header["sample_time_s"] == 1e-3 and cfg1k.tracking.controller.sample_time == 1e-3
     assert abs(t1k.n_ticks - (2 * t500.n_ticks - 1)) <= 1
-    run_export(solved, out=tmp_path / "k", rate_hz=1000.0, progress=False)
-    back = read_table(tmp_path / "k" / "controller.csv").reference()
+    info = run_export(solved, out=tmp_path / "k", rate_hz=1000.0, progress=False)
+    table = read_table(tmp_path / "k" / "controller.csv")
     _, plan = load_plan(solved)
     tracked = track_plan(cfg1k, plan, trials=0, progress=False)
-    _rows_equal(run_trial(cfg1k, back, None).row, tracked["_nominal"].row)
+    _same_trial(run_from_table(cfg1k, table), tracked["_nominal"].row)
+    assert info["tracked_from_this_table"]["apex_height_m"] == tracked["_nominal"].row["apex_height_m"]
 
 
 def test_the_envelope_in_the_header_is_the_trials_envelope(solved):
     """The closed form in the header clips as the simulator's actuator does (eqs 39-41, the controller's margin)."""
-    import dataclasses
-
     from jumpopt.robot.motor import joint_torque_limits
     cfg, table = build_table(solved)
     env = table.header["envelope"]
@@ -132,6 +207,7 @@ def test_the_c_header_compiles_and_holds_the_csv_numbers(solved, tmp_path):
 @pytest.mark.parametrize("args,expect", [
     (["--rate-hz", "0"], "--rate-hz = 0.0"), (["--rate-hz", "-500"], "--rate-hz = -500.0"),
     (["--rate-hz", "fast"], "--rate-hz = 'fast'"), (["--rate-hz", "nan"], "--rate-hz = nan"),
+    (["--rate-hz", "5"], "--rate-hz = 5.0: expected a rate of at least 10 ticks"),
     (["--format", "xml"], "--format = 'xml'")])
 def test_bad_input_is_one_line_exit_2(solved, tmp_path, capsys, args, expect):
     from jumpopt.app.cli import main
@@ -141,14 +217,46 @@ def test_bad_input_is_one_line_exit_2(solved, tmp_path, capsys, args, expect):
     assert not (tmp_path / "x").exists()
 
 
+@pytest.mark.parametrize("command", ["export", "track", "mujoco"])
+def test_an_out_over_the_result_folder_is_refused(solved, tmp_path, capsys, command):
+    """--force replaces --out whole: an --out that is RESULT_DIR or holds it would delete the input (found by a
+    new user: export results/a --out results --force removed results/)."""
+    from jumpopt.app.cli import main
+    parent = tmp_path / "results"
+    rd = parent / "a"
+    shutil.copytree(solved, rd)
+    before = sorted(p.name for p in rd.iterdir())
+    for out in (rd, parent):
+        assert main([command, str(rd), "--out", str(out), "--force"]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "neither is nor holds RESULT_DIR" in err[0], err
+        assert sorted(p.name for p in rd.iterdir()) == before
+
+
+def test_an_unverified_plan_is_written_and_exits_3(solved, tmp_path, capsys):
+    """The fixture's summary.json holds no verification: the table is written, the exit status says it is not one
+    to trust; a summary with a passed verification and a nominal tracked jump within its checks exits 0."""
+    from jumpopt.app.cli import main
+    out = tmp_path / "x"
+    assert main(["export", str(solved), "--out", str(out)]) == 3
+    assert "not verified" in capsys.readouterr().err
+    assert sorted(p.name for p in out.iterdir()) == ["controller.csv", "export.json"]
+    info = json.loads((out / "export.json").read_text())
+    verified = tmp_path / "verified"
+    shutil.copytree(solved, verified)
+    (verified / "summary.json").write_text(json.dumps({"verification": {"passed": True, "failed_checks": []}}))
+    expect = 0 if info["tracked_from_this_table"]["passed"] else 3
+    assert main(["export", str(verified), "--out", str(tmp_path / "y")]) == expect
+
+
 def test_a_written_table_is_replaced_only_with_force(solved, tmp_path, capsys):
     from jumpopt.app.cli import main
     out = tmp_path / "x"
-    assert main(["export", str(solved), "--out", str(out)]) == 0
+    assert main(["export", str(solved), "--out", str(out)]) == 3          # written (the plan is not verified)
     first = (out / "export.json").read_bytes()
     assert json.loads(first)["provenance"]["config"] == "Model A"
     assert main(["export", str(solved), "--out", str(out), "--format", "json"]) == 2
     assert "--force" in capsys.readouterr().err and sorted(p.name for p in out.iterdir()) == ["controller.csv",
                                                                                               "export.json"]
-    assert main(["export", str(solved), "--out", str(out), "--format", "json", "--force"]) == 0
+    assert main(["export", str(solved), "--out", str(out), "--format", "json", "--force"]) == 3
     assert sorted(p.name for p in out.iterdir()) == ["controller.json", "export.json"]

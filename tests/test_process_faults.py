@@ -334,6 +334,7 @@ def test_a_signal_that_c_code_swallowed_still_stops_the_commit(result, monkeypat
 
     out, before = result
     write = statics.write_statics_files
+    handler = signal.getsignal(signal.SIGTERM)
 
     def write_after_a_swallowed_signal(*args, **kw):
         try:
@@ -347,6 +348,11 @@ def test_a_signal_that_c_code_swallowed_still_stops_the_commit(result, monkeypat
     assert main(["statics", str(MODEL_A), "--out", str(out), "--force"]) == 143
     assert "terminated by SIGTERM" in _one_line(capsys.readouterr().err)
     assert _snapshot(out) == before and _listing(out.parent) == ["out"]
+    # the stop belonged to that run: the next one in this process commits (and restored the handler)
+    monkeypatch.setattr(statics, "write_statics_files", write)
+    (out / "statics.json").unlink()
+    assert main(["statics", str(MODEL_A), "--out", str(out), "--force"]) == 0
+    assert (out / "statics.json").is_file() and signal.getsignal(signal.SIGTERM) is handler
 
 
 @pytest.mark.slow

@@ -23,10 +23,10 @@ import matplotlib
 from jumpopt.app.baseline import run_baseline
 from jumpopt.app.compare import compare
 from jumpopt.app.exit_status import EXIT, exit_for_level
-from jumpopt.app.export import run_export
+from jumpopt.app.export import export_status, run_export
 from jumpopt.app.jump_files import GRIDS, TrajectoryFileError
 from jumpopt.app.mujoco import MujocoMissing, run_mujoco
-from jumpopt.app.result_folder import STOP_REQUESTED, WRITE_ERRNOS, OutputError, ResultExistsError
+from jumpopt.app.result_folder import STOP, WRITE_ERRNOS, OutputError, ResultExistsError, refuse_over_input
 from jumpopt.app.solve import run_solve
 from jumpopt.app.statics import run_statics
 from jumpopt.app.track import run_track
@@ -126,6 +126,7 @@ def cmd_track(args, stop) -> int:
     _count("trials", args.trials, lo=0)
     _count("workers", args.workers, hi=256)
     _count("seed", args.seed, lo=0, hi=2 ** 32 - 1)
+    refuse_over_input(args.out, args.result_dir)
     res = run_track(args.result_dir, out=args.out, force=args.force, trials=args.trials, seed=args.seed,
                     workers=args.workers, scheduler=args.scheduler, should_stop=stop)
     if res["interrupted"]:
@@ -144,13 +145,18 @@ def cmd_export(args, stop) -> int:
             rate = float(args.rate_hz)
         except ValueError:
             raise UsageError(f"--rate-hz = {args.rate_hz!r}: expected a rate in Hz (a number)") from None
-    run_export(args.result_dir, out=args.out, force=args.force, rate_hz=rate, fmt=args.format)
+    info = run_export(args.result_dir, out=args.out, force=args.force, rate_hz=rate, fmt=args.format)
+    ok, why = export_status(info)
+    if not ok:
+        print(f"jumpopt: {why}", file=sys.stderr)
+        return EXIT["verification_failed"]
     return EXIT["ok"]
 
 
 def cmd_mujoco(args, stop) -> int:
     if args.video and "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
         os.environ["MUJOCO_GL"] = "egl"          # offscreen rendering without a display (the CLI owns the process)
+    refuse_over_input(args.out, args.result_dir)
     res = run_mujoco(args.result_dir, out=args.out, force=args.force, video=args.video)
     if not res["passed"]:
         bad = [k for k, c in res["checks"].items() if not c["passed"]]
@@ -240,8 +246,9 @@ DEFAULTS_NOTE = ("Defaults: each command's own --help lists its options' default
 
 
 #: the commands that keep what finished when stopped (marked interrupted; they poll their stop between
-#: trials, starts or points): for the others a stop refuses the commit (app.result_folder.STOP_REQUESTED)
-KEEPS_WHAT_FINISHED = frozenset({"track", "baseline", "sweep"})
+#: trials or starts): for the others a stop refuses the commit, and sweep records no point after it
+#: (app.result_folder.STOP)
+KEEPS_WHAT_FINISHED = frozenset({"track", "baseline"})
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -397,7 +404,7 @@ def main(argv: list[str] | None = None) -> int:
         hit["n"] += 1
         hit["signal"] = hit["signal"] or signum
         if args.command not in KEEPS_WHAT_FINISHED:
-            STOP_REQUESTED.set()       # no result is committed after this, whatever C code did with the raise
+            STOP.requested = True      # no result is committed after this, whatever C code did with the raise
         if hit["n"] > 1:
             os._exit(status_of_signal())
         raise KeyboardInterrupt
@@ -414,7 +421,7 @@ def main(argv: list[str] | None = None) -> int:
         return status_of_signal()
 
     matplotlib.use("Agg")            # the CLI draws into files only
-    STOP_REQUESTED.clear()
+    STOP.requested = False
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     stderr = sys.stderr
     sys.stderr = _Stderr(stderr, stop)
@@ -451,9 +458,9 @@ def main(argv: list[str] | None = None) -> int:
             return interrupted()
         raise
     finally:
-        STOP_REQUESTED.clear()
         for s, handler in previous.items():
             signal.signal(s, handler)
+        STOP.requested = False         # after the handlers are restored: no signal of this run can set it again
         sys.stderr.close_line()
         sys.stderr = stderr
 

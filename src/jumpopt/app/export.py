@@ -17,16 +17,23 @@ fingerprint of the config and the code).
 Formats: ``csv`` (header lines ``# key = <json>``, then one row per tick), ``json`` (the header and one
 list per column), ``c-header`` (``#define`` constants and ``static const double`` arrays, every number
 printed to 17 significant digits, so it reads back exactly). :func:`read_table` reads the csv and json
-forms back into the :class:`Reference` and :class:`Gains` that ``track`` runs, exactly (the round-trip
-test: ``tests/test_export.py``).
+forms back into the :class:`Reference` and :class:`Gains` that ``track`` runs, exactly; ``tests/test_export.py``
+runs a controller written from the table alone (its columns and header) and gets ``track``'s trials.
 
-Output: a fresh folder (default ``RESULT_DIR/export``) holding ``controller.<csv|json|h>`` and
-``export.json``, written whole (``--force`` to replace it). Exit status 0, 2 on bad input.
+Export tracks the nominal robot from the table it writes (its reference and gains, at its rate: ``tracked_from_this
+_table``), so a table at another rate, or from an edited ``trajectory.csv`` (its sha256 is in the provenance),
+carries its own verdict beside the folder's.
+
+Output: a fresh folder (default ``RESULT_DIR/export``; never RESULT_DIR or a folder holding it) with
+``controller.<csv|json|h>`` and ``export.json``, written whole (``--force`` to replace it). Exit status: 0 when
+the plan is verified (its summary.json) and the nominal robot tracked from the table is within tracking's
+thresholds; 3 otherwise (the table is written, with the reason); 2 bad input.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import math
 from dataclasses import dataclass
@@ -37,13 +44,13 @@ import numpy as np
 
 from jumpopt.app.atomic_files import write_json
 from jumpopt.app.provenance import fingerprint
-from jumpopt.app.result_folder import write_result
+from jumpopt.app.result_folder import refuse_over_input, write_result
 from jumpopt.app.track import load_plan, plan_verification
 from jumpopt.config.schema import Config, ConfigError
 from jumpopt.robot.layout import JOINTS
 from jumpopt.robot.model import robot_of
 from jumpopt.sim.controller import Gains, Reference
-from jumpopt.sim.trials import trial_gains
+from jumpopt.sim.trials import nominal_checks, run_trial, trial_gains
 
 FORMATS = {"csv": "csv", "json": "json", "c-header": "h"}     #: format -> file suffix
 HALVES = ("stance", "flight")
@@ -92,8 +99,10 @@ def _envelope(cfg: Config) -> dict:
             "line_intercept_Nm": g * m.torque_constant * m.supply_voltage / m.resistance,
             "line_slope_Nm_s_per_rad": g * g * m.torque_constant * m.back_emf_constant / m.resistance,
             "rule": "tau_ul(dtheta) = min(tau_max, a - b dtheta), tau_ll(dtheta) = max(-tau_max, -a - b dtheta); "
-                    "a = line_intercept_Nm, b = line_slope_Nm_s_per_rad, dtheta the measured joint rate "
-                    "(eqs 39-41 at the joint, torque margin tracking.controller.torque_margin)",
+                    "a = line_intercept_Nm, b = line_slope_Nm_s_per_rad (eqs 39-41 at the joint, torque margin "
+                    "tracking.controller.torque_margin). In track the motor (the plant) delivers the command "
+                    "clipped to this at the joint's instantaneous rate; a controller may clip its command to it "
+                    "at the measured rate. The plan itself kept within the tighter plan_torque_margin",
             "torque_margin": m.torque_margin, "gear_ratio": g}
 
 
@@ -106,12 +115,33 @@ def _recorded_trust(result_dir) -> str:
     return level if isinstance(level, str) else "unknown"
 
 
+#: what the table's joints are (robot/layout.py, paper eqs 11-12): angles from the link above, radians
+JOINT_MEANING = {
+    "theta1": "hip: the thigh's angle from the body (the thigh points along phi + theta1 from the downward "
+              "vertical, positive towards +x)",
+    "theta2": "knee: flexion positive (the shin points along phi + theta1 - theta2)"}
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _leaves_range_tick(theta, lo, hi) -> int | None:
+    """The first tick at which a half's reference angles leave the joint ranges (None: never)."""
+    out = np.flatnonzero(np.any((theta < lo) | (theta > hi), axis=1))
+    return int(out[0]) if len(out) else None
+
+
 def build_table(result_dir, rate_hz: float | None = None) -> tuple[Config, ControllerTable]:
     """The controller table of a result folder at ``rate_hz`` (None: the config's controller period); returns
     (the config the table runs under: the folder's, with that period, and the table)."""
     cfg, plan = load_plan(result_dir)
     ctrl = cfg.tracking.controller
+    config_period = ctrl.sample_time
     if rate_hz is not None:
+        if 1.0 / rate_hz > plan.t_takeoff / 10:
+            raise ConfigError(f"--rate-hz = {rate_hz!r}: expected a rate of at least 10 ticks over the plan's stance "
+                              f"({10 / plan.t_takeoff:.0f} Hz and above)")
         cfg = dataclasses.replace(cfg, tracking=dataclasses.replace(
             cfg.tracking, controller=dataclasses.replace(ctrl, sample_time=1.0 / rate_hz)))
         ctrl = cfg.tracking.controller
@@ -121,33 +151,74 @@ def build_table(result_dir, rate_hz: float | None = None) -> tuple[Config, Contr
     n = len(ref.t)
     switch = int(np.ceil(ref.t_takeoff / ref.sample_time - 1e-9))      # as TrackingController's "plan" source
     data = {"tick": np.arange(n), "t_s": ref.t, "plan_phase": (np.arange(n) >= switch).astype(int)}
-    g = cfg.robot.motor.gear_ratio
+    m = cfg.robot.motor
     for half in HALVES:
         values = {"theta_ref": ref.theta[half], "dtheta_ref": ref.dtheta[half], "tau_ff": ref.tau_ff[half],
-                  "tau_ff_motor": ref.tau_ff[half] / g}
+                  "tau_ff_motor": ref.tau_ff[half] / m.gear_ratio}
         for q, u in QUANTITIES:
             for i, j in enumerate(JOINTS):
                 data[f"{half}_{j}_{q}_{u}"] = np.asarray(values[q][:, i], float)
     verification = plan_verification(result_dir)
+    lo, hi = robot.joint_min, robot.joint_max
+    apex_tick = int(np.floor(ref.t_end / ref.sample_time + 1e-9))
+    post = cfg.initial_posture
+    rd = Path(result_dir)
     header = {
         "format": TABLE_FORMAT,
         "sample_time_s": ref.sample_time, "rate_hz": 1.0 / ref.sample_time, "n_ticks": n,
         "measurement_delay_s": ctrl.delay, "phase_source": ctrl.phase_source, "plan_flight_tick": switch,
-        "law": "tau = tau_ff[k] + Kp (theta_ref[k] - theta) + Kd (dtheta_ref[k] - dtheta) (eq. 26), theta and "
-               "dtheta measured measurement_delay_s before tick k, held until tick k+1, clipped to the envelope",
-        "joints": list(JOINTS),
+        "flight_clock": "with phase_source contact: the flight half's tick index is shifted so that the first tick "
+                        "the robot is seen in flight reads the flight half at plan_flight_tick (k_flight = k - "
+                        "(k_first_flight - plan_flight_tick)); with plan: tick k reads row k of the half plan_phase "
+                        "names",
+        "law": "tau = tau_ff[k] + Kp (theta_ref[k] - theta) + Kd (dtheta_ref[k] - dtheta) (eq. 26) per joint, from "
+               "the joint angles and rates measured measurement_delay_s before tick k (a property of the robot's "
+               "sensing: 0 in the plan's model), held until tick k+1",
+        "feed_forward": "tau_ff[k] is the plan's mean torque over [t_k, t_k + T] (8 samples), not its value at t_k: "
+                        "re-export for another rate rather than resample",
+        "joints": list(JOINTS), "joint_meaning": JOINT_MEANING,
+        "joint_ranges_rad": {j: [float(lo[i]), float(hi[i])] for i, j in enumerate(JOINTS)},
+        "initial_posture": {"body_angle_rad": post.body_angle, "theta1_rad": post.hip, "theta2_rad": post.knee,
+                            "note": "the plan starts at rest in this posture, the toe on the ground, the hip on "
+                                    "the guide"},
         "gains": {"kp_Nm_per_rad": list(gains.kp), "kd_Nm_s_per_rad": list(gains.kd)},
         "envelope": _envelope(cfg),
+        "motor_side": {"gear_ratio": m.gear_ratio, "torque_constant_Nm_per_A": m.torque_constant,
+                       "note": "motor torque = joint torque / gear_ratio (ideal gear, no losses in the model); "
+                               "current = motor torque / torque_constant; motor angle = gear_ratio x joint angle; "
+                               "gains at the motor: Kp / gear_ratio^2, Kd / gear_ratio^2"},
         "plan": {"takeoff_time_s": ref.t_takeoff, "apex_time_s": ref.t_end, "apex": ref.apex,
-                 "initial_cog_height_m": ref.initial_cog_height},
+                 "initial_cog_height_m": ref.initial_cog_height, "apex_tick": apex_tick,
+                 "plan_torque_margin": m.torque_margin},
+        "validity": {
+            "rows_past_the_apex": f"ticks after apex_tick ({apex_tick}) hold the apex posture: track ends its jump at "
+                                  "the apex, so they were never executed (this table has no landing)",
+            "stance_half_past_takeoff": "extrapolates the angles at the takeoff's rates (what track commands a robot "
+                                        "that lifts off late); it leaves the joint ranges at tick "
+                                        f"{_leaves_range_tick(ref.theta['stance'], lo, hi)}",
+            "flight_half_before_takeoff": "holds the flight's first row (the takeoff state and its rates)",
+            "stance_leaves_range_tick": _leaves_range_tick(ref.theta["stance"], lo, hi)},
         "columns": columns(),
         "plan_phase": "0: the stance's half, 1: the flight's (the time-indexed switch at plan_flight_tick)",
-        "provenance": {"config": cfg.name, "result_dir": str(Path(result_dir)),
+        "provenance": {"config": cfg.name, "result_dir": str(rd),
                        "verified": None if verification is None else verification["passed"],
+                       "verified_note": "the result folder's summary.json verdict, for its plan at the config's "
+                                        f"{1.0 / config_period:g} Hz; tracked_from_this_table is this table's own",
                        "trust_level": _recorded_trust(result_dir), "jumpopt": _package_version("jumpopt"),
-                       "fingerprint": fingerprint([Path(result_dir) / "resolved_config.yaml"])},
+                       "trajectory_sha256": _sha256(rd / "trajectory.csv"),
+                       "resolved_config_sha256": _sha256(rd / "resolved_config.yaml"),
+                       "code_fingerprint": fingerprint([rd / "resolved_config.yaml"])},
     }
-    return cfg, ControllerTable(header, data)
+    table = ControllerTable(header, data)
+    # the nominal robot tracked from this very table (its reference and gains), at its rate: its own verdict
+    row = run_trial(cfg, table.reference(), None).row
+    checks = nominal_checks(row, table.reference(), cfg.tracking)
+    header["tracked_from_this_table"] = {
+        "passed": all(c["passed"] for c in checks.values()), "outcome": row["failures"] or "success",
+        "apex_height_m": row["apex_height_m"], "takeoff_time_s": row["takeoff_time_s"],
+        "checks": checks, "note": "the nominal robot run by eq. (26) from this table (jumpopt.sim.trials.run_trial), "
+                                  "against the plan at tracking's thresholds"}
+    return cfg, table
 
 
 # ------------------------------------------------------------------------------------------------
@@ -181,15 +252,25 @@ def to_c_header(table: ControllerTable) -> str:
     n = table.n_ticks
     guard = "JUMPOPT_CONTROLLER_TABLE_H"
     prov = h["provenance"]
-    out = [f"/* The controller table of jumpopt export ({h['format']}): config {prov['config']!r}, result folder "
-           f"{prov['result_dir']!r},", f"   verified: {prov['verified']}, trust level: {prov['trust_level']}, "
-           f"jumpopt {prov['jumpopt']}, fingerprint {prov['fingerprint']}.",
-           f"   Law: {h['law']}.", f"   Envelope: {h['envelope']['rule']}.",
+    def comment(text) -> str:              # nothing in a config's name or a path can end the comment
+        return str(text).replace("*/", "* /")
+    tr = h["tracked_from_this_table"]
+    out = [f"/* The controller table of jumpopt export ({h['format']}): config {comment(repr(prov['config']))}, "
+           f"result folder {comment(repr(prov['result_dir']))},",
+           f"   verified (the folder's summary.json): {prov['verified']}, trust level: {prov['trust_level']}; "
+           f"the nominal robot tracked from this table: {tr['outcome']}; jumpopt {prov['jumpopt']}, trajectory.csv "
+           f"sha256 {prov['trajectory_sha256'][:16]}.",
+           f"   Law: {comment(h['law'])}.", f"   Phase: {comment(h['plan_phase'])}; {comment(h['flight_clock'])}.",
+           f"   Envelope: {comment(h['envelope']['rule'])}.",
+           f"   Joints: theta1 = {comment(JOINT_MEANING['theta1'])}; theta2 = {comment(JOINT_MEANING['theta2'])}.",
+           f"   Validity: {comment(h['validity']['rows_past_the_apex'])}; the stance half "
+           f"{comment(h['validity']['stance_half_past_takeoff'])}.",
            "   Arrays: [tick][joint], joints in the order of JUMPOPT_JOINTS; angles rad, rates rad/s, torques Nm. */",
            f"#ifndef {guard}", f"#define {guard}", "",
            f"#define JUMPOPT_N_TICKS {n}", "#define JUMPOPT_N_JOINTS 2",
            f"#define JUMPOPT_PLAN_FLIGHT_TICK {h['plan_flight_tick']}",
-           f"#define JUMPOPT_PHASE_SOURCE_PLAN {int(h['phase_source'] == 'plan')}",
+           f"#define JUMPOPT_PHASE_SOURCE_PLAN {int(h['phase_source'] == 'plan')}   /* 0: contact (see the flight "
+           "clock above) */",
            f"static const char *const JUMPOPT_JOINTS[2] = {{\"{JOINTS[0]}\", \"{JOINTS[1]}\"}};",
            f"static const double JUMPOPT_SAMPLE_TIME_S = {_c(h['sample_time_s'])};",
            f"static const double JUMPOPT_MEASUREMENT_DELAY_S = {_c(h['measurement_delay_s'])};",
@@ -201,7 +282,18 @@ def to_c_header(table: ControllerTable) -> str:
     out += [f"static const double JUMPOPT_ENVELOPE_TAU_MAX_NM = {_c(env['tau_max_Nm'])};",
             f"static const double JUMPOPT_ENVELOPE_LINE_INTERCEPT_NM = {_c(env['line_intercept_Nm'])};",
             f"static const double JUMPOPT_ENVELOPE_LINE_SLOPE_NM_S_PER_RAD = {_c(env['line_slope_Nm_s_per_rad'])};",
-            f"static const double JUMPOPT_GEAR_RATIO = {_c(env['gear_ratio'])};", "",
+            f"static const double JUMPOPT_GEAR_RATIO = {_c(env['gear_ratio'])};",
+            "static const double JUMPOPT_TORQUE_CONSTANT_NM_PER_A = "
+            f"{_c(h['motor_side']['torque_constant_Nm_per_A'])};",
+            f"static const double JUMPOPT_TAKEOFF_TIME_S = {_c(h['plan']['takeoff_time_s'])};",
+            f"static const double JUMPOPT_APEX_TIME_S = {_c(h['plan']['apex_time_s'])};",
+            f"#define JUMPOPT_APEX_TICK {h['plan']['apex_tick']}",
+            "static const double JUMPOPT_JOINT_MIN_RAD[2] = {" + ", ".join(
+                _c(h["joint_ranges_rad"][j][0]) for j in JOINTS) + "};",
+            "static const double JUMPOPT_JOINT_MAX_RAD[2] = {" + ", ".join(
+                _c(h["joint_ranges_rad"][j][1]) for j in JOINTS) + "};",
+            "static const double JUMPOPT_INITIAL_POSTURE_RAD[3] = {" + ", ".join(_c(h["initial_posture"][k]) for k in (
+                "body_angle_rad", "theta1_rad", "theta2_rad")) + "};   /* body angle, theta1, theta2 */", "",
             f"static const double jumpopt_t_s[{n}] = {{{', '.join(_c(v) for v in table.data['t_s'])}}};",
             f"static const unsigned char jumpopt_plan_phase[{n}] = "
             f"{{{', '.join(str(int(v)) for v in table.data['plan_phase'])}}};"]
@@ -251,6 +343,7 @@ def run_export(result_dir, out=None, force: bool = False, rate_hz: float | None 
         raise ConfigError(f"--format = {fmt!r}: expected one of {', '.join(FORMATS)}")
     if rate_hz is not None and not (math.isfinite(rate_hz) and 0 < rate_hz <= MAX_RATE_HZ):
         raise ConfigError(f"--rate-hz = {rate_hz!r}: expected a rate in Hz in (0, {MAX_RATE_HZ:g}]")
+    refuse_over_input(out, result_dir)
     _, table = build_table(result_dir, rate_hz)
     out = Path(out) if out else Path(result_dir) / "export"
     name = f"controller.{FORMATS[fmt]}"
@@ -262,7 +355,25 @@ def run_export(result_dir, out=None, force: bool = False, rate_hz: float | None 
         return info
     res = write_result(out, force, write)
     if progress:
-        print(f"{table.header['provenance']['config']}: {table.n_ticks} ticks at {table.header['rate_hz']:g} Hz "
-              f"(switch to the flight's half at tick {table.header['plan_flight_tick']}), "
-              f"trust level {table.header['provenance']['trust_level']}\n  -> {out / name}, {out / 'export.json'}")
+        h = table.header
+        tr = h["tracked_from_this_table"]
+        apex = "-" if tr["apex_height_m"] is None else f"{1e3 * tr['apex_height_m']:.1f}"
+        print(f"{h['provenance']['config']}: {table.n_ticks} ticks at {h['rate_hz']:g} Hz (switch to the flight's "
+              f"half at tick {h['plan_flight_tick']}); the plan's trust level {h['provenance']['trust_level']}; the "
+              f"nominal robot tracked from this table: {tr['outcome']}, apex {apex} mm "
+              f"({'within' if tr['passed'] else 'OUTSIDE'} tracking's thresholds)")
+        print(f"  -> {out / name}, {out / 'export.json'}")
     return res
+
+
+def export_status(info: dict) -> tuple[bool, str]:
+    """Whether an export is one to run on a robot: the plan verified (its folder's summary.json) and the nominal
+    robot tracked from the table within tracking's thresholds; with the reason when not."""
+    if not info["provenance"]["verified"]:
+        return False, "the plan is not verified (its summary.json): the table is written, not one to trust"
+    tr = info["tracked_from_this_table"]
+    if not tr["passed"]:
+        bad = [k for k, c in tr["checks"].items() if not c["passed"]]
+        return False, f"the nominal robot tracked from this table fails {', '.join(bad)}: the table is written, " \
+                      "not one to trust"
+    return True, ""

@@ -24,7 +24,6 @@ import os
 import re
 import shutil
 import tempfile
-import threading
 from pathlib import Path
 
 from jumpopt.app.atomic_files import _umask
@@ -34,12 +33,21 @@ from jumpopt.config.schema import short_path
 WRITE_ERRNOS = frozenset({errno.ENOSPC, errno.EROFS, errno.EDQUOT, errno.EFBIG})
 
 
-#: set by the command line's signal handler (:func:`jumpopt.app.cli.main`) when Ctrl-C or SIGTERM arrives. A
-#: signal that lands while C code runs (CasADi, IPOPT, scipy) can be caught there and never reach Python as an
-#: interrupt, and the run then goes on to a result it was asked not to keep, whose checks the lost interrupt
-#: may have cut short; so a commit after it is refused. (Not set for the commands that keep what finished,
-#: marked interrupted: ``track``, ``baseline``, ``sweep``, which poll their stop and write that on purpose.)
-STOP_REQUESTED = threading.Event()
+class StopFlag:
+    """Whether Ctrl-C or SIGTERM arrived during a command: set by the command line's signal handler
+    (:func:`jumpopt.app.cli.main`), a plain attribute (a handler must not take a lock, as
+    ``threading.Event.set`` does). A signal that lands while C code runs (CasADi, IPOPT, scipy) can be caught
+    there and never reach Python as an interrupt, and the run then goes on to a result it was asked not to
+    keep, whose checks the lost interrupt may have cut short: so :func:`write_result` refuses to commit after
+    it, and ``sweep`` records no point after it. (Not set for ``track`` and ``baseline``, which poll their
+    stop and keep what finished, marked interrupted.)"""
+    __slots__ = ("requested",)
+
+    def __init__(self):
+        self.requested = False
+
+
+STOP = StopFlag()
 
 
 class ResultExistsError(RuntimeError):
@@ -241,9 +249,20 @@ class ResultFolder:
         self._release()
 
 
+def refuse_over_input(out: str | Path | None, source: str | Path, what: str = "RESULT_DIR") -> None:
+    """An ``--out`` that is the input folder ``source`` or holds it is refused (``--force`` would replace it whole,
+    the input with it)."""
+    if out is None:
+        return
+    o, src = Path(out).resolve(), Path(source).resolve()
+    if o == src or o in src.parents:
+        raise OutputError(f"--out = {short_path(out)!r}: expected a folder that neither is nor holds {what} "
+                          f"({short_path(source)!r}): --force replaces the whole folder")
+
+
 def write_result(out: str | Path, force: bool, work):
     """``work(folder)`` into a staged :class:`ResultFolder` for ``out``, committed if it returns;
-    returns what ``work`` returned. Once :data:`STOP_REQUESTED` is set the commit is refused with a
+    returns what ``work`` returned. Once :data:`STOP` is requested the commit is refused with a
     KeyboardInterrupt (``out`` stays as it was)."""
     with ResultFolder(out, force) as folder:
         try:
@@ -253,7 +272,7 @@ def write_result(out: str | Path, force: bool, work):
             if err is exc:
                 raise
             raise err from None
-        if STOP_REQUESTED.is_set():
+        if STOP.requested:
             raise KeyboardInterrupt
         folder.commit()
     return result

@@ -42,7 +42,7 @@ from tqdm import tqdm
 
 from jumpopt.app.atomic_files import save_figure, write_csv, write_json
 from jumpopt.app.jump_files import CSV_COLUMNS, read_trajectory_csv, trajectory_rows, warm_start_guess, write_config
-from jumpopt.app.result_folder import FolderLock, ResultExistsError, write_error
+from jumpopt.app.result_folder import STOP, FolderLock, ResultExistsError, write_error
 from jumpopt.check.metrics import spring_signals
 from jumpopt.check.verify import verify
 from jumpopt.config.design_space import BY_KEY
@@ -158,6 +158,8 @@ def solve_piece(cfg: Config, axes: list[Axis], points: list[int], out: str | Non
                "height_bound_m": bound, "height_to_bound_ratio": js.apex_height_m / bound,
                "iterations": js.iterations, "solve_time_s": solve_s, "wall_time_s": time.perf_counter() - t0,
                "warm_start": warm}
+        if STOP.requested:           # a stop C code swallowed during this point: not recorded, the sweep ends
+            raise KeyboardInterrupt
         rows.append(row)
         if out is not None:
             d = Path(out) / "points"
