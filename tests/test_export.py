@@ -235,18 +235,37 @@ def test_an_out_over_the_result_folder_is_refused(solved, tmp_path, capsys, comm
 
 def test_an_unverified_plan_is_written_and_exits_3(solved, tmp_path, capsys):
     """The fixture's summary.json holds no verification: the table is written, the exit status says it is not one
-    to trust; a summary with a passed verification and a nominal tracked jump within its checks exits 0."""
+    to trust. With a passed verification in summary.json the verdict is the table's own run: the coarse plan's
+    nominal robot, tracked from the table, misses tracking's height threshold, and the line names that check."""
     from jumpopt.app.cli import main
     out = tmp_path / "x"
     assert main(["export", str(solved), "--out", str(out)]) == 3
     assert "not verified" in capsys.readouterr().err
     assert sorted(p.name for p in out.iterdir()) == ["controller.csv", "export.json"]
     info = json.loads((out / "export.json").read_text())
+    failing = [k for k, c in info["tracked_from_this_table"]["checks"].items() if not c["passed"]]
     verified = tmp_path / "verified"
     shutil.copytree(solved, verified)
     (verified / "summary.json").write_text(json.dumps({"verification": {"passed": True, "failed_checks": []}}))
-    expect = 0 if info["tracked_from_this_table"]["passed"] else 3
-    assert main(["export", str(verified), "--out", str(tmp_path / "y")]) == expect
+    assert main(["export", str(verified), "--out", str(tmp_path / "y")]) == (3 if failing else 0)
+    err = capsys.readouterr().err
+    assert all(k in err for k in failing)
+
+
+def test_the_export_verdict_needs_both_the_plan_and_the_table_run():
+    """export_status: 0 only with the folder's verification passed and the table's own nominal run within its
+    checks (the three other combinations name their reason)."""
+    from jumpopt.app.export import export_status
+
+    def info(verified, passed):
+        return {"provenance": {"verified": verified},
+                "tracked_from_this_table": {"passed": passed, "checks": {
+                    "height_error": {"passed": passed}, "stop_energy_J": {"passed": True}}}}
+    assert export_status(info(True, True)) == (True, "")
+    for verified, passed, reason in ((True, False, "height_error"), (False, True, "not verified"),
+                                     (None, True, "not verified"), (False, False, "not verified")):
+        ok, why = export_status(info(verified, passed))
+        assert not ok and reason in why and "stop_energy_J" not in why
 
 
 def test_a_written_table_is_replaced_only_with_force(solved, tmp_path, capsys):

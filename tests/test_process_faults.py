@@ -331,6 +331,7 @@ def test_a_signal_that_c_code_swallowed_still_stops_the_commit(result, monkeypat
     byte-identical, no staging folder or lock left."""
     import jumpopt.app.statics as statics
     from jumpopt.app.cli import main
+    from jumpopt.app.result_folder import STOP
 
     out, before = result
     write = statics.write_statics_files
@@ -348,6 +349,7 @@ def test_a_signal_that_c_code_swallowed_still_stops_the_commit(result, monkeypat
     assert main(["statics", str(MODEL_A), "--out", str(out), "--force"]) == 143
     assert "terminated by SIGTERM" in _one_line(capsys.readouterr().err)
     assert _snapshot(out) == before and _listing(out.parent) == ["out"]
+    assert not STOP.requested                    # cleared as the run ends, not only when the next one starts
     # the stop belonged to that run: the next one in this process commits (and restored the handler)
     monkeypatch.setattr(statics, "write_statics_files", write)
     (out / "statics.json").unlink()

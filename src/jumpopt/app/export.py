@@ -141,7 +141,7 @@ def build_table(result_dir, rate_hz: float | None = None) -> tuple[Config, Contr
     if rate_hz is not None:
         if 1.0 / rate_hz > plan.t_takeoff / 10:
             raise ConfigError(f"--rate-hz = {rate_hz!r}: expected a rate of at least 10 ticks over the plan's stance "
-                              f"({10 / plan.t_takeoff:.0f} Hz and above)")
+                              f"({math.ceil(10 / plan.t_takeoff)} Hz and above)")
         cfg = dataclasses.replace(cfg, tracking=dataclasses.replace(
             cfg.tracking, controller=dataclasses.replace(ctrl, sample_time=1.0 / rate_hz)))
         ctrl = cfg.tracking.controller
@@ -161,6 +161,7 @@ def build_table(result_dir, rate_hz: float | None = None) -> tuple[Config, Contr
     verification = plan_verification(result_dir)
     lo, hi = robot.joint_min, robot.joint_max
     apex_tick = int(np.floor(ref.t_end / ref.sample_time + 1e-9))
+    stance_out = _leaves_range_tick(ref.theta["stance"], lo, hi)
     post = cfg.initial_posture
     rd = Path(result_dir)
     header = {
@@ -168,9 +169,9 @@ def build_table(result_dir, rate_hz: float | None = None) -> tuple[Config, Contr
         "sample_time_s": ref.sample_time, "rate_hz": 1.0 / ref.sample_time, "n_ticks": n,
         "measurement_delay_s": ctrl.delay, "phase_source": ctrl.phase_source, "plan_flight_tick": switch,
         "flight_clock": "with phase_source contact: the flight half's tick index is shifted so that the first tick "
-                        "the robot is seen in flight reads the flight half at plan_flight_tick (k_flight = k - "
-                        "(k_first_flight - plan_flight_tick)); with plan: tick k reads row k of the half plan_phase "
-                        "names",
+                        "the robot is seen in flight reads the flight half at plan_flight_tick (k_flight = clip(k - "
+                        "(k_first_flight - plan_flight_tick), 0, n_ticks - 1)); with plan: tick k reads row k of the "
+                        "half plan_phase names",
         "law": "tau = tau_ff[k] + Kp (theta_ref[k] - theta) + Kd (dtheta_ref[k] - dtheta) (eq. 26) per joint, from "
                "the joint angles and rates measured measurement_delay_s before tick k (a property of the robot's "
                "sensing: 0 in the plan's model), held until tick k+1",
@@ -191,13 +192,15 @@ def build_table(result_dir, rate_hz: float | None = None) -> tuple[Config, Contr
                  "initial_cog_height_m": ref.initial_cog_height, "apex_tick": apex_tick,
                  "plan_torque_margin": m.torque_margin},
         "validity": {
-            "rows_past_the_apex": f"ticks after apex_tick ({apex_tick}) hold the apex posture: track ends its jump at "
-                                  "the apex, so they were never executed (this table has no landing)",
+            "rows_past_the_apex": f"ticks after apex_tick ({apex_tick}) hold the plan's apex posture at zero rates: "
+                                  "track ends a jump at the robot's own apex, so a robot runs them only when its apex "
+                                  "comes after the plan's (a late takeoff, a higher jump); this table has no landing",
             "stance_half_past_takeoff": "extrapolates the angles at the takeoff's rates (what track commands a robot "
-                                        "that lifts off late); it leaves the joint ranges at tick "
-                                        f"{_leaves_range_tick(ref.theta['stance'], lo, hi)}",
+                                        "that lifts off late); " + (
+                                            "it stays within the joint ranges" if stance_out is None else
+                                            f"it leaves the joint ranges at tick {stance_out}"),
             "flight_half_before_takeoff": "holds the flight's first row (the takeoff state and its rates)",
-            "stance_leaves_range_tick": _leaves_range_tick(ref.theta["stance"], lo, hi)},
+            "stance_leaves_range_tick": stance_out},
         "columns": columns(),
         "plan_phase": "0: the stance's half, 1: the flight's (the time-indexed switch at plan_flight_tick)",
         "provenance": {"config": cfg.name, "result_dir": str(rd),
@@ -257,7 +260,7 @@ def to_c_header(table: ControllerTable) -> str:
     tr = h["tracked_from_this_table"]
     out = [f"/* The controller table of jumpopt export ({h['format']}): config {comment(repr(prov['config']))}, "
            f"result folder {comment(repr(prov['result_dir']))},",
-           f"   verified (the folder's summary.json): {prov['verified']}, trust level: {prov['trust_level']}; "
+           f"   verified (the folder's summary.json): {prov['verified']}, trust level: {comment(prov['trust_level'])}; "
            f"the nominal robot tracked from this table: {tr['outcome']}; jumpopt {prov['jumpopt']}, trajectory.csv "
            f"sha256 {prov['trajectory_sha256'][:16]}.",
            f"   Law: {comment(h['law'])}.", f"   Phase: {comment(h['plan_phase'])}; {comment(h['flight_clock'])}.",
