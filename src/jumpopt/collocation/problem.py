@@ -39,17 +39,19 @@ Constraint vector ``g`` (in this order)::
                     of an interval; with linear controls the first interval's rows already do this)
         integral constraints of p (rows of each, in the order added: the intervals' quadratures summed)
         boundary constraints of p, in the order added
-    linkage constraints, in the order added
+    linkage constraints, in the order added (an event's rows are the linkage add_event made)
     boundary constraints over several phases (add_boundary), in the order added
 
 :attr:`MultiPhaseProblem.layout` holds the explicit index maps: ``layout.phases[p]`` has integer
 arrays ``T`` (1), ``x`` (P, nx), ``u`` (P, nu), ``z`` (P, nz), ``g_algebraic`` (P, na), ``g_path``
 (P, rows), ``g_invariant`` (list per point), ``g_defect`` (N, s nd [+ (s - 1) nu]), ``g_between`` (N, rows),
 ``g_control_tie`` (Radau), ``g_integral``, ``g_boundary``;
-``layout.g_linkage`` lists one array per linkage, ``layout.g_multiphase`` one per boundary constraint
-over several phases; ``layout.p`` the free static parameters' entries, ``layout.parameters[name]``
-each one's, ``layout.fixed_parameters[name]`` a fixed parameter's rows of the NLP parameter ``p``
-(nlpsol's input, not in w), and ``layout.t_start`` the free start time's (empty when the problem starts at t = 0).
+``layout.g_linkage`` lists one array per linkage, ``layout.g_event[name]`` an event's rows (the array
+of its linkage in ``g_linkage``), ``layout.g_multiphase`` one per boundary constraint over several
+phases; ``layout.p`` the free static parameters' entries, ``layout.parameters[name]`` each one's (an
+event's variables and an epigraph's s among them), ``layout.fixed_parameters[name]`` a fixed
+parameter's rows of the NLP parameter ``p`` (nlpsol's input, not in w), and ``layout.t_start`` the
+free start time's (empty when the problem starts at t = 0).
 
 Under ``solver="fatrop"`` the same variables and rows are emitted once more in stage order, the form
 FATROP's Riccati recursion takes; that layout, and its maps to this one, are documented in
@@ -59,6 +61,14 @@ Time and static parameters: phase p starts at t0_p = t_start + T_0 + ... + T_{p-
 unless :meth:`MultiPhaseProblem.set_start_time` frees it); a point's time is
 t0_p + tau_j T_p, passed to the phase functions that take ``t`` (see :mod:`.phase`), and the
 parameters (w's last block times their scale) to those that take ``p``.
+
+Events and epigraphs add nothing of their own to this layout: they are made of the pieces above.
+:meth:`MultiPhaseProblem.add_event` (e.g. a plastic impact between a flight and a stance) is a free
+parameter block (the event's variables, e.g. an impulse: ``layout.parameters[name]``,
+``Solution.parameters[name]``, ``Ends.p``) and one linkage between the end of phase i and the start
+of phase j (its rows: ``layout.g_event[name]``). :meth:`MultiPhaseProblem.add_epigraph` is a free
+scalar parameter s and a path constraint fn - s <= 0 of its phase (rows in that phase's
+``g_path``, and with where="everywhere" in its ``g_between``).
 """
 
 from __future__ import annotations
@@ -98,6 +108,7 @@ class Layout:
     n_g: int
     phases: list = field(default_factory=list)
     g_linkage: list = field(default_factory=list)
+    g_event: dict = field(default_factory=dict)
     g_multiphase: list = field(default_factory=list)
     p: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
     t_start: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
@@ -210,6 +221,8 @@ class MultiPhaseProblem:
         self.sym = getattr(ca, symbolic)
         self.phases: list[Phase] = []
         self.linkages: list = []
+        self.events: dict = {}         # event name -> its linkage's index in linkages
+        self.epigraphs: dict = {}      # epigraph name -> (phase index, its path constraint)
         self.multiphase_boundaries: list = []
         self.parameters: list[Parameter] = []
         self.start_time = None        # (lb, ub, guess) of a free start time, or None (t0 = 0)
@@ -261,6 +274,60 @@ class MultiPhaseProblem:
         """``fn(ends_i, ends_j)`` -> SX column within [lb, ub] (e.g. a guard at the switch)."""
         self.linkages.append((i, j, fn, lb, ub, name))
         self._nlp = None
+
+    def add_event(self, i: int, j: int, name: str, size: int, fn, lb, ub, var_lb=None, var_ub=None,
+                  guess=0.0, scale=1.0) -> slice:
+        """An event between the end of phase i and the start of phase j with its own ``size``
+        decision variables ``v`` (e.g. the impulse of a plastic impact) and rows
+        ``fn(ends_i, ends_j, v)`` -> SX column within [lb, ub] (e.g. m (v+ - v-) - v = 0).
+
+        The variables are a free static parameter block named ``name`` (within [var_lb, var_ub],
+        ``guess`` and ``scale`` as in :meth:`add_parameter`): they are in ``Solution.parameters[name]``,
+        in guesses and warm starts by that name, and in ``Ends.p`` at the returned rows (for the
+        objective and other constraints). The rows are one linkage (i, j), ``layout.g_event[name]``;
+        under ``solver="fatrop"`` j must be i + 1, as for any linkage."""
+        if name in self.events:
+            raise ValueError(f"event {name!r} is declared twice")
+        if not (0 <= i < len(self.phases) and 0 <= j < len(self.phases)):
+            raise ValueError(f"event {name!r}: phases {i} and {j}, expected indices of the "
+                             f"{len(self.phases)} phases added")
+        index = self.add_parameter(name, size, var_lb, var_ub, guess, scale)
+        self.link(i, j, lambda a, b: fn(a, b, a.p[index]), lb, ub, name=f"event {name}")
+        self.events[name] = len(self.linkages) - 1
+        return index
+
+    def add_epigraph(self, name: str, phase, fn, where: str = "points", lb=0.0, ub=np.inf, scale=1.0,
+                     guess=None) -> slice:
+        """A free scalar s (a static parameter named ``name`` within [lb, ub]) bounding ``fn`` over a
+        phase: rows fn(x, u, z[, t, p]) - s <= 0 held ``where`` a path constraint of the phase is
+        (:meth:`Phase.add_path`: "points", "points-but-last", "everywhere", "between"; between the
+        points fn must be affine in (x, u, z) and cannot take t). A column fn has one row per entry,
+        each bounded by the same s: fn = [u; -u] makes s the peak |u|. Minimising s (returned: its
+        row in ``Ends.p``, e.g. ``set_objective(lambda ends: ends[0].p[k])``) minimises the peak.
+
+        ``phase``: its index in this problem (or the :class:`Phase`). ``guess``: s's starting value
+        (default: lb if finite, else 0). The constraint is added to the phase (its name: ``name``)."""
+        if name in self.epigraphs:
+            raise ValueError(f"epigraph {name!r} is declared twice")
+        pi = phase if isinstance(phase, int) else next((k for k, ph in enumerate(self.phases) if ph is phase), None)
+        if pi is None or not 0 <= pi < len(self.phases):
+            raise ValueError(f"epigraph {name!r}: phase {phase!r} is not a phase of this problem")
+        if any(pa.name == name for pa in self.parameters):
+            raise ValueError(f"parameter {name!r} is declared twice")
+        if guess is None:
+            guess = lb if np.isfinite(lb) else 0.0
+        k = slice(self.n_p, self.n_p + 1)             # its row of p, once declared (after add_path's checks)
+        if "t" in takes(fn):
+            def row(x, u, z, t, p):
+                return ca.vec(call(fn, x, u, z, t, p)) - p[k]
+        else:
+            def row(x, u, z, p):
+                return ca.vec(call(fn, x, u, z, None, p)) - p[k]
+        ph = self.phases[pi]
+        ph.add_path(row, -np.inf, 0.0, name=name, where=where)
+        self.add_parameter(name, 1, lb, ub, guess, scale)
+        self.epigraphs[name] = (pi, ph.path[-1])
+        return k
 
     def add_boundary(self, phases, fn, lb, ub, name: str = ""):
         """A boundary constraint over the ends of any number of phases: ``fn(ends)`` -> SX column
@@ -542,6 +609,7 @@ class MultiPhaseProblem:
         ends_all = em.ends_all
         for (i, j, fn, lb, ub, _name) in self.linkages:
             em.layout.g_linkage.append(em.add_rows(fn(ends_all[i], ends_all[j]), lb, ub))
+        em.layout.g_event = {name: em.layout.g_linkage[k] for name, k in self.events.items()}
         for (idx, fn, lb, ub, _name) in self.multiphase_boundaries:
             em.layout.g_multiphase.append(em.add_rows(fn([ends_all[i] for i in idx]), lb, ub))
 

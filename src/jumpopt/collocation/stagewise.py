@@ -43,8 +43,9 @@ sparsity, where a row that happens to miss a variable could split or merge them 
 minimum-time problem it finds the same 42 stages and optimum).
 
 Not expressible stage-wise (a ValueError says which): integral constraints (a sum over all
-intervals), boundary constraints over several phases, linkages between non-consecutive phases, a
-boundary constraint on both ends of a phase, and radau-1 with its control tie over two stages.
+intervals), boundary constraints over several phases, linkages (so also events, which are linkages)
+between non-consecutive phases, a boundary constraint on both ends of a phase, and radau-1 with its
+control tie over two stages.
 """
 
 from __future__ import annotations
@@ -121,9 +122,9 @@ def _check_expressible(prob):
     """Refuse the couplings no stage can hold: boundary constraints over several phases, far linkages."""
     if prob.multiphase_boundaries:
         _refuse("a boundary constraint over several phases (add_boundary)")
-    for (i, j, *_rest) in prob.linkages:
+    for (i, j, _fn, _lb, _ub, name) in prob.linkages:
         if j != i + 1:
-            _refuse(f"a linkage between phases {i} and {j} (only consecutive phases)")
+            _refuse(f"a linkage between phases {i} and {j}{f' ({name})' if name else ''} (only consecutive phases)")
 
 
 def build_stagewise(prob, node_rows: str = "state") -> StageNLP:
