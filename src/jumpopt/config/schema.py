@@ -154,6 +154,12 @@ class Motor:
     supply_voltage: float = _f("supply_voltage_V", 1.0, "positive", doc="e, eq. (40)")
     gear_ratio: float = _f("gear_ratio", 1.0, "positive", doc="gamma: joint torque = gamma x motor torque")
     torque_margin: float = _f("torque_margin", 1.0, "fraction", doc="share of the peak torque allowed (§IV-C: 0.8)")
+    # inferred: the paper gives no rotor inertia for its Parker K044050-8Y kit motor; a rotor of that frame
+    # (a ~25 mm magnet-and-steel cylinder in the 44 mm stator, 50 mm stack: m ~ 0.19 kg, J = m r^2 / 2)
+    # has ~1.5e-5 kg m^2, i.e. gamma^2 J ~ 3.7e-4 kg m^2 at a joint. 0 (the default) is the paper's model;
+    # the landing configs set it, since at an impact the rotors take part of the impulse through the gears
+    rotor_inertia: float = _f("rotor_inertia_kg_m2", 1.0, "nonnegative", default=0.0,
+                              doc="the rotor's inertia, reflected to the joint as gamma^2 J (inferred; 0: none)")
 
     @property
     def max_motor_torque(self) -> float:
@@ -263,6 +269,30 @@ class Problem:
     guesses: list = _f("guesses", factory=lambda: ["medium", "deep"],
                        doc="structured initial guesses to try (shallow, medium, deep); the best wins")
     objective: Objective = _f("objective", factory=Objective)
+    task: str = _f("task", default="jump", doc="jump (push and flight to the apex) or jump_and_land "
+                                                 "(on through touchdown and a landing stance to rest: landing)")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Landing:
+    """The landing of ``problem.task: jump_and_land`` (issue 31): after the apex the flight goes on down to
+    touchdown (a plastic impact), then a landing stance ends standing still. Every default is ours
+    (*inferred*: the paper's jump ends at the apex; §V names soft landing as its next study)."""
+    descent_intervals: int = _f("descent_intervals", check="intervals", default=20,
+                                doc="collocation intervals of the flight from the apex down to touchdown")
+    stance_intervals: int = _f("stance_intervals", check="intervals", default=40,
+                               doc="collocation intervals of the landing stance")
+    descent_duration_max: float = _f("descent_duration_max_s", 1.0, "positive", default=0.6,
+                                     doc="bound of the free descent duration (its lower bound: 0.02 s)")
+    min_duration: float = _f("min_duration_s", 1.0, "positive", default=0.05,
+                             doc="bounds of the free landing-stance duration")
+    # the paper's whole control time was 0.6 s (§IV-C): a landing as long as the push is ample
+    max_duration: float = _f("max_duration_s", 1.0, "positive", default=0.6)
+    objective: str = _f("objective", default="height",
+                        doc="height (the jump's objective, the landing a constraint), peak_force, impulse or "
+                            "negative_work (a soft landing of a given jump: landing.apex_height_min_mm)")
+    apex_height_min: float | None = _f("apex_height_min_mm", 1e-3, "positive", default=None,
+                                       doc="the jump to land softly: its CoG apex at least this (soft objectives)")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -619,10 +649,13 @@ class Config:
     tracking: Tracking = _f("tracking", factory=Tracking)
     mujoco: Mujoco = _f("mujoco", factory=Mujoco)
     design: Design = _f("design", factory=Design)
+    landing: Landing = _f("landing", factory=Landing)
     source: str = field(default="", metadata={"internal": True})
 
 
 OBJECTIVES = ("paper", "height")
+TASKS = ("jump", "jump_and_land")
+LANDING_OBJECTIVES = ("height", "peak_force", "impulse", "negative_work")
 GUESSES = ("shallow", "medium", "deep")
 
 
@@ -803,6 +836,16 @@ def _validate(cfg: Config, src: str) -> None:
         fail("problem.scheme", p.scheme, "one of trapezoidal, hermite-simpson, radau-1 ... radau-6")
     if p.objective.kind not in OBJECTIVES:
         fail("problem.objective.kind", p.objective.kind, f"one of {', '.join(OBJECTIVES)}")
+    if p.task not in TASKS:
+        fail("problem.task", p.task, f"one of {', '.join(TASKS)}")
+    la = cfg.landing
+    if la.objective not in LANDING_OBJECTIVES:
+        fail("landing.objective", la.objective, f"one of {', '.join(LANDING_OBJECTIVES)}")
+    if la.objective != "height" and la.apex_height_min is None:
+        fail("landing.apex_height_min_mm", None, f"a height in mm (landing.objective = {la.objective} lands a "
+                                                 "given jump)")
+    if la.min_duration >= la.max_duration:
+        fail("landing.min_duration_s", la.min_duration, "a value below landing.max_duration_s")
     for g in p.guesses:
         if g not in GUESSES:
             fail("problem.guesses", g, f"a list drawn from {', '.join(GUESSES)}")

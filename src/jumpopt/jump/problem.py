@@ -201,8 +201,6 @@ class JumpProblem:
         """One phase of the jump: its dynamics, mesh, costs, bounds and path constraints."""
         r, cfg = self.robot, self.cfg
         pr = cfg.problem
-        motor = cfg.robot.motor
-        tmax = motor.max_joint_torque
         if name == "stance":
             N, dur, mesh_ratio = self.n_stance, (pr.stance_duration_min, pr.stance_duration_max), pr.stance_mesh_ratio
         else:
@@ -229,25 +227,7 @@ class JumpProblem:
                    running_cost=reg if w_reg > 0 else None,
                    invariant_at_start=(name == "stance"), state_names=list(STATE_NAMES),
                    control_names=list(CONTROL_NAMES), algebraic_names=list(Z[name]))
-        lo, hi = C.joint_ranges(r, pr)
-        ph.bound_states(lo, hi, index=X.joints)                              # joint ranges: bounds
-        if pr.joint_ranges_between_points:          # and on the interpolant between the points
-            ph.add_path(lambda x, u, z: x[X.joints], lo, hi, name="joint ranges", where="between")
-        if pr.body_angle_min is not None or pr.body_angle_max is not None:
-            ph.bound_states(pr.body_angle_min, pr.body_angle_max, index=X["phi"])
-        if "gear_ratio" in rows:         # the gear a parameter: the envelope as rows in (tau / gamma, gamma dtheta)
-            for expr, lb, ub, what in C.geared_motor_limits(motor, rows["gear_ratio"]):
-                ph.add_path(expr, lb, ub, name=what, where="points" if what == "motor speed" else "everywhere")
-        else:
-            # joint speeds within the motor model's domain, |omega_M| <= omega_n (eq. 40-41)
-            w_n = motor_speeds(motor)[1] / motor.gear_ratio
-            ph.bound_states(-w_n, w_n, index=X.joint_rates)
-            ph.bound_controls(-tmax, tmax)                                       # flat top of (40)-(41)
-            for expr, lb, ub in C.motor_envelope(motor):
-                ph.add_path(expr, lb, ub, name="motor envelope", where="everywhere")
-        if cfg.design.has_limits and r.has_spring:
-            for expr, lb, ub, what in C.spring_limits(cfg.design, r.f_spring_design, self._spring_design):
-                ph.add_path(expr, lb, ub, name=what, where="points")
+        self._robot_limits(ph)
         if name == "stance":
             # f_z >= the contact margin before takeoff (the end-point bound below wins at the last
             # point), a plain bound: an arc at f_z = 0 (a free-fall squat) is optimal but cannot be
@@ -270,6 +250,33 @@ class JumpProblem:
                 v = pr.apex_joint_speed_max
                 ph.bound_at("end", "x", list(range(len(X)))[X.joint_rates], -v, v)
         return ph
+
+    def _robot_limits(self, ph: Phase) -> None:
+        """What holds in every phase of the robot: the joint ranges, the body-angle band, the motor's
+        envelope (eqs 39-41), the builder's spring limits."""
+        r, cfg = self.robot, self.cfg
+        pr = cfg.problem
+        motor = cfg.robot.motor
+        rows = self.design_rows
+        lo, hi = C.joint_ranges(r, pr)
+        ph.bound_states(lo, hi, index=X.joints)                              # joint ranges: bounds
+        if pr.joint_ranges_between_points:          # and on the interpolant between the points
+            ph.add_path(lambda x, u, z: x[X.joints], lo, hi, name="joint ranges", where="between")
+        if pr.body_angle_min is not None or pr.body_angle_max is not None:
+            ph.bound_states(pr.body_angle_min, pr.body_angle_max, index=X["phi"])
+        if "gear_ratio" in rows:         # the gear a parameter: the envelope as rows in (tau / gamma, gamma dtheta)
+            for expr, lb, ub, what in C.geared_motor_limits(motor, rows["gear_ratio"]):
+                ph.add_path(expr, lb, ub, name=what, where="points" if what == "motor speed" else "everywhere")
+        else:
+            # joint speeds within the motor model's domain, |omega_M| <= omega_n (eq. 40-41)
+            w_n = motor_speeds(motor)[1] / motor.gear_ratio
+            ph.bound_states(-w_n, w_n, index=X.joint_rates)
+            ph.bound_controls(-motor.max_joint_torque, motor.max_joint_torque)    # flat top of (40)-(41)
+            for expr, lb, ub in C.motor_envelope(motor):
+                ph.add_path(expr, lb, ub, name="motor envelope", where="everywhere")
+        if cfg.design.has_limits and r.has_spring:
+            for expr, lb, ub, what in C.spring_limits(cfg.design, r.f_spring_design, self._spring_design):
+                ph.add_path(expr, lb, ub, name=what, where="points")
 
     def _objective(self, ends):
         """Eq. (46) (or the height) at the last phase's end, the apex."""

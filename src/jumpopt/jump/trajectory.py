@@ -134,3 +134,86 @@ class JumpTrajectory:
                 phase[i] = ph
             return {"t": ts, "q": q, "dq": dq, "tau": tau, "f": f, "phase": phase.astype(str)}
         return cls(sim.robot, t_to, float(res.t[-1]), sampler, "shooting")
+
+
+#: a whole motion's phases (:class:`MotionTrajectory`) and the dynamics each is in
+MOTION_PHASES = {"stance": "stance", "flight": "flight", "landing": "stance"}
+
+
+@dataclass
+class MotionTrajectory:
+    """A jump through its landing (``problem.task: jump_and_land``): the push (``"stance"``), the flight from
+    takeoff through the apex down to touchdown (``"flight"``), and the landing stance to rest (``"landing"``,
+    the stance's dynamics with the toe where it landed). ``jump`` is the part up to the apex, a
+    :class:`JumpTrajectory` (what the jump's checks, plots and files take)."""
+    robot: Robot
+    t_takeoff: float
+    t_apex: float
+    t_touchdown: float
+    t_end: float                 # the landing's end, at rest
+    _sampler: object
+    jump: JumpTrajectory
+    method: str = ""
+    solution: Solution | None = None
+
+    def phase_of(self, ts) -> np.ndarray:
+        ts = np.atleast_1d(np.asarray(ts, float))
+        return np.where(ts <= self.t_takeoff, "stance", np.where(ts <= self.t_touchdown, "flight", "landing"))
+
+    def sample(self, t, phase=None) -> dict:
+        """As :meth:`JumpTrajectory.sample`, over the whole motion; ``phase`` picks the side at takeoff and at
+        touchdown (where the rates jump: the impact)."""
+        ts = np.atleast_1d(np.asarray(t, float))
+        phases = self.phase_of(ts) if phase is None else np.broadcast_to(np.asarray(phase, dtype=str), ts.shape)
+        return self._sampler(ts, phases)
+
+    def grid(self, n_stance: int = 200, n_flight: int = 150, n_landing: int = 200) -> tuple[np.ndarray, np.ndarray]:
+        """(times, phases) of a fine grid with takeoff and touchdown on both sides."""
+        a = np.linspace(0.0, self.t_takeoff, n_stance)
+        b = np.linspace(self.t_takeoff, self.t_touchdown, n_flight)
+        c = np.linspace(self.t_touchdown, self.t_end, n_landing)
+        return np.concatenate([a, b, c]), np.array(["stance"] * n_stance + ["flight"] * n_flight +
+                                                   ["landing"] * n_landing)
+
+    @classmethod
+    def from_collocation(cls, sol: Solution, robot: Robot) -> MotionTrajectory:
+        """The four phases of a jump-and-land solution (push, flight up, descent, landing)."""
+        push, up, down, land = sol.phases
+        jump = JumpTrajectory.from_collocation(Solution(
+            phases=[push, up], objective=sol.objective, status=sol.status, success=sol.success,
+            iterations=sol.iterations, solve_time=sol.solve_time, build_time=sol.build_time,
+            n_variables=sol.n_variables, n_constraints=sol.n_constraints, parameters=dict(sol.parameters),
+            p=sol.p), robot)
+
+        def sampler(ts, phases):
+            q, dq, tau, f, phase = _empty(len(ts))
+            for i, (t, ph) in enumerate(zip(ts, phases)):
+                ps = push if ph == "stance" else land if ph == "landing" else (up if t <= up.tf else down)
+                kind = MOTION_PHASES[ph]
+                x, u, z = ps.sample(t)
+                f[i, [FORCES[n] for n in FORCE_NAMES[kind]]] = z[Z[kind].forces]
+                q[i], dq[i], tau[i], phase[i] = x[X.q], x[X.dq], u, ph
+            return {"t": ts, "q": q, "dq": dq, "tau": tau, "f": f, "phase": phase.astype(str)}
+        return cls(robot, push.tf, up.tf, down.tf, land.tf, sampler, jump, "collocation", sol)
+
+    @classmethod
+    def from_table(cls, data: dict, robot: Robot, t_apex: float) -> MotionTrajectory:
+        """Per phase ``{"t", "x", "u"}`` of "stance", "flight" (takeoff to touchdown) and "landing": values
+        linear between rows, forces from the dynamics (as :meth:`JumpTrajectory.from_table`)."""
+        def part(d, t_hi):
+            m = d["t"] <= t_hi + 1e-12
+            return {"t": d["t"][m], "x": d["x"][m], "u": d["u"][m]}
+        jump = JumpTrajectory.from_table({"stance": data["stance"], "flight": part(data["flight"], t_apex)}, robot)
+
+        def sampler(ts, phases):
+            q, dq, tau, f, phase = _empty(len(ts))
+            for i, (t, ph) in enumerate(zip(ts, phases)):
+                d, kind = data[ph], MOTION_PHASES[ph]
+                x = np.array([np.interp(t, d["t"], d["x"][:, j]) for j in range(d["x"].shape[1])])
+                u = np.array([np.interp(t, d["t"], d["u"][:, j]) for j in range(d["u"].shape[1])])
+                _, fi = robot.forward_dynamics(x[X.q], x[X.dq], u, kind)
+                f[i, [FORCES[n] for n in FORCE_NAMES[kind]]] = fi
+                q[i], dq[i], tau[i], phase[i] = x[X.q], x[X.dq], u, ph
+            return {"t": ts, "q": q, "dq": dq, "tau": tau, "f": f, "phase": phase.astype(str)}
+        return cls(robot, float(data["stance"]["t"][-1]), float(t_apex), float(data["flight"]["t"][-1]),
+                   float(data["landing"]["t"][-1]), sampler, jump, "table")

@@ -193,6 +193,18 @@ class Robot:
         """An expression of the spring's design symbols at the config's design."""
         return ca.substitute(e, self.spring_design_sym, ca.DM(self.spring_design_nominal))
 
+    def _rotor_matrix(self):
+        """The motors' rotors seen at the joints: gamma^2 J on the joints' diagonal of M (their spin relative to
+        the link they sit on; the rotors' mass is part of the links'). None when the config gives no inertia,
+        so that the expressions of the paper's model are unchanged."""
+        m = self.params.motor
+        if m.rotor_inertia <= 0:
+            return None
+        Mr = ca.DM.zeros(len(Q), len(Q))
+        for qn in JOINTS:
+            Mr[Q[qn], Q[qn]] = m.gear_ratio ** 2 * m.rotor_inertia
+        return Mr
+
     def _build_energies(self, q, dq):
         """The kinetic and potential energies, eq. (27) (sets ``_K``, ``_U``); returns the gravity part of U."""
         pos = self._pos
@@ -205,6 +217,8 @@ class Robot:
             v = ca.jtimes(pc, q, dq)
             K += 0.5 * self.masses[i] * ca.dot(v, v) + 0.5 * self.inertias[i] * angles_dot[i] ** 2
             Ug += self.masses[i] * self.g * pc[1]
+        if self._rotor_matrix() is not None:
+            K = K + 0.5 * ca.dot(dq, self._rotor_matrix() @ dq)
         U = Ug + self._Us
         self._K, self._U = K, U
         return Ug
@@ -220,6 +234,9 @@ class Robot:
             Jv = ca.jacobian(self._pos[f"cog_{n}"], q)
             Jw = ca.jacobian(self._angles[i], q)
             M += self.masses[i] * Jv.T @ Jv + self.inertias[i] * Jw.T @ Jw
+        Mr = self._rotor_matrix()
+        if Mr is not None:
+            M = M + Mr
         M = ca.cse(ca.simplify(M))
         K_q = 0.5 * ca.dot(dq, M @ dq)
         H = ca.cse(ca.jtimes(M @ dq, q, dq) - ca.gradient(K_q, q))
@@ -242,6 +259,8 @@ class Robot:
             Jw = ca.jacobian(self._angles[i], q)
             acc = Jv @ ddq + ca.jtimes(Jv @ dq, q, dq)
             lhs = lhs + self.masses[i] * Jv.T @ acc + self.inertias[i] * Jw.T @ (Jw @ ddq)
+        if self._rotor_matrix() is not None:
+            lhs = lhs + self._rotor_matrix() @ ddq
         lhs = ca.cse(lhs)
         self._ddq_sym, self._inverse_dynamics = ddq, ca.cse(self._nominal(lhs))
         #: M ddq + H + G with the spring's design quantities as an input (the co-design's dynamics)
@@ -327,6 +346,14 @@ class Robot:
         self.f_forward = {
             ph: F(f"fd_{ph}", [q, dq, tau], list(self._fd[ph]), ["q", "dq", "tau"], ["ddq", "f"])
             for ph in PHASES}
+        # the plastic impact of touchdown: M (dq+ - dq-) = E^T L, E dq+ = 0 (E of the stance, the toe and the guide)
+        E = self._E["stance"]
+        nc = E.shape[0]
+        kkt = ca.blockcat([[self._M, -E.T], [E, ca.SX.zeros(nc, nc)]])
+        sol = ca.solve(kkt, ca.vertcat(self._M @ dq, ca.SX.zeros(nc)))
+        dv = dq - sol[:len(Q)]
+        self.f_impact = F("impact", [q, dq], [sol[:len(Q)], sol[len(Q):], 0.5 * ca.dot(dv, self._M @ dv)],
+                          ["q", "dq_minus"], ["dq_plus", "impulse", "energy_lost"])
 
     # ------------------------------------------------------------------------------------------
     # numpy API
@@ -375,6 +402,13 @@ class Robot:
         ddq, f = self.f_forward[phase](np.asarray(q, float), np.asarray(dq, float),
                                        np.asarray(tau, float))
         return np.array(ddq).ravel(), np.array(f).ravel()
+
+    def impact(self, q, dq_minus) -> tuple[np.ndarray, np.ndarray, float]:
+        """The plastic impact of touchdown at ``q``: (dq+, the impulse [L_x, L_z, L_guide] [N s], the kinetic
+        energy lost [J]) from M (dq+ - dq-) = E^T L and E dq+ = 0, E the stance's constraint Jacobian (the toe
+        stops dead, the hip stays on its guide). Energy lost: 1/2 (dq- - dq+)^T M (dq- - dq+)."""
+        v, lam, loss = self.f_impact(np.asarray(q, float), np.asarray(dq_minus, float))
+        return np.array(v).ravel(), np.array(lam).ravel(), float(loss)
 
     def inverse_dynamics(self, q, dq, ddq, phase: str = "stance") -> np.ndarray:
         """The actuator torques [tau1, tau2] whose :meth:`forward_dynamics` come closest (least squares)

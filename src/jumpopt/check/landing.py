@@ -1,0 +1,115 @@
+"""What a landing tells a user (issue 31), from a :class:`~jumpopt.jump.trajectory.MotionTrajectory` and its impulse.
+
+:func:`landing_numbers`: the impact (impulse, the kinetic energy lost), the landing stance's peaks (ground force
+and its ratio to m g, joint torques and speeds), the lowest CoG, the spring's energy at the bottom, the time to
+rest, and where the landing's energy goes. :func:`phase_energy`: per phase (push, flight, landing) the motors'
+positive and negative work, the spring's and gravity's energy change and the impact's loss, from the
+collocation's own quadrature of the motors' power (as the jump's audit, :mod:`jumpopt.check.verify`), and the
+audit of the whole motion: the motors' net work equals the change of K + U plus the impact's loss.
+
+The landing's energy, E_land = K(touchdown, before) + m g (z_G(touchdown) - z_G(rest)), is the kinetic energy the
+robot arrives with and the height it then sinks: the impact takes ``impact_loss_J``, the motors absorb
+``-W_motors``, the spring stores ``dU_s``; the three shares add to one (to the audit's residual).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from jumpopt.collocation.transcription import scheme
+from jumpopt.jump.trajectory import MotionTrajectory
+from jumpopt.robot.layout import JOINTS, Q, U, X
+from jumpopt.robot.layout import F as FORCES
+
+#: the motion's phases for the energy bars, each with the collocation phases that make it
+ENERGY_PHASES = {"push": ("stance",), "flight": ("flight", "descent"), "landing": ("landing",)}
+
+
+def _work(ps) -> tuple[float, float]:
+    """(positive, negative) work of the motors over a collocation phase, by its scheme's quadrature."""
+    sch = scheme(ps.scheme)
+    s = sch.points_per_interval
+    P = np.sum(ps.u[:, [U["tau1"], U["tau2"]]] * ps.x[:, X.joint_rates], axis=1)
+    pos = neg = 0.0
+    for k in range(ps.intervals):
+        for w, j in zip(sch.quadrature(ps.h[k]), range(s * k, s * k + s + 1)):
+            pos += w * max(P[j], 0.0)
+            neg += w * min(P[j], 0.0)
+    return float(pos), float(neg)
+
+
+def _energies(robot, x) -> dict:
+    K, U_all, Us = (float(v) for v in robot.f_energy(x[X.q], x[X.dq]))
+    return {"K": K, "U_gravity": U_all - Us, "U_spring": Us}
+
+
+def phase_energy(traj: MotionTrajectory, impact_loss: float) -> dict:
+    """Per phase of the motion: motors' positive and negative work, the change of K, of gravity's and of the
+    spring's energy, the impact's loss (landing), and the audit residual W - dE - loss; and over the whole
+    motion the same with its residual relative to the motors' positive work."""
+    sol, r = traj.solution, traj.robot
+    by_name = {ps.name: ps for ps in sol.phases}
+    ends = {"stance": (sol.phases[0].x[0], sol.phases[0].x[-1]),
+            "flight": (sol.phases[1].x[0], sol.phases[2].x[-1]),        # takeoff to touchdown (before it)
+            "landing": (sol.phases[2].x[-1], sol.phases[3].x[-1])}      # before the impact to rest
+    out = {}
+    for key, parts in ENERGY_PHASES.items():
+        pos = neg = 0.0
+        for n in parts:
+            p, m = _work(by_name[n])
+            pos, neg = pos + p, neg + m
+        a, b = (_energies(r, x) for x in ends["stance" if key == "push" else key])
+        loss = impact_loss if key == "landing" else 0.0
+        dE = {k: b[k] - a[k] for k in a}
+        out[key] = {"motor_positive_work_J": pos, "motor_negative_work_J": neg,
+                    "kinetic_change_J": dE["K"], "gravity_change_J": dE["U_gravity"],
+                    "spring_change_J": dE["U_spring"], "impact_loss_J": loss,
+                    "residual_J": pos + neg - sum(dE.values()) - loss}
+    pos = sum(v["motor_positive_work_J"] for v in out.values())
+    res = sum(v["residual_J"] for v in out.values())
+    out["motion"] = {"motor_positive_work_J": pos,
+                     "motor_negative_work_J": sum(v["motor_negative_work_J"] for v in out.values()),
+                     "impact_loss_J": impact_loss, "residual_J": res, "residual_rel": abs(res) / max(pos, 1e-12)}
+    return out
+
+
+def landing_numbers(traj: MotionTrajectory, impulse, impact_loss: float, n: int = 600) -> dict:
+    """The landing's figures (SI) from the plan: see the module docstring."""
+    r = traj.robot
+    mg = r.total_mass * r.g
+    ts = np.linspace(traj.t_touchdown, traj.t_end, n)
+    s = traj.sample(ts, "landing")
+    fz = s["f"][:, FORCES["f_z"]]
+    z = s["q"][:, Q["z_G"]]
+    i_low = int(np.argmin(z))
+    before = traj.sample([traj.t_touchdown], "flight")
+    x_td = np.r_[before["q"][0], before["dq"][0]]
+    e_td, e_rest = _energies(r, x_td), _energies(r, np.r_[s["q"][-1], s["dq"][-1]])
+    us = np.array([float(r.f_energy(qi, np.zeros(len(Q)))[2]) for qi in s["q"]])
+    pe = phase_energy(traj, impact_loss)["landing"]
+    e_land = e_td["K"] + (e_td["U_gravity"] - e_rest["U_gravity"])
+    lam = np.asarray(impulse, float).ravel()
+    tau = s["tau"]
+    return {
+        "touchdown_time_s": traj.t_touchdown, "rest_time_s": traj.t_end,
+        "time_to_rest_s": traj.t_end - traj.t_touchdown,
+        "impulse_N_s": lam.tolist(), "impulse_normal_N_s": float(lam[1]),
+        "impulse_per_momentum": float(lam[1] / max(r.total_mass * abs(before["dq"][0][Q["z_G"]]), 1e-12)),
+        "touchdown_cog_speed_m_per_s": float(before["dq"][0][Q["z_G"]]),
+        "impact_energy_lost_J": impact_loss,
+        "impact_loss_share_of_touchdown_kinetic": impact_loss / max(e_td["K"], 1e-12),
+        "peak_ground_force_N": float(fz.max()), "peak_ground_force_per_mg": float(fz.max() / mg),
+        "peak_joint_torque_Nm": {j: float(np.abs(tau[:, i]).max()) for i, j in enumerate(JOINTS)},
+        "peak_joint_speed_rad_per_s": {j: float(np.abs(s["dq"][:, Q[j]]).max()) for j in JOINTS},
+        "lowest_cog_m": float(z[i_low]), "lowest_cog_time_s": float(ts[i_low]),
+        "spring_energy_at_bottom_J": float(us[i_low]), "spring_energy_peak_J": float(us.max()),
+        "landing_energy_J": e_land,
+        "landing_energy_note": "K at touchdown (before the impact) + m g (z_G at touchdown - z_G at rest)",
+        "shares_of_landing_energy": {
+            "impact": impact_loss / e_land, "motors_absorbed": -(pe["motor_positive_work_J"] +
+                                                                 pe["motor_negative_work_J"]) / e_land,
+            "spring_stored": pe["spring_change_J"] / e_land,
+            "residual": pe["residual_J"] / e_land,
+        },
+        "motor_negative_work_J": pe["motor_negative_work_J"], "motor_positive_work_J": pe["motor_positive_work_J"],
+    }
