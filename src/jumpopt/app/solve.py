@@ -21,7 +21,7 @@ from jumpopt.app.result_folder import write_result
 from jumpopt.check.metrics import jump_metrics
 from jumpopt.check.trust import level_text, trust
 from jumpopt.check.verify import Verification, refined_check, verify
-from jumpopt.config.schema import Config
+from jumpopt.config.schema import Config, ConfigError
 from jumpopt.jump.problem import JumpProblem, JumpSolution
 
 
@@ -150,7 +150,21 @@ def solve_into(folder: Path, cfg: Config, warm_start=None, refine_mesh: bool = F
 
 def run_solve(cfg: Config, out, force: bool = False, warm_start=None, refine_mesh: bool = False,
               check: bool = True, progress: bool = True, csv_grid: str = "fine") -> SolveRun:
-    """``jumpopt solve``: :func:`solve_into` a fresh result folder ``out``."""
+    """``jumpopt solve``: :func:`solve_into` a fresh result folder ``out`` (``problem.task: jump_and_land``:
+    :func:`jumpopt.app.landing.solve_landing_into`)."""
+    if cfg.problem.task == "jump_and_land":
+        if warm_start is not None or refine_mesh:
+            raise ConfigError("problem.task = jump_and_land: --warm-start and --refine are for the jump task "
+                              "(expected neither)")
+        from jumpopt.app.landing import solve_landing_into
+
+        def land(folder):
+            summary, ls, lp, verification = solve_landing_into(folder, cfg, check, progress)
+            return SolveRun(summary, ls.jump, lp, verification)
+        run = write_result(out, force, land)
+        if progress:
+            print(f"  -> {out}")
+        return run
     run = write_result(out, force, lambda folder: solve_into(folder, cfg, warm_start, refine_mesh, check, progress,
                                                              csv_grid))
     if progress:

@@ -113,3 +113,63 @@ def landing_numbers(traj: MotionTrajectory, impulse, impact_loss: float, n: int 
         },
         "motor_negative_work_J": pe["motor_negative_work_J"], "motor_positive_work_J": pe["motor_positive_work_J"],
     }
+
+
+def replay_landing(traj: MotionTrajectory, lead: float = 0.02, rtol: float = 1e-10, atol: float = 1e-10):
+    """The plan's landing replayed open loop through the impact: from the plan's state ``lead`` seconds before
+    its touchdown, the flight's torques until the replay's **own** touchdown (located by the toe's height,
+    the impact by :meth:`~jumpopt.robot.model.Robot.impact`), then the landing's torques on the landing's clock
+    from that touchdown, until the plan's rest; the exact spring, the stops and saturating motors (as the
+    jump's replay, :func:`jumpopt.check.verify.resimulate`). Returns (the run, the time it started)."""
+    from jumpopt.robot.model import robot_of
+    from jumpopt.sim.simulator import Simulator
+    robot = robot_of(traj.robot.params, spring_width=0.0)
+    sim = Simulator(robot, rtol=rtol, atol=atol, saturating=True)
+    t0 = max(traj.t_apex, traj.t_touchdown - lead)
+    td = {}
+
+    def tau_of(t, phase):
+        if phase == "landing":
+            shift = td.setdefault("t", t) - traj.t_touchdown
+            return traj.sample([min(max(t - shift, traj.t_touchdown), traj.t_end)], "landing")["tau"][0]
+        return traj.sample([min(t0 + t, traj.t_touchdown)], "flight")["tau"][0]
+    s = traj.sample([t0], "flight")
+    res = sim.run_phased(tau_of, s["q"][0], s["dq"][0], t_max=traj.t_end - t0, land=True, start_phase="flight")
+    return res, t0
+
+
+def landing_checks(traj: MotionTrajectory, impulse, impact_loss: float, cfg) -> tuple[dict, list]:
+    """The landing's numbers and checks (each with its threshold of ``verification``): the replay lands
+    (no bounce, slip or fall), its touchdown within ``max_takeoff_time_error_ms`` of the plan's, its impulse
+    within ``max_impulse_error_percent``, its landing stance within ``max_stance_joint_error_deg``, the stops
+    quiet; and the energy audit of the whole motion, the impact's loss a term, within
+    ``max_energy_residual_percent`` of the motors' positive work."""
+    from jumpopt.sim.trials import at_most
+    v = cfg.verification
+    res, t0 = replay_landing(traj)
+    lam = np.asarray(impulse, float).ravel()
+    out = {"replay_status": res.status, "replay_started_s": t0}
+    checks = {"landed": {"value": res.status, "threshold": "landed", "passed": res.status == "landed"}}
+    if res.touchdown_time is not None:
+        t_td = t0 + res.touchdown_time
+        lam_r = np.asarray(res.impact_impulse, float)
+        land = res.phase == "landing"
+        tt = res.t[land] + t0 - (t_td - traj.t_touchdown)         # on the plan's landing clock
+        keep = tt <= traj.t_end
+        plan = traj.sample(tt[keep], "landing")["q"][:, Q.joints] if keep.any() else np.zeros((0, 2))
+        err = float(np.rad2deg(np.abs(res.q[land][keep][:, Q.joints] - plan).max())) if keep.any() else None
+        out.update({"replay_touchdown_time_s": t_td, "plan_touchdown_time_s": traj.t_touchdown,
+                    "replay_impulse_N_s": lam_r.tolist(), "plan_impulse_N_s": lam.tolist(),
+                    "replay_impact_energy_lost_J": res.impact_energy_lost, "plan_impact_energy_lost_J": impact_loss,
+                    "replay_landing_joint_error_max_deg": err, "replay_stop_energy_J": res.stop_energy})
+        checks["touchdown_time_error_s"] = at_most(abs(t_td - traj.t_touchdown), v.max_takeoff_time_error)
+        checks["impulse_error"] = at_most(float(np.linalg.norm(lam_r - lam) / max(np.linalg.norm(lam), 1e-3)),
+                                          v.max_impulse_error_percent / 100)
+        checks["landing_joint_error_deg"] = at_most(err, v.max_stance_joint_error_deg)
+        checks["landing_stop_energy_J"] = at_most(res.stop_energy, v.max_stop_energy)
+    else:
+        checks["touchdown_time_error_s"] = at_most(None, v.max_takeoff_time_error)
+    audit = phase_energy(traj, impact_loss)["motion"]
+    out["energy"] = audit
+    checks["motion_energy_residual"] = at_most(audit["residual_rel"], v.max_energy_residual_percent / 100)
+    return out, checks

@@ -371,6 +371,9 @@ class Verification:
                                                doc="open-loop flight: beta at the apex against the plan's")
     max_apex_toe_clearance_error_percent: float = _f("max_apex_toe_clearance_error_percent", 1.0, "positive",
                                                      default=3.0, doc="open-loop flight: toe clearance at the apex")
+    # the landing's replay (jump_and_land): its impulse against the plan's, as the replayed apex's 2 %
+    max_impulse_error_percent: float = _f("max_impulse_error_percent", 1.0, "positive", default=2.0,
+                                          doc="landing: the replayed touchdown impulse against the plan's")
     max_stop_energy: float = _f("max_stop_energy_mJ", 1e-3, "nonnegative", default=1e-3,
                                    doc="open-loop replay: energy the joint stops absorb")
     open_loop_flight_gates: bool = _f("open_loop_flight_gates", default=False,
@@ -566,6 +569,9 @@ class Tracking:
                                                doc="nominal: beta at the apex against the plan's")
     max_toe_clearance_error_percent: float = _f("max_toe_clearance_error_percent", 1.0, "positive", default=3.0,
                                                 doc="nominal: toe clearance at the apex against the plan's")
+    # the landing's replay (jump_and_land): its impulse against the plan's, as the replayed apex's 2 %
+    max_impulse_error_percent: float = _f("max_impulse_error_percent", 1.0, "positive", default=2.0,
+                                          doc="landing: the replayed touchdown impulse against the plan's")
     max_stop_energy: float = _f("max_stop_energy_mJ", 1e-3, "nonnegative", default=1e-3,
                                    doc="nominal: energy the joint stops absorb")
     # a trial fails on: slip, a fall, an early liftoff, a stop impact (inferred thresholds)

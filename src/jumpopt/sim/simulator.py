@@ -11,6 +11,18 @@ event is located by scipy's root finding on a continuous event function, not by 
   flight before the apex;
 * apex: dz_G = 0 crossing downward in flight.
 
+With ``land=True`` (issue 31) the run goes on through the landing: the apex is recorded but not terminal,
+and the flight ends at **touchdown** (the toe's height crosses 0 descending; before the apex it is still
+"fell"). There the plastic impact of :meth:`Robot.impact` (the same law as the plans') maps dq- to dq+,
+and a third phase, ``"landing"``, integrates the stance dynamics with the toe pinned where it landed,
+until one of
+
+* bounce: f_z(t) = 0 crossing downward (the toe leaves the ground again), status ``"bounce"``;
+* slip and fell: as in stance (a touchdown impulse outside the friction cone, |L_x| > mu L_z, is a slip at
+  the touchdown: the toe could not stick);
+
+or ``t_max``, status ``"landed"``.
+
 The right-hand side is one compiled CasADi Function per phase (KKT solve of eqs 32-34 inside), so
 no symbolic work happens per call. Defaults mirror the paper's ode45 settings (RK45, rtol 1e-3,
 atol 1e-3); the same code verifies optimal controls at tight tolerances.
@@ -33,7 +45,9 @@ from jumpopt.robot.motor import saturate
 
 FX, FZ = FORCES["f_x"], FORCES["f_z"]
 
-STATUSES = ("apex", "slip", "timeout", "fell")     #: SimResult.status values
+STATUSES = ("apex", "slip", "timeout", "fell", "bounce", "landed")     #: SimResult.status values
+#: the phases a run passes through; "landing" has the stance dynamics (toe pinned where it landed)
+SIM_PHASES = ("stance", "flight", "landing")
 
 
 class _Budget(Exception):
@@ -63,6 +77,10 @@ class SimResult:
     ``stop_energy`` [J]: the energy the joint stops of eq. (31) took out of the robot, integrated
     with the state (>= 0 when they absorb). ``command`` (closed loop only): the command held over
     each sample of ``tau``'s rows, before the actuator's saturation.
+
+    With ``land=True``: ``touchdown_velocity`` is dq just before the touchdown (the flight's last sample;
+    the landing's first holds dq+), ``impact_impulse`` the impulse [L_x, L_z, L_guide] [N s] of the
+    plastic impact and ``impact_energy_lost`` [J] the kinetic energy it took (all None without touchdown).
     """
     t: np.ndarray
     q: np.ndarray
@@ -75,6 +93,9 @@ class SimResult:
     nfev: int = 0
     stop_energy: float = 0.0
     command: np.ndarray | None = None
+    touchdown_velocity: np.ndarray | None = None
+    impact_impulse: np.ndarray | None = None
+    impact_energy_lost: float | None = None
     _dense: list = field(default_factory=list, repr=False)
 
     @property
@@ -84,6 +105,10 @@ class SimResult:
     @property
     def apex_time(self) -> float | None:
         return self.events.get("apex")
+
+    @property
+    def touchdown_time(self) -> float | None:
+        return self.events.get("touchdown")
 
     @property
     def apex_height(self) -> float:
@@ -130,6 +155,7 @@ class Simulator:
         self.max_rhs = max_rhs
         self.torque_gain = float(torque_gain)
         self.rhs = {ph: _phase_rhs(robot, ph) for ph in ("stance", "flight")}
+        self.rhs["landing"] = self.rhs["stance"]      # the same dynamics, the toe pinned where it landed
         self.motor = robot.params.motor if motor is None else motor
 
     def actuator(self, tau_fn, t, x):
@@ -141,40 +167,54 @@ class Simulator:
         return tau
 
     def run(self, tau_fn: Callable[[float], np.ndarray], q0, dq0=None, t_max: float = 1.0,
-            max_step: float = np.inf, max_rhs: int | None = -1) -> SimResult:
+            max_step: float = np.inf, max_rhs: int | None = -1, land: bool = False,
+            start_phase: str = "stance") -> SimResult:
         """Simulate from (q0, dq0) under commanded joint torques ``tau_fn(t)`` until apex/slip/fall/t_max.
 
-        ``max_rhs``: this run's rhs budget (None: unlimited; default: the simulator's).
+        ``max_rhs``: this run's rhs budget (None: unlimited; default: the simulator's). ``land``: go on
+        through the apex and the touchdown's impact into the landing stance (module docstring), until
+        bounce/slip/fall or t_max ("landed"). ``start_phase``: ``"flight"`` starts the robot in the air
+        (q0, dq0 on the guide, e.g. a drop from rest).
         """
-        return self._simulate(lambda t, x_meas, phase: tau_fn, q0, dq0, t_max, None, 0.0, max_step, max_rhs)
+        return self._simulate(lambda t, x_meas, phase: tau_fn, q0, dq0, t_max, None, 0.0, max_step, max_rhs,
+                              land=land, start_phase=start_phase)
 
     def run_phased(self, tau_of: Callable[[float, str], np.ndarray], q0, dq0=None, t_max: float = 1.0,
-                   max_step: float = np.inf, max_rhs: int | None = -1) -> SimResult:
+                   max_step: float = np.inf, max_rhs: int | None = -1, land: bool = False,
+                   start_phase: str = "stance") -> SimResult:
         """As :meth:`run`, open loop, under per-phase torques ``tau_of(t, phase)``: the phase is the one the
-        simulated robot is in, switched at its own takeoff event (not at a plan's takeoff time)."""
+        simulated robot is in, switched at its own takeoff event (not at a plan's takeoff time), and with
+        ``land`` at its touchdown event (to ``"landing"``)."""
         def command(t, x_meas, phase):
             return lambda s: tau_of(s, phase)
-        return self._simulate(command, q0, dq0, t_max, None, 0.0, max_step, max_rhs, switch_at_events=True)
+        return self._simulate(command, q0, dq0, t_max, None, 0.0, max_step, max_rhs, switch_at_events=True,
+                              land=land, start_phase=start_phase)
 
     def run_sampled(self, policy: Callable, q0, dq0=None, t_max: float = 1.0, sample_time: float = 2e-3,
-                    delay: float = 0.0, max_step: float = np.inf, max_rhs: int | None = -1) -> SimResult:
+                    delay: float = 0.0, max_step: float = np.inf, max_rhs: int | None = -1, land: bool = False,
+                    start_phase: str = "stance") -> SimResult:
         """Simulate under a sampled controller: at each tick t_k = k ``sample_time``, ``policy(t_k,
         x_measured, phase)`` returns the joint-torque command, held (zero-order hold) until the next
         tick. ``x_measured`` is the state ``delay`` seconds before the tick (the initial state before
-        t = 0); ``phase`` is the phase the robot is in at the tick. Between ticks the phase dynamics
-        are integrated with the same events as :meth:`run` (takeoff, slip, fall, apex, touchdown):
-        the phase switches when the physics says so.
+        t = 0); ``phase`` is the phase the robot is in at the tick (``"landing"`` after a touchdown, with
+        ``land``). Between ticks the phase dynamics are integrated with the same events as :meth:`run`
+        (takeoff, slip, fall, apex, touchdown, bounce): the phase switches when the physics says so.
         """
         def command(t, x_meas, phase):
             tau = np.asarray(policy(t, x_meas, phase), float).ravel()
             return lambda _t: tau
-        return self._simulate(command, q0, dq0, t_max, float(sample_time), float(delay), max_step, max_rhs)
+        return self._simulate(command, q0, dq0, t_max, float(sample_time), float(delay), max_step, max_rhs,
+                              land=land, start_phase=start_phase)
 
     def _simulate(self, command, q0, dq0, t_max, sample_time, delay, max_step, max_rhs,
-                  switch_at_events: bool = False) -> SimResult:
+                  switch_at_events: bool = False, land: bool = False, start_phase: str = "stance") -> SimResult:
         """The event-driven run; ``command(t_k, x_measured, phase)`` gives the torque function of each
         control period (one period over the whole run when ``sample_time`` is None); with
-        ``switch_at_events`` a new one at each phase switch too, for the phase entered."""
+        ``switch_at_events`` a new one at each phase switch too, for the phase entered. ``land``: the
+        apex is not terminal, a touchdown after it is an impact and the start of the ``"landing"`` phase.
+        ``start_phase``: the phase at t = 0 (``"stance"`` or ``"flight"``)."""
+        if start_phase not in ("stance", "flight"):
+            raise ValueError(f"start_phase must be 'stance' or 'flight', not {start_phase!r}")
         budget = self.max_rhs if max_rhs == -1 else max_rhs
         q0 = np.asarray(q0, float)
         x0 = np.concatenate([q0, np.zeros_like(q0) if dq0 is None else np.asarray(dq0, float), [0.0]])
@@ -205,25 +245,35 @@ class Simulator:
             fun.direction = direction
             return fun
 
-        def ev_takeoff(t, x):
-            return evaluate("stance", t, x)[1][FZ]
+        def contact_events(phase):
+            """takeoff (in landing: bounce), slip and fall of a phase with the toe pinned."""
+            def ev_takeoff(t, x):
+                return evaluate(phase, t, x)[1][FZ]
 
-        def ev_slip(t, x):
-            f = evaluate("stance", t, x)[1]
-            return max(self.slip_force_min - f[FZ], mu * f[FZ] - abs(f[FX]))
+            def ev_slip(t, x):
+                f = evaluate(phase, t, x)[1]
+                return max(self.slip_force_min - f[FZ], mu * f[FZ] - abs(f[FX]))
 
-        def ev_fall(t, x):
-            return evaluate("stance", t, x)[2][0] - self.fall_height
+            def ev_fall(t, x):
+                return evaluate(phase, t, x)[2][0] - self.fall_height
+            return [term(ev_takeoff), term(ev_slip), term(ev_fall)]
 
         def ev_apex(t, x):
             return x[X["dz_G"]]
 
-        def ev_touchdown(t, x):
-            return evaluate("flight", t, x)[2][1] + 1e-6
+        # the toe's height at touchdown: 1 um under the ground when only a fall ends there (today's rule),
+        # the ground itself when the landing starts there
+        toe_margin = 0.0 if land else 1e-6
 
-        events_of = {"stance": [term(ev_takeoff), term(ev_slip), term(ev_fall)],
-                     "flight": [term(ev_apex), term(ev_touchdown)]}
-        outcome_of = {"stance": ("takeoff", "slip", "fell"), "flight": ("apex", "fell")}
+        def ev_touchdown(t, x):
+            return evaluate("flight", t, x)[2][1] + toe_margin
+
+        apex = term(ev_apex)
+        apex.terminal = not land
+        events_of = {"stance": contact_events("stance"), "flight": [apex, term(ev_touchdown)],
+                     "landing": contact_events("landing")}
+        outcome_of = {"stance": ("takeoff", "slip", "fell"), "flight": ("apex", "touchdown" if land else "fell"),
+                      "landing": ("bounce", "slip", "fell")}
 
         def integrate(phase, t0, x0, t1):
             memo.clear()
@@ -231,38 +281,77 @@ class Simulator:
                              rtol=self.rtol, atol=self.atol, events=events_of[phase], dense_output=True,
                              max_step=max_step)
 
-        segs: list = []          # (phase, sol, torque function)
+        segs: list = []          # (phase, sol, torque function, (t, x) of its terminal event or None)
         dense: list = []
         events: dict = {}
+        impact: dict = {}
 
         def measured(t):
             if t <= 0 or not dense:
                 return x0[: len(X)].copy()
             return _state_at(dense, min(t, dense[-1][2]))
 
+        def touch_down(te, ye):
+            """The plastic impact at the touchdown state ``ye``: the state just after it."""
+            q, dq_minus = ye[X.q], ye[X.dq]
+            dq_plus, impulse, lost = self.robot.impact(q, dq_minus)
+            impact.update(touchdown_velocity=np.array(dq_minus), impact_impulse=impulse, impact_energy_lost=lost)
+            return np.concatenate([q, dq_plus, ye[len(X):]])
+
+        def landing_outcome(te, x):
+            """At the touchdown: a status if the landing ends at once (impulse or force out of the cone, the
+            toe pulled at once, the hip on the ground), else None."""
+            impulse = impact["impact_impulse"]
+            _, f, h, _ = evaluate("landing", te, x)
+            if abs(impulse[FX]) > mu * impulse[FZ]:        # no sticking impact: the toe slides
+                kind = "slip"
+            elif f[FZ] < 0:
+                kind = "bounce"
+            elif f[FZ] >= self.slip_force_min and abs(f[FX]) > mu * f[FZ]:
+                kind = "slip"
+            elif h[0] < self.fall_height:
+                kind = "fell"
+            else:
+                return None
+            sol = integrate("landing", te, x, te)        # the post-impact state as the landing's one sample
+            segs.append(("landing", sol, cur[0], (te, x)))
+            dense.append(("landing", te, te, sol.sol))
+            events[kind] = te
+            return kind
+
         def body():
-            phase, t, x = "stance", 0.0, x0
+            phase, t, x = start_phase, 0.0, x0
             ticks = [0.0] if sample_time is None else list(np.arange(0.0, t_max, sample_time))
             cur[0] = command(0.0, measured(-delay), phase)
-            f_start = evaluate("stance", 0.0, x0)[1]
-            if f_start[FZ] >= self.slip_force_min and abs(f_start[FX]) > mu * f_start[FZ]:
-                sol = integrate("stance", 0.0, x0, 0.0)
-                segs.append(("stance", sol, cur[0]))
-                events["slip"] = 0.0
-                return "slip"
+            if phase == "stance":
+                f_start = evaluate("stance", 0.0, x0)[1]
+                if f_start[FZ] >= self.slip_force_min and abs(f_start[FX]) > mu * f_start[FZ]:
+                    sol = integrate("stance", 0.0, x0, 0.0)
+                    segs.append(("stance", sol, cur[0], None))
+                    events["slip"] = 0.0
+                    return "slip"
+            elif x0[X["dz_G"]] <= 0:          # started in the air past the apex (e.g. dropped from rest)
+                events["apex"] = 0.0
+                if not land:
+                    segs.append(("flight", integrate("flight", 0.0, x0, 0.0), cur[0], (0.0, x0)))   # one sample
+                    return "apex"
             for k, tk in enumerate(ticks):
                 if k > 0:
                     cur[0] = command(tk, measured(tk - delay), phase)
                     memo.clear()
-                    if phase == "stance":
+                    if phase in ("stance", "landing"):
                         # a new command changes the contact forces at once: a toe unloaded (or slipping)
                         # by the step itself leaves (slips) at the tick, with no crossing to locate
-                        f = evaluate("stance", tk, x)[1]
+                        f = evaluate(phase, tk, x)[1]
                         if f[FZ] < 0:
+                            if phase == "landing":
+                                events["bounce"] = tk
+                                return "bounce"
                             events["takeoff"] = tk
                             if x[X["dz_G"]] <= 0:
                                 events["apex"] = tk
-                                return "apex"
+                                if not land:
+                                    return "apex"
                             phase = "flight"
                         elif f[FZ] >= self.slip_force_min and abs(f[FX]) > mu * f[FZ]:
                             events["slip"] = tk
@@ -270,38 +359,54 @@ class Simulator:
                 t_next = ticks[k + 1] if k + 1 < len(ticks) else t_max
                 while t < t_next:
                     sol = integrate(phase, t, x, t_next)
-                    segs.append((phase, sol, cur[0]))
+                    segs.append((phase, sol, cur[0], None))
                     dense.append((phase, float(sol.t[0]), float(sol.t[-1]), sol.sol))
+                    if land and phase == "flight" and len(sol.t_events[0]) and "apex" not in events:
+                        events["apex"] = float(sol.t_events[0][0])      # recorded, not terminal
                     if sol.status == 1:
-                        i = next(i for i, te in enumerate(sol.t_events) if len(te))
+                        i = next(i for i, (te, ev) in enumerate(zip(sol.t_events, events_of[phase]))
+                                 if len(te) and ev.terminal)
                         te, ye = float(sol.t_events[i][0]), sol.y_events[i][0]
+                        segs[-1] = (phase, sol, cur[0], (te, ye))
                         dense[-1] = (phase, float(sol.t[0]), te, sol.sol)
                         kind = outcome_of[phase][i]
+                        if kind == "touchdown" and "apex" not in events:
+                            kind = "fell"                  # down again before the apex
                         events[kind] = te
                         if kind == "takeoff":
                             if ye[X["dz_G"]] <= 0:     # left the ground descending: apex already passed
                                 events["apex"] = te
-                                return "apex"
+                                if not land:
+                                    return "apex"
                             phase, t, x = "flight", te, ye
                             if switch_at_events:
                                 cur[0] = command(te, ye[: len(X)], phase)
                                 memo.clear()
+                            continue
+                        if kind == "touchdown":
+                            phase, t, x = "landing", te, touch_down(te, ye)
+                            if switch_at_events:
+                                cur[0] = command(te, x[: len(X)], phase)
+                            memo.clear()
+                            kind = landing_outcome(te, x)
+                            if kind is not None:
+                                return kind
                             continue
                         return kind
                     if sol.status < 0:             # the integrator gave up (a stiff stop): a failed run
                         events["integration_failed"] = float(sol.t[-1])
                         return "timeout"
                     t, x = t_next, sol.y[:, -1]
-            return "timeout"
+            return "landed" if phase == "landing" else "timeout"
 
         try:
             status = body()
         except _Budget:
             return SimResult(t=np.array([0.0]), q=x0[None, X.q], dq=x0[None, X.dq],
                              tau=np.zeros((1, self.robot.B.shape[1])), f=np.zeros((1, len(FORCES))),
-                             phase=np.array(["stance"]), status="timeout",
+                             phase=np.array([start_phase]), status="timeout",
                              events={"budget": nfev[0]}, nfev=nfev[0])
-        return self._collect(segs, events, status, nfev[0], closed_loop=sample_time is not None)
+        return self._collect(segs, events, status, nfev[0], closed_loop=sample_time is not None, impact=impact)
 
     def run_phase(self, phase: str, tau_fn, x0, t_end: float, t_eval=None):
         """Integrate one phase from t = 0 to ``t_end`` with no events (for checks and tests)."""
@@ -310,17 +415,15 @@ class Simulator:
         return solve_ivp(rhs, (0.0, t_end), np.asarray(x0, float), method=self.method, rtol=self.rtol,
                          atol=self.atol, t_eval=t_eval, dense_output=True)
 
-    def _collect(self, segs, events, status, nfev, closed_loop=False) -> SimResult:
+    def _collect(self, segs, events, status, nfev, closed_loop=False, impact=None) -> SimResult:
         ts, xs, fs, taus, cmds, phases, dense = [], [], [], [], [], [], []
-        for phase, sol, tau_fn in segs:
+        for phase, sol, tau_fn, end in segs:
             t = sol.t
             x = sol.y.T
-            # the event state ends the segment exactly
-            for te, ye in zip(sol.t_events, sol.y_events):
-                if len(te):
-                    t = np.append(t[t < te[0]], te[0])
-                    x = np.vstack([x[: len(t) - 1], ye[0]])
-                    break
+            if end is not None:            # the terminal event's state ends the segment exactly
+                te, ye = end
+                t = np.append(t[t < te], te)
+                x = np.vstack([x[: len(t) - 1], ye])
             span = (phase, float(sol.t[0]), float(t[-1]), sol.sol)
             if ts and len(t) > 1 and phases[-1] == phase:     # a new control period: its first sample
                 t, x = np.delete(t, 0), np.delete(x, 0, axis=0)   # is the last one of the period before
@@ -339,12 +442,23 @@ class Simulator:
         return SimResult(t=t, q=x[:, X.q], dq=x[:, X.dq], tau=np.array(taus), f=np.array(fs),
                          phase=np.array(phases), status=status, events=events, nfev=nfev,
                          stop_energy=float(x[-1, len(X)]), command=np.array(cmds) if closed_loop else None,
-                         _dense=dense)
+                         _dense=dense, **(impact or {}))
 
 
 def range_excursion_deg(res: SimResult, robot: Robot) -> float:
     """The largest excursion of a simulated run past the mechanical joint ranges [deg] (0 inside)."""
     return float(np.rad2deg(range_excursion(res.q[:, Q.joints], robot.joint_min, robot.joint_max)))
+
+
+def landing_energy(res: SimResult, robot: Robot) -> tuple[float, float]:
+    """The energy audit of a run's touchdown (``land=True``): the mechanical energy K + U [J] just before
+    the impact (the flight's last sample, dq-) and just after it (the landing's first, dq+). q is
+    continuous through the impact, so only K jumps: E- - E+ = ``res.impact_energy_lost``."""
+    if res.touchdown_velocity is None:
+        raise ValueError("landing_energy: the run has no touchdown (simulate with land=True)")
+    i = int(np.nonzero(res.phase == "landing")[0][0])
+    before, after = robot.energy(res.q[i - 1], res.dq[i - 1]), robot.energy(res.q[i], res.dq[i])
+    return float(sum(before)), float(sum(after))
 
 
 def simulate(robot: Robot, tau_fn, q0, dq0=None, t_max: float = 1.0, **kw) -> SimResult:
