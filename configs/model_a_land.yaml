@@ -6,5 +6,6 @@ problem:
   task: jump_and_land
 robot:
   motor:
-    # inferred (the paper gives none): a K044050-class kit rotor, ~25 mm across, 50 mm stack, J = m r^2 / 2
-    rotor_inertia_kg_m2: 1.5e-5
+    # inferred (the paper gives none): Parker K044050 read as a 44 mm kit motor with a 0.50 in (12.7 mm) stack;
+    # its rotor taken as a solid steel-and-magnet cylinder 22 mm across: m ~ 38 g, J = m r^2 / 2 ~ 2.3e-6
+    rotor_inertia_kg_m2: 2.3e-6

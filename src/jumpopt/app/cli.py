@@ -178,7 +178,7 @@ def cmd_compare(args, stop) -> int:
         raise UsageError(f"--body-band-deg = {args.body_band_deg}: expected a number in 0 ... 180")
     result = compare(cfgs, args.configs, out, force=args.force, baseline_starts=args.baseline_starts,
                      track_trials=args.track_trials, body_band_deg=args.body_band_deg, should_stop=stop,
-                     paper_class=args.paper_class)
+                     paper_class=args.paper_class, land=args.land)
     if result["ok"]:
         return EXIT["ok"]
     bad = [f"{m['name']}: {level_text(m['trust'])}" for m in result["models"] if m["exit_status"]]
@@ -354,6 +354,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also solve the paper's B-spline class by collocation (the decomposition table)")
     s.add_argument("--track-trials", type=int, metavar="N",
                    help="mismatched tracking trials per model (default: tracking.trials; 0: nominal only)")
+    s.add_argument("--land", action="store_true",
+                   help="also solve each config's jump through touchdown and a landing to rest (problem.task: "
+                        "jump_and_land, the same robot): the landing rows")
     s.add_argument("--body-band-deg", type=float, default=30.0, metavar="DEG",
                    help="also solve with the body angle within +-DEG (0: skip)")
     return p

@@ -148,6 +148,8 @@ def comparison_markdown(result: dict) -> str:
         row(f"height ratio to {models[0]['name']}, body within ±{band:g}°", lambda m: "–" if not b0 or
             "body_band" not in m else f"{m['body_band']['jump_height_m'] / b0:.3f}"
             + ("" if b0_ok and m["body_band"]["verified"] else " (not verified)"))
+    if any("landing" in m for m in models):
+        _landing_rows(models, row)
     row("verification", lambda m: "passed" if m.get("verified") else
         ("FAILED: " + ", ".join(m.get("verification", {}).get("failed_checks", [])) if m.get("verification")
          else ("solve failed" if not m.get("success") else "not run")))
@@ -184,6 +186,36 @@ DECOMPOSITION = (("baseline", "B-spline class, shooting"), ("bspline_collocation
 #: the figures of merit the decomposition shows per model, from each method's summary
 METHOD_FIGURES = ("success", "verified", "jump_height_m", "inclination_deg", "peak_hip_torque_Nm",
                   "peak_knee_torque_Nm", "peak_spring_energy_J", "takeoff_time_s", "max_joint_range_excursion_deg")
+
+
+def _landing_rows(models: list, row) -> None:
+    """The landing rows (``--land``) through ``row(label, cell)``: the jump through touchdown and a landing to
+    rest, per model."""
+    def land(fn, digits=1, scale=1.0):
+        def cell(m):
+            la = m.get("landing")
+            if not la or not la["success"]:
+                return "–" if not la else "solve failed"
+            v = fn(la)
+            return (_fmt(v, scale, digits) if isinstance(v, float) else str(v)) + ("" if la["verified"] else
+                                                                                   " (not verified)")
+        return cell
+    row("landing: apex of the jump that lands [mm] (price against the apex-only optimum)", land(
+        lambda la: f"{la['price_of_landing']['landed_height_m'] * 1e3:.1f} "
+                   f"({la['price_of_landing']['price_m'] * 1e3:+.1f})"))
+    row("landing: touchdown impulse L_z [N s] / impact loss [J] (share of K)", land(
+        lambda la: f"{la['impulse_normal_N_s']:.3f} / {la['impact_energy_lost_J']:.3f} "
+                   f"({100 * la['impact_loss_share_of_touchdown_kinetic']:.0f} %)"))
+    row("landing: peak ground force [N] (/ m g)", land(
+        lambda la: f"{la['peak_ground_force_N']:.1f} ({la['peak_ground_force_per_mg']:.2f})"))
+    row("landing: peak hip / knee torque [Nm]", land(
+        lambda la: " / ".join(f"{v:.2f}" for v in la["peak_joint_torque_Nm"].values())))
+    row("landing: lowest CoG [mm] / time to rest [s]", land(
+        lambda la: f"{la['lowest_cog_m'] * 1e3:.1f} / {la['time_to_rest_s']:.3f}"))
+    row("landing energy [J]: impact / motors absorb / spring stores", land(
+        lambda la: f"{la['landing_energy_J']:.2f}: " + " / ".join(
+            f"{100 * la['shares_of_landing_energy'][k]:.0f} %" for k in ("impact", "motors_absorbed",
+                                                                        "spring_stored"))))
 
 
 def decomposition_lines(result: dict) -> list[str]:
@@ -256,9 +288,29 @@ def with_method(cfg: Config, method: str) -> Config:
     return dataclasses.replace(cfg, baseline=dataclasses.replace(cfg.baseline, method=method))
 
 
+#: the landing figures a model's entry carries (from the landing section of its jump-and-land summary)
+LANDING_FIGURES = ("impulse_normal_N_s", "impact_energy_lost_J", "impact_loss_share_of_touchdown_kinetic",
+                   "touchdown_cog_speed_m_per_s", "peak_ground_force_N", "peak_ground_force_per_mg",
+                   "peak_joint_torque_Nm", "lowest_cog_m", "spring_energy_at_bottom_J", "landing_energy_J",
+                   "shares_of_landing_energy", "motor_negative_work_J", "time_to_rest_s", "price_of_landing")
+
+
+def _landing_entry(folder: Path, cfg: Config, progress: bool) -> dict:
+    """The jump-and-land variant of ``cfg`` (the same robot) solved and verified into ``folder``."""
+    from jumpopt.app.landing import solve_landing_into
+    folder.mkdir()
+    land_cfg = dataclasses.replace(cfg, problem=dataclasses.replace(cfg.problem, task="jump_and_land"))
+    summary, ls, _, verification = solve_landing_into(folder, land_cfg, progress=progress)
+    sec = summary["landing"]
+    return {"success": bool(ls.success), "verified": bool(verification is not None and verification.passed),
+            "failed_checks": [] if verification is None else verification.failed_checks,
+            "objective": sec["objective"], "rotor_inertia_kg_m2": sec["rotor_inertia_kg_m2"],
+            **{k: sec.get(k) for k in LANDING_FIGURES}}
+
+
 def compare(cfgs: list[Config], paths: list, out, force: bool = False, baseline_starts=None,
             progress: bool = True, gif: bool = True, track_trials: int | None = None,
-            body_band_deg: float = 30.0, should_stop=None, paper_class: bool = False) -> dict:
+            body_band_deg: float = 30.0, should_stop=None, paper_class: bool = False, land: bool = False) -> dict:
     """``jumpopt compare``: each config solved and verified into ``out/<name>``, its optimum tracked by
     the controller of eq. (26) (nominal and ``track_trials`` mismatched trials, default the config's
     ``tracking.trials``; 0: no tracking) into ``out/<name>/tracking``, and re-solved with the body
@@ -266,7 +318,9 @@ def compare(cfgs: list[Config], paths: list, out, force: bool = False, baseline_
     where the ``mujoco`` package is installed (``out/<name>/mujoco``); with ``paper_class`` the paper's
     B-spline class solved by collocation (``out/<name>/bspline_collocation``) and with
     ``baseline_starts`` by the shooting multistart (``out/<name>/baseline``), for the decomposition
-    table (:func:`decomposition_lines`); then the tables, the figures and the GIF. The whole folder
+    table (:func:`decomposition_lines`); with ``land`` the jump through touchdown and a landing to rest
+    (``problem.task: jump_and_land``, the same robot) into ``out/<name>/landing`` (:mod:`jumpopt.app.landing`),
+    for the landing rows; then the tables, the figures and the GIF. The whole folder
     is written at once (nothing on Ctrl-C).
 
     ``result["ok"]`` is True only when every model solved and passed its verification."""
@@ -278,14 +332,14 @@ def compare(cfgs: list[Config], paths: list, out, force: bool = False, baseline_
                           f"other configs' (two would share the folder {dup}/)")
     result = write_result(out, force, lambda folder: _compare_into(folder, cfgs, paths, baseline_starts, progress, gif,
                                                                    track_trials, body_band_deg, should_stop,
-                                                                   paper_class))
+                                                                   paper_class, land))
     if progress:
         print(f"-> {out}/comparison.json, comparison.md, motion_strips.png, fig11_comparison.png, jumps.gif")
     return result
 
 
 def _compare_into(root: Path, cfgs, paths, baseline_starts, progress, gif, track_trials=None, body_band_deg=30.0,
-                  should_stop=None, paper_class=False) -> dict:
+                  should_stop=None, paper_class=False, land=False) -> dict:
     models, trajs = [], []
     for cfg, path in zip(cfgs, paths):
         sub = root / slug(cfg.name)
@@ -333,6 +387,8 @@ def _compare_into(root: Path, cfgs, paths, baseline_starts, progress, gif, track
                                   "verified": bb.summary.get("verified"),
                                   "jump_height_m": bb.summary["jump_height_m"],
                                   "inclination_deg": bb.summary["inclination_deg"]}
+        if land:
+            entry["landing"] = _landing_entry(sub / "landing", cfg, progress)
         if paper_class:
             (sub / "bspline_collocation").mkdir()
             t0 = time.perf_counter()

@@ -58,10 +58,12 @@ def read_landing_csv(path) -> dict:
         except (TypeError, ValueError, KeyError):
             raise TrajectoryFileError(f"{where}: landing.csv: expected numbers in columns "
                                       f"{', '.join(LANDING_COLUMNS)}") from None
-        if len(rs) < 2 or not np.all(np.isfinite(vals)) or np.any(np.diff(vals[:, 0]) <= 0):
+        col = [c for c in LANDING_COLUMNS if c != "phase"]
+        t = vals[:, col.index("t")] if len(rs) else np.zeros(0)
+        if len(rs) < 2 or not np.all(np.isfinite(vals)) or np.any(np.diff(t) <= 0):
             raise TrajectoryFileError(f"{where}: landing.csv: expected >= 2 rows of phase {ph}, finite, times rising")
-        nx = len(STATE_NAMES)
-        out[ph] = {"t": vals[:, 0], "x": vals[:, 1:1 + nx], "u": vals[:, 1 + nx:1 + nx + len(CONTROL_NAMES)]}
+        out[ph] = {"t": t, "x": vals[:, [col.index(c) for c in STATE_NAMES]],
+                   "u": vals[:, [col.index(c) for c in CONTROL_NAMES]]}
     if not math.isclose(out["landing"]["t"][0], out["flight"]["t"][-1], abs_tol=1e-9):
         raise TrajectoryFileError(f"{where}: landing.csv: expected the landing to start at the touchdown, the flight's "
                                   "last time")
@@ -141,3 +143,22 @@ def print_landing(s: dict) -> None:
     if c:
         bad = [k for k, v in c.items() if not v["passed"]]
         print("  landing checks: " + ("PASSED" if not bad else "FAILED: " + ", ".join(bad)))
+
+
+def is_landing_folder(result_dir) -> bool:
+    """Whether a result folder holds a jump-and-land solve (its ``landing.csv``)."""
+    return (Path(result_dir) / "landing.csv").is_file()
+
+
+def load_motion(result_dir) -> tuple[Config, MotionTrajectory]:
+    """The config and the whole planned motion (push, flight to touchdown, landing) of a jump-and-land folder:
+    the push from ``trajectory.csv``, the flight and the landing from ``landing.csv``, the apex time from the jump
+    part's own flight."""
+    from jumpopt.app.jump_files import read_trajectory_csv
+    from jumpopt.app.track import load_plan
+    from jumpopt.robot.model import robot_of
+    cfg, jump = load_plan(result_dir)
+    data = read_trajectory_csv(Path(result_dir), what="RESULT_DIR", problem=cfg.problem)
+    land = read_landing_csv(result_dir)
+    table = {"stance": data["stance"], "flight": land["flight"], "landing": land["landing"]}
+    return cfg, MotionTrajectory.from_table(table, robot_of(cfg.robot), jump.t_end)

@@ -49,9 +49,10 @@ def phase_energy(traj: MotionTrajectory, impact_loss: float) -> dict:
     motion the same with its residual relative to the motors' positive work."""
     sol, r = traj.solution, traj.robot
     by_name = {ps.name: ps for ps in sol.phases}
-    ends = {"stance": (sol.phases[0].x[0], sol.phases[0].x[-1]),
-            "flight": (sol.phases[1].x[0], sol.phases[2].x[-1]),        # takeoff to touchdown (before it)
-            "landing": (sol.phases[2].x[-1], sol.phases[3].x[-1])}      # before the impact to rest
+    push, up, down, land = (ps.x for ps in sol.phases)              # each phase's states, row by point
+    ends = {"stance": (push[0, :], push[-1, :]),
+            "flight": (up[0, :], down[-1, :]),                      # takeoff to touchdown (before it)
+            "landing": (down[-1, :], land[-1, :])}                  # before the impact to rest
     out = {}
     for key, parts in ENERGY_PHASES.items():
         pos = neg = 0.0

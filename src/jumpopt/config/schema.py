@@ -154,10 +154,10 @@ class Motor:
     supply_voltage: float = _f("supply_voltage_V", 1.0, "positive", doc="e, eq. (40)")
     gear_ratio: float = _f("gear_ratio", 1.0, "positive", doc="gamma: joint torque = gamma x motor torque")
     torque_margin: float = _f("torque_margin", 1.0, "fraction", doc="share of the peak torque allowed (§IV-C: 0.8)")
-    # inferred: the paper gives no rotor inertia for its Parker K044050-8Y kit motor; a rotor of that frame
-    # (a ~25 mm magnet-and-steel cylinder in the 44 mm stator, 50 mm stack: m ~ 0.19 kg, J = m r^2 / 2)
-    # has ~1.5e-5 kg m^2, i.e. gamma^2 J ~ 3.7e-4 kg m^2 at a joint. 0 (the default) is the paper's model;
-    # the landing configs set it, since at an impact the rotors take part of the impulse through the gears
+    # inferred: the paper gives no rotor inertia for its Parker K044050-8Y kit motor; read as a 44 mm frame with
+    # a 0.50 in (12.7 mm) stack, a solid rotor 22 mm across (m ~ 38 g) has J = m r^2 / 2 ~ 2.3e-6 kg m^2, i.e.
+    # gamma^2 J ~ 5.8e-5 kg m^2 at a joint. 0 (the default) is the paper's model; the landing configs set it,
+    # since at an impact the rotors take part of the impulse through the gears (docs/landing.md: its effect)
     rotor_inertia: float = _f("rotor_inertia_kg_m2", 1.0, "nonnegative", default=0.0,
                               doc="the rotor's inertia, reflected to the joint as gamma^2 J (inferred; 0: none)")
 

@@ -33,6 +33,7 @@ descent onto it; the envelope is wider when braking (eqs 40-41), so it stays fea
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -167,7 +168,7 @@ class LandingProblem(JumpProblem):
     def _objective_of(self, kind: str, index: slice, m: float, g: float):
         h = self.cfg.landing.apex_height_min or 0.5
         if kind == "height":
-            return lambda ends: JumpProblem._objective(self, ends[:2])
+            return lambda ends: self._objective(ends[:2])
         if kind == "peak_force":
             k = self._peak
             return lambda ends: ends[0].p[k] / (m * g)
@@ -251,6 +252,8 @@ class LandingProblem(JumpProblem):
         landing = guess(st, True)
         fz = Z["stance"]["f_z"]
         landing.z[:, fz] = np.maximum(landing.z[:, fz], self.cfg.problem.min_normal_force)
+        zs = Z["stance"]
+        landing.z[-1, [zs[f"dd{j}"] for j in JOINTS]] = 0.0      # the landing ends at rest (its bound)
         return [guess(st, False), guess(fl, False), guess(fl, True), landing]
 
     def event_guess(self, guesses: list[Guess]) -> np.ndarray:
@@ -282,9 +285,11 @@ class LandingProblem(JumpProblem):
         if self.cfg.landing.objective == "peak_force" and not isinstance(guess, LandingSolution):
             fz = g[3].z[:, Z["stance"]["f_z"]]
             params["peak_force"] = float(fz.max())
+        t = time.perf_counter()
         sol = self.ocp.solve(g, opts, parameters=params)
         attempt = {"guess": name, "status": sol.status, "success": sol.success, "objective": sol.objective,
                    "iterations": sol.iterations, "solve_time_s": sol.solve_time,
+                   "wall_time_s": time.perf_counter() - t,
                    "jump_height_m": float(sol.phases[1].x[-1, X["z_G"]])}
         if progress is not None:
             progress(attempt)

@@ -103,10 +103,10 @@ class MujocoLeg:
         q[Q["theta1"]], q[Q["theta2"]] = self.joints()[0]
         return q
 
-    def toe_contact(self) -> tuple[bool, np.ndarray]:
+    def toe_contact(self, data=None) -> tuple[bool, np.ndarray]:
         """(in contact, the ground's force on the toe as [f_x, f_z, f_guide] (:data:`jumpopt.robot.layout.F`;
-        f_guide is not measured here: 0))."""
-        mj, d = self.mj, self.data
+        f_guide is not measured here: 0)), of ``data`` (default: the leg's own)."""
+        mj, d = self.mj, self.data if data is None else data
         f6 = np.zeros(6)
         total = np.zeros(3)
         touching = False
@@ -192,6 +192,10 @@ class MujocoRun:
     force: np.ndarray          # (n, 3) ground force on the toe, columns of jumpopt.robot.layout.F
     events: dict
     summary: dict
+    toe_x: np.ndarray | None = None        # (n,) the toe's x (a landing run only)
+    toe_z: np.ndarray | None = None        # (n,) the toe's height (a landing run only)
+    cog_vz: np.ndarray | None = None       # (n,) the CoG's dz_G, MuJoCo's subtree velocity (a landing run only)
+    state_force: np.ndarray | None = None  # (n, 3) as ``force``, re-evaluated at each step's end state (landing)
 
 
 def track_in_mujoco(cfg: Config, ref, gains, t_max: float | None = None,
@@ -201,19 +205,27 @@ def track_in_mujoco(cfg: Config, ref, gains, t_max: float | None = None,
     slide in stance, the stance friction ratio, the joint-limit activations and the energy they
     absorbed, the lowest toe sinking."""
     from jumpopt.sim.controller import TrackingController
+    ctrl = TrackingController(ref, gains, cfg.tracking.controller.phase_source)
+    return _run(cfg, ctrl, float(ref.t[-1]) if t_max is None else t_max, solref_timeconst)
+
+
+def _run(cfg: Config, ctrl, t_max: float, solref_timeconst: float | None, landing=None) -> MujocoRun:
+    """The loop of :func:`track_in_mujoco` (``landing`` None: it ends at the apex) and of :func:`land_in_mujoco`
+    (``landing`` a :class:`LandingCommand`: on past the apex to the toe's first contact after the flight, eq. (26)
+    on the plan's landing from the next tick, until the plan's landing duration and ``landing.settle`` later)."""
     st = cfg.tracking
     leg = MujocoLeg(cfg.robot, guide=True, solref_timeconst=solref_timeconst)
     mj, m, d = leg.mj, leg.model, leg.data
     robot = leg.robot
     envelope = dataclasses.replace(cfg.robot.motor, torque_margin=st.controller.torque_margin)
-    ctrl = TrackingController(ref, gains, st.controller.phase_source)
     q0 = robot.initial_q(cfg.initial_posture)
     leg.set_state(q0)
     dt = st.controller.sample_time
     n_sub = max(1, int(round(dt / TIMESTEP)))
-    t_max = float(ref.t[-1]) if t_max is None else t_max
     limit = mj.mjtConstraint.mjCNSTR_LIMIT_JOINT
     ts, qs, taus, cons, forces = [], [], [], [], []
+    toe_x, toe_z, cog_vz, state_forces = [], [], [], []
+    scratch = mj.MjData(m) if landing is not None else None
     events: dict = {}
     stop_energy = 0.0
     limit_steps = 0
@@ -225,6 +237,7 @@ def track_in_mujoco(cfg: Config, ref, gains, t_max: float | None = None,
     hip, knee = leg.vadr["hip"], leg.vadr["knee"]
     mu = cfg.robot.friction_coefficient
     k = 0
+    k_land = None
     apex = False
     last_contact = 0.0
     while d.time < t_max and not apex:
@@ -232,7 +245,13 @@ def track_in_mujoco(cfg: Config, ref, gains, t_max: float | None = None,
         x = np.zeros(len(X))
         x[X.joints], x[X.joint_rates] = th, dth
         touching, _ = leg.toe_contact()
-        cmd = ctrl(k * dt, x, "stance" if touching and "takeoff" not in events else "flight")
+        if landing is not None and "touchdown" in events:
+            if k_land is None:                  # the first tick that sees the touchdown starts the landing's clock
+                k_land = k
+                events["landing_command"] = k * dt
+            cmd = landing(k - k_land, x)
+        else:
+            cmd = ctrl(k * dt, x, "stance" if touching and "takeoff" not in events else "flight")
         for _ in range(n_sub):
             th, dth = leg.joints()
             tau = saturate(envelope, cmd, dth)
@@ -259,21 +278,41 @@ def track_in_mujoco(cfg: Config, ref, gains, t_max: float | None = None,
                 # off the ground for real (MuJoCo's soft contact may open and close within microns while
                 # the toe force rides a small margin): the takeoff is the last instant of contact
                 events["takeoff"] = last_contact
+            elif landing is not None and touching and "touchdown" not in events and "takeoff" in events:
+                # the first contact after the flight (the step in which MuJoCo's toe contact appears)
+                events["touchdown"] = float(d.time)
+                events["stop_energy_at_touchdown_J"] = stop_energy
+                t_max = float(d.time) + landing.duration + landing.settle
             com = d.subtree_com[leg.body_id].copy()
-            if "takeoff" in events and com_prev is not None and com[2] < com_prev[2]:
+            if "takeoff" in events and "apex" not in events and com_prev is not None and com[2] < com_prev[2]:
                 events["apex"] = float(d.time) - TIMESTEP
-                apex = True
+                apex = landing is None
             com_prev = com
             ts.append(float(d.time))
             qs.append(leg.project_q())
             taus.append(tau.copy())
             cons.append(touching)
             forces.append(f)
+            if landing is not None:
+                # the contact force at the state the step ends in (a copy's forward pass; d is left alone): after
+                # an RK4 step d holds the last stage's, evaluated at a predicted state, which under the stiff
+                # contact's decaying spike falls short of the step's mean force by ~h / (2 tau)
+                mj.mj_copyData(scratch, m, d)
+                mj.mj_forward(m, scratch)
+                state_forces.append(leg.toe_contact(scratch)[1])
+                mj.mj_subtreeVel(m, d)
+                toe_x.append(float(toe[0]))
+                toe_z.append(float(toe[2]))
+                cog_vz.append(float(d.subtree_linvel[leg.body_id][2]))
             if apex:
                 break
         k += 1
     q = np.array(qs)
-    i_apex = int(np.argmax(q[:, Q["z_G"]])) if "apex" in events else len(q) - 1
+    if landing is None:
+        i_apex = int(np.argmax(q[:, Q["z_G"]])) if "apex" in events else len(q) - 1
+    else:                              # the apex of the flight, before the touchdown
+        before = np.array(ts) <= events.get("touchdown", np.inf)
+        i_apex = int(np.argmax(np.where(before, q[:, Q["z_G"]], -np.inf)))
     q_apex = q[i_apex]
     summary = {"status": "apex" if "apex" in events else "timeout",
                "takeoff_time_s": events.get("takeoff"), "apex_time_s": events.get("apex"),
@@ -283,4 +322,193 @@ def track_in_mujoco(cfg: Config, ref, gains, t_max: float | None = None,
                "stance_toe_slide_m": max_slide, "stance_max_friction_ratio": max_ratio,
                "joint_limit_active_s": limit_steps * TIMESTEP, "joint_limit_energy_J": stop_energy,
                "toe_sinking_max_m": -lowest_toe, "physics_timestep_s": TIMESTEP}
-    return MujocoRun(np.array(ts), q, np.array(taus), np.array(cons), np.array(forces), events, summary)
+    run = MujocoRun(np.array(ts), q, np.array(taus), np.array(cons), np.array(forces), events, summary)
+    if landing is not None:
+        run.toe_x, run.toe_z, run.cog_vz = np.array(toe_x), np.array(toe_z), np.array(cog_vz)
+        run.state_force = np.array(state_forces)
+        events["final_joint_rates"] = leg.joints()[1].tolist()
+    return run
+
+
+# -- the landing (problem.task: jump_and_land) -------------------------------------------------------------------
+#: [s] how long the landing run goes on past the plan's rest (its landing's duration after MuJoCo's own touchdown;
+#: inferred: a tenth of the plan's whole control time, enough for the joints to settle)
+SETTLE_TIME = 0.2
+#: [s] the impact's window: the contact force is integrated from MuJoCo's touchdown over this long (inferred: ten
+#: time constants of the stiff contact, 1 ms, in which its force spike is over; short beside the landing stance,
+#: ~0.19 s). The plan's impulse over the same window is its plastic impulse plus its stance force over the window.
+IMPACT_WINDOW = 0.01
+#: [s] contact lost after the touchdown for longer than this is a bounce (inferred: a few ms; MuJoCo's soft contact
+#: opens and closes within microns for a step or two as the force rides near zero)
+BOUNCE_TIME = 3e-3
+#: [s] a landing run whose toe has not touched down this long after the plan's touchdown stops (inferred)
+LATE_TOUCHDOWN = 0.2
+
+
+class _ToTouchdown:
+    """A whole motion seen as a jump whose flight ends at the touchdown (push and flight of a
+    :class:`~jumpopt.sim.controller.Reference`: the flight's rows follow the plan's descent, not its apex)."""
+
+    def __init__(self, motion):
+        self.t_takeoff, self.t_end = motion.t_takeoff, motion.t_touchdown
+        self.sample = motion.sample
+
+
+@dataclasses.dataclass(frozen=True)
+class LandingCommand:
+    """Eq. (26) on the plan's landing half: its ticks on a clock started at the tick the controller first sees
+    MuJoCo's touchdown (tick ``j`` follows the plan's t_touchdown + j dt), the feed-forward the plan's mean torque
+    over each period (as :class:`~jumpopt.sim.controller.Reference`), past the plan's rest its rest posture held
+    (rates zero); the controller's gains."""
+    theta: np.ndarray          # (n, 2) the plan's landing angles at the ticks
+    dtheta: np.ndarray         # (n, 2) its rates
+    tau_ff: np.ndarray         # (n, 2) its period-mean torques
+    kp: np.ndarray
+    kd: np.ndarray
+    duration: float            # the plan's landing: touchdown to rest [s]
+    settle: float              # how long the run goes on past it [s]
+
+    @classmethod
+    def from_motion(cls, motion, sample_time: float, gains, settle: float = SETTLE_TIME) -> LandingCommand:
+        from jumpopt.sim.controller import SUBSAMPLES
+        a, b = motion.t_touchdown, motion.t_end
+        t = a + np.arange(int(np.ceil((b - a + settle) / sample_time)) + 2) * sample_time
+        s = motion.sample(np.clip(t, a, b), "landing")
+        theta, dtheta = s["q"][:, Q.joints], s["dq"][:, Q.joints]
+        dtheta[t > b] = 0.0
+        sub = (np.arange(SUBSAMPLES) + 0.5) / SUBSAMPLES * sample_time
+        ts = np.clip((t[:, None] + sub[None, :]).ravel(), a, b)
+        tau = motion.sample(ts, "landing")["tau"].reshape(len(t), SUBSAMPLES, -1).mean(axis=1)
+        return cls(theta, dtheta, tau, np.asarray(gains.kp, float), np.asarray(gains.kd, float), float(b - a),
+                   float(settle))
+
+    def __call__(self, j: int, x) -> np.ndarray:
+        j = min(j, len(self.theta) - 1)
+        x = np.asarray(x, float)
+        return (self.tau_ff[j] + self.kp * (self.theta[j] - x[X.joints])
+                + self.kd * (self.dtheta[j] - x[X.joint_rates]))
+
+
+def land_in_mujoco(cfg: Config, motion, gains, solref_timeconst: float | None = None,
+                   settle: float = SETTLE_TIME, window: float = IMPACT_WINDOW) -> MujocoRun:
+    """A whole planned motion (``motion``, a :class:`~jumpopt.jump.trajectory.MotionTrajectory`) run in MuJoCo
+    through its landing: the push and the flight (down to the plan's touchdown) tracked by eq. (26) as
+    :func:`track_in_mujoco` does, then from the first control tick after MuJoCo's toe touches down, eq. (26) on
+    the plan's landing (:class:`LandingCommand`), until the plan's landing duration and ``settle`` after that
+    touchdown. ``summary`` holds the jump's figures (its apex before the touchdown) and ``summary["landing"]``
+    MuJoCo's landing (:func:`landing_figures`, ``window`` its impact window) beside ``summary["plan_landing"]``,
+    the plan's (:func:`plan_landing_figures`)."""
+    from jumpopt.sim.controller import Reference, TrackingController
+    robot = robot_of(cfg.robot)
+    dt = cfg.tracking.controller.sample_time
+    ref = Reference.from_trajectory(_ToTouchdown(motion), dt, robot, t_max=motion.t_touchdown + LATE_TOUCHDOWN)
+    ctrl = TrackingController(ref, gains, cfg.tracking.controller.phase_source)
+    run = _run(cfg, ctrl, motion.t_touchdown + LATE_TOUCHDOWN, solref_timeconst,
+               LandingCommand.from_motion(motion, dt, gains, settle))
+    plan = plan_landing_figures(motion, robot, window)
+    run.summary["landing"] = landing_figures(run, robot, plan, window)
+    run.summary["plan_landing"] = plan
+    return run
+
+
+def plan_landing_figures(motion, robot: Robot, window: float = IMPACT_WINDOW, n: int = 1200) -> dict:
+    """The plan's landing in the terms :func:`landing_figures` measures MuJoCo's: its touchdown, the plastic
+    impulse [L_x, L_z, L_guide] (the impact law at its touchdown state, :meth:`~jumpopt.robot.model.Robot.impact`),
+    its ground impulse over ``window`` from the touchdown (that impulse plus its stance force's integral over the
+    window), its stance force just after the impact, the landing's peak ground force (the impulse aside: a
+    plastic impact has no peak), its lowest CoG and its rest."""
+    a, b = motion.t_touchdown, motion.t_end
+    before = motion.sample([a], "flight")
+    _, lam, loss = robot.impact(before["q"][0], before["dq"][0])
+    tw = np.linspace(a, min(a + window, b), 200)
+    fw = motion.sample(tw, "landing")["f"]
+    t = np.linspace(a, b, n)
+    s = motion.sample(t, "landing")
+    fz, z = s["f"][:, F["f_z"]], s["q"][:, Q["z_G"]]
+    i_low, i_peak = int(np.argmin(z)), int(np.argmax(fz))
+    return {"touchdown_time_s": float(a), "rest_time_s": float(b),
+            "touchdown_cog_velocity_m_per_s": float(before["dq"][0][Q["z_G"]]),
+            "impulse_N_s": lam.tolist(), "impulse_normal_N_s": float(lam[F["f_z"]]),
+            "impulse_tangential_N_s": float(lam[F["f_x"]]), "impact_energy_lost_J": float(loss),
+            "impact_window_s": float(window),
+            "window_impulse_normal_N_s": float(lam[F["f_z"]] + np.trapezoid(fw[:, F["f_z"]], tw)),
+            "window_impulse_tangential_N_s": float(lam[F["f_x"]] + np.trapezoid(fw[:, F["f_x"]], tw)),
+            "post_impact_ground_force_N": float(fw[0][F["f_z"]]),
+            "peak_ground_force_N": float(fz[i_peak]), "peak_ground_force_time_s": float(t[i_peak]),
+            "lowest_cog_m": float(z[i_low]), "lowest_cog_time_s": float(t[i_low]),
+            "rest_cog_m": float(z[-1]), "rest_joint_angles_rad": s["q"][-1][Q.joints].tolist()}
+
+
+def landing_figures(run: MujocoRun, robot: Robot, plan: dict, window: float = IMPACT_WINDOW) -> dict:
+    """MuJoCo's landing from a :func:`land_in_mujoco` run (SI; times on MuJoCo's clock):
+
+    * ``touchdown_time_s``: the end of the physics step in which the toe's contact first appears after the flight;
+    * over the impact window [touchdown, touchdown + ``window``] (the steps from the touchdown's on, each step's
+      force times the step): ``impulse_normal_N_s`` = the integral of f_z, ``impulse_tangential_N_s`` of f_x; the
+      momentum identity on MuJoCo's own data, ``momentum_change_N_s`` = m (dz_G(end) - dz_G(before the touchdown))
+      against the net impulse ``impulse_normal_N_s - m g window`` (``momentum_residual``: their difference over
+      the momentum change); ``impact_duration_s``: how long from the touchdown f_z stays above the plan's stance
+      force just after its impact (the soft contact's spike);
+    * ``peak_ground_force_N`` over the whole landing (the spike included), ``peak_ground_force_after_impact_N``
+      past the window (the landing stance's, what the plan's peak compares with); ``lowest_cog_m``;
+    * ``bounced``: the contact lost after the touchdown for longer than :data:`BOUNCE_TIME` in one go
+      (``longest_contact_gap_s``, ``toe_rise_max_m``); ``toe_slip_m``: the toe's largest x travel from where it
+      touched down (``toe_slip_final_m`` at the end); the joints' final rates and the final posture's errors
+      against the plan's rest; the energy into the joint limits after the touchdown."""
+    ev = run.events
+    if "touchdown" not in ev:
+        return {"status": "no_touchdown", "touchdown_time_s": None, "impact_window_s": window}
+    h = TIMESTEP
+    mg = robot.total_mass * robot.g
+    i0 = int(np.searchsorted(run.t, ev["touchdown"] - 0.5 * h))          # the touchdown's step
+    n_w = int(round(window / h))
+    w = slice(i0, min(i0 + n_w, len(run.t)))
+    fz, fx = run.force[:, F["f_z"]], run.force[:, F["f_x"]]
+    jz = float(np.sum(fz[w]) * h)
+    jx = float(np.sum(fx[w]) * h)
+    dv = float(run.cog_vz[w.stop - 1] - run.cog_vz[i0 - 1])
+    dp = robot.total_mass * dv
+    net = jz - mg * (w.stop - i0) * h
+    above = fz[i0:] > plan["post_impact_ground_force_N"]
+    spike = int(np.argmin(above)) if not above.all() else len(above)
+    after = slice(i0, None)
+    gaps = _longest_run(~run.contact[after]) * h
+    slip = np.abs(run.toe_x[after] - run.toe_x[i0])
+    z = run.q[after, Q["z_G"]]
+    i_low = int(np.argmin(z))
+    i_peak = int(np.argmax(fz[after]))
+    tail = fz[w.stop:]
+    bounced = bool(gaps > BOUNCE_TIME)
+    status = "bounced" if bounced else "landed"
+    rates = np.asarray(ev["final_joint_rates"])
+    return {"status": status, "touchdown_time_s": float(ev["touchdown"]),
+            "touchdown_cog_velocity_m_per_s": float(run.cog_vz[i0 - 1]),
+            "landing_command_time_s": ev.get("landing_command"),
+            "impact_window_s": float(len(fz[w]) * h),
+            "impulse_normal_N_s": jz, "impulse_tangential_N_s": jx,
+            "gravity_impulse_N_s": float(mg * (w.stop - i0) * h), "net_impulse_normal_N_s": net,
+            "momentum_change_N_s": dp, "momentum_residual": float((net - dp) / max(abs(dp), 1e-12)),
+            "impact_duration_s": spike * h,
+            "peak_ground_force_N": float(fz[after][i_peak]), "peak_ground_force_time_s": float(run.t[after][i_peak]),
+            "peak_ground_force_after_impact_N": float(tail.max()) if len(tail) else None,
+            "lowest_cog_m": float(z[i_low]), "lowest_cog_time_s": float(run.t[after][i_low]),
+            "bounced": bounced, "longest_contact_gap_s": float(gaps),
+            "toe_rise_max_m": float(max(run.toe_z[after].max(), 0.0)),
+            "toe_slip_m": float(slip.max()), "toe_slip_final_m": float(slip[-1]),
+            "final_joint_rates_rad_per_s": {j: float(v) for j, v in zip(JOINTS, rates)},
+            "final_joint_speed_max_rad_per_s": float(np.abs(rates).max()),
+            "final_cog_m": float(run.q[-1][Q["z_G"]]),
+            "final_cog_error_m": float(run.q[-1][Q["z_G"]] - plan["rest_cog_m"]),
+            "final_joint_error_deg": float(np.rad2deg(np.abs(run.q[-1][Q.joints]
+                                                             - np.asarray(plan["rest_joint_angles_rad"])).max())),
+            "joint_limit_energy_J": float(run.summary["joint_limit_energy_J"] - ev["stop_energy_at_touchdown_J"]),
+            "end_time_s": float(run.t[-1])}
+
+
+def _longest_run(flags) -> int:
+    """The longest run of True in ``flags``."""
+    best = cur = 0
+    for v in np.asarray(flags, bool):
+        cur = cur + 1 if v else 0
+        best = max(best, cur)
+    return best

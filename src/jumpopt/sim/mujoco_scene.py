@@ -19,7 +19,9 @@ angle is the paper's):
   pretension is a step at the slack/taut switch that a linear tendon cannot hold; it is applied as a
   generalised force every physics step (:func:`pretension_force`), exact within the step;
 * motors: joint torque actuators (gear 1: the model's torques are joint torques); the torque-speed
-  envelope is the controller's (:func:`jumpopt.robot.motor.saturate`).
+  envelope is the controller's (:func:`jumpopt.robot.motor.saturate`). A config's rotor inertia
+  (``robot.motor.rotor_inertia_kg_m2``, the landing configs') is the joints' ``armature``, gamma^2 J on the
+  hip's and the knee's diagonal as the project's M has it (none without one: the jump's MJCF is unchanged).
 
 The model knows nothing about NLPs or the plan; :mod:`jumpopt.sim.mujoco_runner` runs the tracking controller in it.
 """
@@ -81,6 +83,8 @@ def mjcf(params: RobotParams, guide: bool = True, name: str = "jumpopt_leg",
     solref_friction = "" if friction_timeconst is None else f' solreffriction="{_f(friction_timeconst)} 1"'
     x_slide = '' if guide else '<joint name="x" type="slide" axis="1 0 0" damping="0"/>'
     toe = L.foot.length - L5
+    rotor = params.motor.gear_ratio ** 2 * params.motor.rotor_inertia
+    armature = f' armature="{_f(rotor)}"' if rotor > 0 else ""
     spring = ""
     if params.spring is not None:
         s = params.spring
@@ -112,11 +116,11 @@ def mjcf(params: RobotParams, guide: bool = True, name: str = "jumpopt_leg",
       {inertial(L.body, body_cog)}
       <geom type="sphere" size="0.02"/>
       <body name="thigh">
-        <joint name="hip" type="hinge" axis="{ccw}" range="{_f(j.hip.min)} {_f(j.hip.max)}"/>
+        <joint name="hip" type="hinge" axis="{ccw}" range="{_f(j.hip.min)} {_f(j.hip.max)}"{armature}/>
         {inertial(L.thigh, cog["thigh"])}
         <geom type="capsule" fromto="0 0 0 0 0 {_f(-L.thigh.length)}" size="0.006"/>
         <body name="shin" pos="0 0 {_f(-L.thigh.length)}">
-          <joint name="knee" type="hinge" axis="{cw}" range="{_f(j.knee.min)} {_f(j.knee.max)}"/>
+          <joint name="knee" type="hinge" axis="{cw}" range="{_f(j.knee.min)} {_f(j.knee.max)}"{armature}/>
           {inertial(L.shin, cog["shin"])}
           <geom type="capsule" fromto="0 0 0 0 0 {_f(-L.shin.length)}" size="0.005"/>
           <body name="foot" pos="0 0 {_f(-L.shin.length)}">

@@ -8,6 +8,11 @@ rows of many trials into a success rate, quantiles and failure counts, and the h
 successful ones, in metres and as a share of the plan's CoG rise (:func:`rise_fraction`), the success
 rate had a success to reach 50 / 80 / 90 % of that rise (:data:`HEIGHT_FRACTIONS`), and whether the
 heights split in two (:func:`height_modes`).
+
+A whole motion's reference (issue 31, :attr:`Reference.has_landing`) runs on through the landing
+(``run_sampled(..., land=True)``, to the plan's rest + :data:`~jumpopt.sim.controller.LANDING_SETTLE`): a trial
+succeeds when its jump does (to the apex, the kinds of :data:`FAILURES`, judged as a jump's) and it lands
+(:data:`LANDING_FAILURES`); its row adds the landing's numbers (:data:`LANDING_ROW_KEYS`).
 """
 
 from __future__ import annotations
@@ -19,7 +24,7 @@ import numpy as np
 
 from jumpopt.config.schema import Config
 from jumpopt.config.schema import Tracking as TrackingSettings
-from jumpopt.robot.layout import JOINTS, Q
+from jumpopt.robot.layout import JOINTS, Q, X
 from jumpopt.robot.model import Robot, robot_of
 from jumpopt.sim.controller import Gains, Reference, TrackingController, design_gains
 from jumpopt.sim.mismatch import RealRobot, draw, nominal
@@ -41,6 +46,37 @@ FAILURE_MEANING = {
     "short": "the CoG rose less than tracking.min_height_fraction of the plan's CoG rise (apex height less the "
              "plan's initial CoG height; 0 by default: never)",
 }
+
+#: a whole motion's further failure kinds (after the apex), in the order they are reported
+LANDING_FAILURES = ("bounce", "landing_slip", "landing_fall", "landing_stop_impact", "not_landed")
+
+#: what each landing failure kind means
+LANDING_FAILURE_MEANING = {
+    "bounce": "the toe left the ground again after the touchdown (f_z < 0 in the landing)",
+    "landing_slip": "|f_x| > mu f_z in the landing while f_z >= the slip-detection force, or a touchdown impulse "
+                    "outside the friction cone (|L_x| > mu L_z)",
+    "landing_fall": "the hip came near the ground in the landing",
+    "landing_stop_impact": "the joint stops (eq. 31) absorbed more than tracking.stop_impact_energy_mJ after the "
+                           "apex (the descent and the landing)",
+    "not_landed": "the jump reached its apex but no touchdown and landing to the end of the run (the plan's rest "
+                  "+ the settling margin), or the integrator gave up after the apex",
+}
+
+#: a landing trial's row keys beyond a jump's (trials.csv's landing columns, in order)
+LANDING_ROW_KEYS = ("touchdown_time_s", "impulse_normal_N_s", "impact_energy_lost_J", "landing_peak_ground_force_N",
+                    "landing_peak_ground_force_per_mg", "lowest_cog_m", "final_joint_speed_rad_per_s",
+                    "landing_stop_energy_J", "landing_joint_error_max_deg", "landing_joint_error_rms_deg")
+
+
+def failure_kinds(ref: Reference | None = None) -> tuple:
+    """The failure kinds of a trial on ``ref``: :data:`FAILURES`, and :data:`LANDING_FAILURES` after them
+    when the reference has a landing."""
+    return FAILURES + (LANDING_FAILURES if ref is not None and ref.has_landing else ())
+
+
+def failure_meaning(ref: Reference | None = None) -> dict:
+    """:data:`FAILURE_MEANING`, with the landing kinds' when ``ref`` has a landing."""
+    return {**FAILURE_MEANING, **(LANDING_FAILURE_MEANING if ref is not None and ref.has_landing else {})}
 
 #: shares of the plan's CoG rise at which tracking.json also gives the success rate (from the rows)
 HEIGHT_FRACTIONS = (0.5, 0.8, 0.9)
@@ -68,17 +104,18 @@ class Trial:
     result: SimResult
     robot: Robot
     row: dict
+    controller: TrackingController | None = None     # the controller that ran it (its landing tick, its log)
 
     @property
     def success(self) -> bool:
         return self.row["success"]
 
 
-def _joint_errors(res: SimResult, ref: Reference) -> dict:
+def _joint_errors(res: SimResult, ref: Reference, t_flight_end: float | None = None) -> dict:
     """Max and RMS joint-angle error against the plan at the control ticks, in stance and flight (by the
-    robot's phase at each tick) [deg]."""
+    robot's phase at each tick) [deg]; the flight up to ``t_flight_end`` (default: the run's end)."""
     out = {}
-    t_end = float(res.t[-1])
+    t_end = float(res.t[-1]) if t_flight_end is None else float(t_flight_end)
     t_to = res.takeoff_time if res.takeoff_time is not None else t_end
     for ph, (a, b) in (("stance", (0.0, t_to)), ("flight", (t_to, t_end))):
         m = (ref.t >= a) & (ref.t <= b) & (ref.t <= t_end)
@@ -98,10 +135,14 @@ def _joint_errors(res: SimResult, ref: Reference) -> dict:
     return out
 
 
-def classify(res: SimResult, robot: Robot, ref: Reference, st: TrackingSettings) -> dict:
+def classify(res: SimResult, robot: Robot, ref: Reference, st: TrackingSettings,
+             landing_tick: int | None = None) -> dict:
     """A tracked jump's numbers (apex height and its share of the plan's CoG rise, beta and toe clearance,
     takeoff, stop energy, joint errors, range excursion) and its failure kinds; ``success`` when there are
-    none."""
+    none. A reference with a landing: the jump's part judged to its apex as a jump's, then the landing
+    (:func:`_classify_motion`; ``landing_tick``: the controller's, default the first tick at the touchdown)."""
+    if ref.has_landing:
+        return _classify_motion(res, robot, ref, st, landing_tick)
     kinds = []
     if res.status == "slip":
         kinds.append("slip")
@@ -134,6 +175,104 @@ def classify(res: SimResult, robot: Robot, ref: Reference, st: TrackingSettings)
     return row
 
 
+def _stop_energy_at(res: SimResult, t: float) -> float:
+    """The energy the stops took out up to ``t`` (the integrated state behind ``res.stop_energy``, from the
+    run's dense output); the run's total where it has none there."""
+    for _ph, t0, t1, sol in res._dense:
+        if t0 - 1e-12 <= t <= t1 + 1e-12:
+            return float(np.asarray(sol(t)).ravel()[-1])
+    return float(res.stop_energy)
+
+
+def landing_start_tick(touchdown_time: float, sample_time: float) -> int:
+    """The first control tick at or after a touchdown: the one at which a controller sees the robot landed."""
+    return int(np.ceil(touchdown_time / sample_time - 1e-9))
+
+
+def _classify_motion(res: SimResult, robot: Robot, ref: Reference, st: TrackingSettings,
+                     landing_tick: int | None) -> dict:
+    """A tracked whole motion: the jump to its apex with :data:`FAILURES` (as a jump's, on the apex state of
+    the run's dense output), then the landing with :data:`LANDING_FAILURES`, judged when the apex came."""
+    t_td = res.touchdown_time
+    t_apex = res.apex_time
+    landed_phase = t_td is not None            # the run got to the ground again after its apex
+    kinds = []
+    if res.status == "slip" and not landed_phase:
+        kinds.append("slip")
+    t_to = res.takeoff_time
+    if t_to is not None and (t_to < ref.t_takeoff - st.early_liftoff or (t_apex is not None and t_apex == t_to)):
+        kinds.append("early_liftoff")
+    q_apex = res.state_at(t_apex, "flight")[X.q] if t_apex is not None and (res.phase == "flight").any() else None
+    if q_apex is None and t_apex is not None:         # an apex at a takeoff descending, the run over at once
+        q_apex = res.q[int(np.searchsorted(res.t, t_apex, side="right")) - 1]
+    toe = float(robot.positions(q_apex)["toe"][1]) if q_apex is not None else None
+    if (res.status == "fell" and not landed_phase) or (toe is not None and toe < st.min_toe_clearance):
+        kinds.append("fall")
+    e_apex = _stop_energy_at(res, t_apex) if t_apex is not None else float(res.stop_energy)
+    if e_apex > st.stop_impact_energy:
+        kinds.append("stop_impact")
+    if t_apex is None and res.status in ("timeout", "landed"):
+        kinds.append("timeout")
+    height = float(q_apex[Q["z_G"]]) if q_apex is not None else None
+    frac = rise_fraction(height, ref.apex.get("apex_height_m"), ref.initial_cog_height)
+    if st.min_height_fraction > 0 and frac is not None and frac < st.min_height_fraction:
+        kinds.append("short")
+    e_land = float(res.stop_energy) - e_apex
+    if t_apex is not None:                       # the landing's verdict
+        if res.status == "bounce":
+            kinds.append("bounce")
+        elif res.status == "slip":
+            kinds.append("landing_slip")
+        elif res.status == "fell":
+            kinds.append("landing_fall")
+        elif res.status != "landed":
+            kinds.append("not_landed")
+        if e_land > st.stop_impact_energy:
+            kinds.append("landing_stop_impact")
+    order = failure_kinds(ref)
+    kinds = sorted(set(kinds), key=order.index)
+    row = {"success": not kinds, "failures": ";".join(kinds), "status": res.status,
+           "takeoff_time_s": t_to, "apex_time_s": t_apex,
+           "apex_height_m": height, "rise_fraction": frac,
+           "apex_inclination_deg": float(np.rad2deg(robot.inclination(q_apex))) if q_apex is not None else None,
+           "apex_toe_clearance_m": toe,
+           "highest_cog_m": float(res.q[:, Q["z_G"]].max()),
+           "stop_energy_J": e_apex, "range_excursion_deg": range_excursion_deg(res, robot),
+           "peak_command_Nm": float(np.abs(res.command).max()) if res.command is not None else None,
+           "saturated_share": _saturated_share(res)}
+    row.update(_joint_errors(res, ref, t_flight_end=t_td))
+    row.update(_landing_numbers(res, robot, ref, e_land, landing_tick))
+    return row
+
+
+def _landing_numbers(res: SimResult, robot: Robot, ref: Reference, e_land: float, landing_tick: int | None) -> dict:
+    """The landing's row keys (:data:`LANDING_ROW_KEYS`); None each where the run did not land."""
+    out = dict.fromkeys(LANDING_ROW_KEYS)
+    out["landing_stop_energy_J"] = e_land
+    t_td = res.touchdown_time
+    if t_td is None:
+        return out
+    land = res.phase == "landing"
+    fz = res.f[land, 1]
+    mg = robot.total_mass * robot.g
+    out.update({"touchdown_time_s": t_td,
+                "impulse_normal_N_s": float(res.impact_impulse[1]) if res.impact_impulse is not None else None,
+                "impact_energy_lost_J": res.impact_energy_lost,
+                "landing_peak_ground_force_N": float(fz.max()), "landing_peak_ground_force_per_mg": float(fz.max() / mg),
+                "lowest_cog_m": float(res.q[land, Q["z_G"]].min()),
+                "final_joint_speed_rad_per_s": float(np.abs(res.dq[-1, Q.joints]).max())})
+    k0 = landing_start_tick(t_td, ref.sample_time) if landing_tick is None else landing_tick
+    k = np.arange(k0, len(ref.t))
+    tk = k * ref.sample_time
+    k, tk = k[tk <= res.t[-1] + 1e-12], tk[tk <= res.t[-1] + 1e-12]
+    if len(k) and land.sum() > 1:
+        th = np.column_stack([np.interp(tk, res.t[land], res.q[land, j]) for j in Q.indices(JOINTS)])
+        err = np.rad2deg(th - ref.theta["landing"][np.minimum(k - k0, len(ref.t) - 1)])
+        out["landing_joint_error_max_deg"] = float(np.abs(err).max())
+        out["landing_joint_error_rms_deg"] = float(np.sqrt(np.mean(err ** 2)))
+    return out
+
+
 def _saturated_share(res: SimResult) -> float | None:
     """Share of the samples at which the envelope cut the command (on either joint)."""
     if res.command is None or not len(res.tau):
@@ -153,11 +292,14 @@ def run_trial(cfg: Config, ref: Reference, index: int | None, seed: int = 0) -> 
     sim = Simulator(robot, rtol=st.rtol, atol=st.atol, saturating=True, torque_gain=real.torque_gain,
                     motor=envelope, slip_force_min=cfg.baseline.slip_force_min)
     q0 = robot.initial_q(real.initial_posture)
-    res = sim.run_sampled(TrackingController(ref, gains, st.controller.phase_source), q0, t_max=float(ref.t[-1]),
-                          sample_time=st.controller.sample_time, delay=st.controller.delay)
-    row = {"trial": "nominal" if index is None else index, **classify(res, robot, ref, st)}
+    ctrl = TrackingController(ref, gains, st.controller.phase_source)
+    # a whole motion: on through the touchdown to the plan's rest + the settling margin (ref.t's end)
+    res = sim.run_sampled(ctrl, q0, t_max=float(ref.t[-1]), sample_time=st.controller.sample_time,
+                          delay=st.controller.delay, **({"land": True} if ref.has_landing else {}))
+    row = {"trial": "nominal" if index is None else index,
+           **classify(res, robot, ref, st, **({"landing_tick": ctrl.landing_tick} if ref.has_landing else {}))}
     row.update({k: real.factors[k] for k in sorted(real.factors)})
-    return Trial(index, real, res, robot, row)
+    return Trial(index, real, res, robot, row, ctrl)
 
 
 _GAINS: dict = {}
@@ -186,8 +328,10 @@ def at_most(value, threshold) -> dict:
 
 def apex_errors(row: dict, plan: dict) -> tuple:
     """(relative CoG apex error, beta error [deg], relative toe-clearance error) of a tracked jump's row
-    against the plan's apex (:attr:`Reference.apex`); None each when the run reached no apex."""
-    if row["status"] != "apex":
+    against the plan's apex (:attr:`Reference.apex`); None each when the run reached no apex (a whole
+    motion's row: its apex on the way to the landing)."""
+    motion = "touchdown_time_s" in row
+    if (row.get("apex_height_m") is None) if motion else row["status"] != "apex":
         return None, None, None
     return (abs(row["apex_height_m"] - plan["apex_height_m"]) / plan["apex_height_m"],
             abs(row["apex_inclination_deg"] - plan["apex_inclination_deg"]),
@@ -196,29 +340,65 @@ def apex_errors(row: dict, plan: dict) -> tuple:
 
 
 def nominal_checks(row: dict, ref: Reference, st: TrackingSettings) -> dict:
-    """The nominal tracked jump against the plan, each number with its threshold and verdict."""
+    """The nominal tracked jump against the plan, each number with its threshold and verdict. A whole
+    motion's: ``succeeded`` needs the landing too (no failure of any kind, so the robot landed), and the
+    touchdown impulse within ``tracking.max_impulse_error_percent`` of the plan's, the stops quiet in the
+    landing (``tracking.max_stop_energy_mJ``); the other landing numbers: :func:`landing_against_plan`."""
     h_err, b_err, c_err = apex_errors(row, ref.apex)
-    return {"succeeded": {"value": row["failures"] or "success", "threshold": "success", "passed": row["success"]},
-            "height_error": at_most(h_err, st.max_height_error_percent / 100),
-            "apex_inclination_error_deg": at_most(b_err, st.max_apex_inclination_error_deg),
-            "toe_clearance_error": at_most(c_err, st.max_toe_clearance_error_percent / 100),
-            "stop_energy_J": at_most(row["stop_energy_J"], st.max_stop_energy)}
+    out = {"succeeded": {"value": row["failures"] or "success", "threshold": "success", "passed": row["success"]},
+           "height_error": at_most(h_err, st.max_height_error_percent / 100),
+           "apex_inclination_error_deg": at_most(b_err, st.max_apex_inclination_error_deg),
+           "toe_clearance_error": at_most(c_err, st.max_toe_clearance_error_percent / 100),
+           "stop_energy_J": at_most(row["stop_energy_J"], st.max_stop_energy)}
+    if ref.has_landing:
+        d = landing_against_plan(row, ref)
+        out["landed"] = {"value": row["status"], "threshold": "landed", "passed": row["status"] == "landed"}
+        out["impulse_error"] = at_most(d["impulse_error_rel"], st.max_impulse_error_percent / 100)
+        out["landing_stop_energy_J"] = at_most(row.get("landing_stop_energy_J"), st.max_stop_energy)
+    return out
+
+
+def landing_against_plan(row: dict, ref: Reference) -> dict:
+    """A tracked landing's numbers against the plan's (:attr:`Reference.landing`), reported without a
+    threshold but the impulse's (:func:`nominal_checks`): touchdown time error [s] (tracked - plan), normal
+    impulse relative error, impact loss, peak ground force and lowest CoG differences (tracked - plan)."""
+    p = ref.landing or {}
+
+    def diff(key, plan_key, rel=False):
+        v, w = row.get(key), p.get(plan_key)
+        if v is None or w is None:
+            return None
+        return abs(v - w) / max(abs(w), 1e-12) if rel else v - w
+    return {"touchdown_time_error_s": diff("touchdown_time_s", "touchdown_time_s"),
+            "impulse_error_rel": diff("impulse_normal_N_s", "impulse_normal_N_s", rel=True),
+            "impact_energy_lost_difference_J": diff("impact_energy_lost_J", "impact_energy_lost_J"),
+            "peak_ground_force_difference_N": diff("landing_peak_ground_force_N", "peak_ground_force_N"),
+            "peak_ground_force_per_mg_difference": diff("landing_peak_ground_force_per_mg", "peak_ground_force_per_mg"),
+            "lowest_cog_difference_m": diff("lowest_cog_m", "lowest_cog_m")}
 
 
 def summarize_trials(rows: list, requested: int, plan_apex_height: float | None = None,
-                     initial_cog_height: float | None = None) -> dict:
+                     initial_cog_height: float | None = None, kinds: tuple | None = None) -> dict:
     """Success rate, the median and 5-95 % quantiles of the outcome, and the failure kinds' counts; given
     the plan's apex and initial CoG heights, also the tracked height the rate comes with
     (``tracked_height``: :func:`tracked_heights`), the success rate at each of :data:`HEIGHT_FRACTIONS`
     (``success_rate_at_height_fraction``: :func:`success_rate_at`) and the bimodality
-    (``height_modes``: :func:`height_modes`), all from the rows."""
+    (``height_modes``: :func:`height_modes`), all from the rows. ``kinds``: the failure kinds counted (default
+    :data:`FAILURES`, with :data:`LANDING_FAILURES` when the rows are a whole motion's); with the landing kinds the
+    landing's numbers get their quantiles too."""
+    landing = any("touchdown_time_s" in r for r in rows)
+    kinds = (FAILURES + (LANDING_FAILURES if landing else ())) if kinds is None else tuple(kinds)
     n = len(rows)
     ok = [r for r in rows if r["success"]]
     out = {"requested": requested, "finished": n, "successes": len(ok),
            "success_rate": len(ok) / n if n else None,
-           "failures": {k: sum(k in r["failures"].split(";") for r in rows) for k in FAILURES}}
-    for key in ("apex_height_m", "apex_inclination_deg", "apex_toe_clearance_m", "stop_energy_J",
-                "takeoff_time_s", "stance_joint_error_max_deg", "flight_joint_error_max_deg"):
+           "failures": {k: sum(k in r["failures"].split(";") for r in rows) for k in kinds}}
+    keys = ("apex_height_m", "apex_inclination_deg", "apex_toe_clearance_m", "stop_energy_J",
+            "takeoff_time_s", "stance_joint_error_max_deg", "flight_joint_error_max_deg")
+    if set(LANDING_FAILURES) & set(kinds):
+        keys += ("touchdown_time_s", "impulse_normal_N_s", "impact_energy_lost_J", "landing_peak_ground_force_per_mg",
+                 "lowest_cog_m", "landing_stop_energy_J", "final_joint_speed_rad_per_s", "landing_joint_error_max_deg")
+    for key in keys:
         vals = np.array([r[key] for r in rows if r.get(key) is not None], float)
         out[key] = ({"median": float(np.median(vals)), "q05": float(np.quantile(vals, 0.05)),
                      "q95": float(np.quantile(vals, 0.95)), "n": int(len(vals))} if len(vals) else None)
