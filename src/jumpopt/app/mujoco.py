@@ -12,6 +12,15 @@ flight against the plan (CoG apex, beta at the apex, energy into the joint limit
 ``mujoco``), the default soft contact's numbers reported beside them, not judged. ``mujoco.json`` lists
 what MuJoCo shares with the project's model by construction (:data:`SHARED_BY_CONSTRUCTION`: an agreement
 there is no evidence) and what it computes on its own (:data:`INDEPENDENT`: what "MuJoCo agrees" claims).
+
+A jump-and-land folder (``problem.task: jump_and_land``, its ``landing.csv``) is also run through its landing
+(:func:`jumpopt.sim.mujoco_runner.land_in_mujoco`, with each contact): ``mujoco.json``'s ``landing`` holds MuJoCo's
+touchdown, impulse over :data:`~jumpopt.sim.mujoco_runner.IMPACT_WINDOW`, peak ground force, lowest CoG, bounce,
+slip and final joint rates beside the plan's, and ``mujoco_landing.png`` the landing. The stiff contact's landing
+is judged on what MuJoCo can be trusted for (it lands: no bounce, the toe slips at most
+:data:`MAX_LANDING_SLIP`, the lowest CoG within :data:`MAX_LOWEST_COG_ERROR` of the plan's); the impulse and the
+peak force are reported, not judged (:data:`LANDING_NOTE`: a soft contact spreads the plan's plastic impulse over
+milliseconds, so its peak is the contact model's).
 """
 
 from __future__ import annotations
@@ -23,17 +32,26 @@ import numpy as np
 
 from jumpopt.app.atomic_files import atomic_write_text, save_figure, write_json
 from jumpopt.app.jump_files import write_config
+from jumpopt.app.landing import is_landing_folder, load_motion
 from jumpopt.app.result_folder import write_result
 from jumpopt.app.track import load_plan
 from jumpopt.config.schema import Config
-from jumpopt.robot.layout import Q
+from jumpopt.robot.layout import F, Q
 from jumpopt.robot.model import robot_of
 from jumpopt.sim.controller import Reference
-from jumpopt.sim.mujoco_runner import MujocoLeg, MujocoMissing, _mujoco, agreement, track_in_mujoco
+from jumpopt.sim.mujoco_runner import (
+    LandingPlan,
+    MujocoLeg,
+    MujocoMissing,
+    _mujoco,
+    agreement,
+    land_in_mujoco,
+    track_in_mujoco,
+)
 from jumpopt.sim.mujoco_scene import TIMESTEP, mjcf
 from jumpopt.sim.trials import apex_errors, at_most, run_trial, trial_gains
 
-__all__ = ["run_mujoco", "mujoco_into", "mujoco_available", "flight_checks", "MujocoMissing"]
+__all__ = ["run_mujoco", "mujoco_into", "mujoco_available", "flight_checks", "landing_checks", "MujocoMissing"]
 
 GATED_RUN = "mujoco_stiff_contact"          #: the run whose flight the checks judge (near the plan's rigid ground)
 REPORTED_RUN = "mujoco_default_contact"     #: MuJoCo's own soft contact: its numbers beside, not judged
@@ -54,6 +72,25 @@ INDEPENDENT = (
     "the spring's elastic force: MuJoCo's fixed tendon with its dead band (its length, eq. 1, is ours)",
 )
 
+#: [m] the landing's gates on the stiff contact (*inferred*, module constants: the config schema has none): the toe's
+#: travel along the ground after the touchdown (the plan's toe is pinned; MuJoCo's stiff contact creeps ~0.1 mm,
+#: a slip is millimetres and more) ...
+MAX_LANDING_SLIP = 5e-3
+#: ... and the lowest CoG against the plan's (the plan's landing sinks the CoG ~0.1 m; the stiff contact sinks the
+#: toe ~1 mm and the controller's tracking error is a few mm)
+MAX_LOWEST_COG_ERROR = 5e-3
+#: why the impulse and the peak force are reported, not judged
+LANDING_NOTE = (
+    "the plan's touchdown is a plastic impact: an impulse L in zero time (no peak force; its peak_ground_force_N "
+    "is the landing stance's, after the impact). MuJoCo's soft contact is an independent model of it: the toe "
+    "is stopped over about a contact time constant, the force rising to L / (that time) (~L / 1 ms under the stiff "
+    "contact, hundreds of N; a spread, lower bump under the default 20 ms contact), so the peak is the contact "
+    "model's, not the plan's. The impulse is compared over a window from MuJoCo's own touchdown: MuJoCo's "
+    "integral of f dt over the window against the plan's L plus its stance force's integral over the same "
+    "window; it holds momentum (the integral of f_z - m g over the window equals m times the CoG's change of "
+    "dz_G) to the step's resolution of the contact's onset. Judged: it lands (no bounce), the toe does not slip, "
+    "the lowest CoG is the plan's.")
+
 
 def flight_checks(summary: dict, plan_apex: dict, mc) -> dict:
     """A MuJoCo run's ``summary`` (:func:`track_in_mujoco`) against the plan's apex (``Reference.apex``) with
@@ -66,6 +103,18 @@ def flight_checks(summary: dict, plan_apex: dict, mc) -> dict:
             "joint_limit_energy_J": at_most(summary["joint_limit_energy_J"], mc.max_joint_limit_energy)}
 
 
+def landing_checks(landing: dict, plan: dict) -> dict:
+    """A landing run's figures (``summary["landing"]`` of :func:`land_in_mujoco`) against the plan's
+    (``summary["plan_landing"]``): it landed (touched down, no bounce), the toe's slip [m] and the lowest CoG's
+    error [m] within :data:`MAX_LANDING_SLIP` and :data:`MAX_LOWEST_COG_ERROR`, each {"value", "threshold",
+    "passed"}."""
+    landed = landing.get("touchdown_time_s") is not None
+    low = abs(landing["lowest_cog_m"] - plan["lowest_cog_m"]) if landed else None
+    return {"landed": {"value": landing["status"], "threshold": "landed", "passed": landing["status"] == "landed"},
+            "toe_slip_m": at_most(landing.get("toe_slip_m"), MAX_LANDING_SLIP),
+            "lowest_cog_error_m": at_most(low, MAX_LOWEST_COG_ERROR)}
+
+
 def mujoco_available() -> bool:
     try:
         _mujoco()
@@ -74,7 +123,9 @@ def mujoco_available() -> bool:
     return True
 
 
-def mujoco_into(folder: Path, cfg: Config, plan, video: bool = False, progress: bool = True) -> dict:
+def mujoco_into(folder: Path, cfg: Config, plan, video: bool = False, progress: bool = True, motion=None) -> dict:
+    """``jumpopt mujoco``'s work into ``folder``; ``motion`` (a jump-and-land folder's
+    :class:`~jumpopt.jump.trajectory.MotionTrajectory`): also run through its landing (module docstring)."""
     mc = cfg.mujoco
     robot = robot_of(cfg.robot)
     ref = Reference.from_trajectory(plan, cfg.tracking.controller.sample_time, robot)
@@ -94,6 +145,15 @@ def mujoco_into(folder: Path, cfg: Config, plan, video: bool = False, progress: 
     if "spring_force_error_Nm" in agree:
         checks["spring_force"] = at_most(agree["spring_force_error_Nm"], mc.max_holding_torque_error_Nm)
     checks.update({f"stiff_contact_{k}": c for k, c in flight_checks(runs[GATED_RUN].summary, ref.apex, mc).items()})
+    landing, landing_runs = None, {}
+    if motion is not None:
+        prepared = LandingPlan.of(cfg, motion, gains)
+        landing_runs = {k: land_in_mujoco(cfg, prepared, gains, solref_timeconst=tc)
+                        for k, tc in (("mujoco_default_contact", mc.contact_timeconst),
+                                      ("mujoco_stiff_contact", mc.stiff_contact_timeconst))}
+        landing = _landing_section(landing_runs, prepared.figures)
+        checks.update({f"landing_stiff_contact_{k}": c for k, c in
+                       landing_checks(landing[GATED_RUN], prepared.figures).items()})
     out = {"config": cfg.name, "agreement": agree, "checks": checks,
            "passed": all(c["passed"] for c in checks.values()), "gated_run": GATED_RUN,
            "default_contact_not_gating": flight_checks(runs[REPORTED_RUN].summary, ref.apex, mc),
@@ -107,17 +167,87 @@ def mujoco_into(folder: Path, cfg: Config, plan, video: bool = False, progress: 
                                    "mujoco_stiff_contact": mc.stiff_contact_timeconst},
            "controller": {"sample_time_s": cfg.tracking.controller.sample_time, **gains.to_dict(),
                           "phase_source": cfg.tracking.controller.phase_source}}
+    if landing is not None:
+        out["landing"] = landing
     atomic_write_text(folder / "model.xml", mjcf(cfg.robot, solref_timeconst=mc.contact_timeconst))
     fig = _figure(plan, runs, cfg.name)
     save_figure(fig, folder / "mujoco.png")
     plt.close(fig)
+    if landing_runs:
+        fig = _landing_figure(motion, landing_runs, cfg.name)
+        save_figure(fig, folder / "mujoco_landing.png")
+        plt.close(fig)
     if video:
-        out["video"] = _video(cfg, runs["mujoco_default_contact"], folder / "mujoco.gif")
+        shown = landing_runs.get("mujoco_default_contact") or runs["mujoco_default_contact"]
+        out["video"] = _video(cfg, shown, folder / "mujoco.gif")
     write_json(folder / "mujoco.json", out)
     write_config(folder, cfg)
     if progress:
         print_mujoco(out)
     return out
+
+
+def _compared(lf: dict, plan: dict) -> dict:
+    """A landing run's figures against the plan's: differences and ratios (MuJoCo - plan, MuJoCo / plan)."""
+    if lf.get("touchdown_time_s") is None:
+        return {}
+    after = lf["peak_ground_force_after_impact_N"]
+    return {"touchdown_time_difference_s": lf["touchdown_time_s"] - plan["touchdown_time_s"],
+            "window_impulse_normal_ratio": lf["impulse_normal_N_s"] / plan["window_impulse_normal_N_s"],
+            "impact_impulse_normal_N_s": lf["impulse_normal_N_s"] - (plan["window_impulse_normal_N_s"]
+                                                                      - plan["impulse_normal_N_s"]),
+            "peak_ground_force_ratio": lf["peak_ground_force_N"] / plan["peak_ground_force_N"],
+            "peak_ground_force_after_impact_ratio": None if after is None else after / plan["peak_ground_force_N"],
+            "lowest_cog_difference_m": lf["lowest_cog_m"] - plan["lowest_cog_m"]}
+
+
+def _landing_section(runs: dict, plan: dict) -> dict:
+    """``mujoco.json``'s ``landing``: the plan's landing figures, each run's beside them, the default contact's
+    checks (not judged) and why the impulse and the peak are not judged."""
+    out = {"gated_run": GATED_RUN, "impact_window_s": plan["impact_window_s"], "note": LANDING_NOTE,
+           "inferred_thresholds": {"max_toe_slip_m": MAX_LANDING_SLIP, "max_lowest_cog_error_m": MAX_LOWEST_COG_ERROR},
+           "plan": plan}
+    for k, r in runs.items():
+        lf = r.summary["landing"]
+        out[k] = {**lf, "compared_with_plan": _compared(lf, plan),
+                  "jump": {n: r.summary[n] for n in ("takeoff_time_s", "apex_height_m", "apex_inclination_deg")}}
+    out["default_contact_not_gating"] = landing_checks(out[REPORTED_RUN], plan)
+    return out
+
+
+def _landing_figure(motion, runs, name):
+    """The landing, plan and MuJoCo runs, each on the time from its own touchdown: CoG height, the ground's normal
+    force (symlog: the soft contact's spike beside the stance) and the knee angle."""
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+    lead = 0.02
+    tp = np.linspace(motion.t_touchdown - lead, motion.t_touchdown, 30)
+    tl = np.linspace(motion.t_touchdown, motion.t_end, 300)
+    before, land = motion.sample(tp, "flight"), motion.sample(tl, "landing")
+    styles = {"mujoco_default_contact": "C1--", "mujoco_stiff_contact": "C2-"}
+    for ax, (key, label, scale) in zip(axes, (("z", "CoG height z_G [mm]", 1e3), ("f", "ground force f_z [N]", 1.0),
+                                              ("knee", "knee angle θ2 [deg]", 180 / np.pi))):
+        def col(q, f, key=key, scale=scale):
+            return {"z": q[:, Q["z_G"]], "f": f[:, F["f_z"]], "knee": q[:, Q["theta2"]]}[key] * scale
+        ax.plot((tp - motion.t_touchdown) * 1e3, col(before["q"], before["f"]), "k-", lw=1.3)
+        ax.plot((tl - motion.t_touchdown) * 1e3, col(land["q"], land["f"]), "k-", lw=1.3,
+                label="plan (its impulse at 0 not drawn)" if key == "f" else "plan")
+        for k, r in runs.items():
+            td = r.events.get("touchdown")
+            if td is None:
+                continue
+            keep = r.t >= td - lead
+            ax.plot((r.t[keep] - td) * 1e3, col(r.q[keep], r.force[keep]), styles.get(k, "C3:"), lw=1.0,
+                    label=k.replace("_", " "))
+        ax.axvline(0.0, color="0.6", lw=0.8)
+        ax.set_xlabel("time from touchdown [ms]")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[1].set_yscale("symlog", linthresh=20.0)
+    axes[1].set_ylim(bottom=-1.0)
+    axes[1].legend(fontsize=7)
+    fig.suptitle(f"{name}: the landing in MuJoCo (eq. 26 on the plan's landing from MuJoCo's touchdown)", fontsize=10)
+    fig.tight_layout()
+    return fig
 
 
 def _figure(plan, runs, name):
@@ -208,6 +338,7 @@ def _video(cfg, run, path: Path) -> str:
     def draw(k):
         im.set_data(frames[k])
         phase = "stance" if run.contact[idx[k]] and times[k] <= run.events.get("takeoff", np.inf) else "flight"
+        phase = "landing" if times[k] >= run.events.get("touchdown", np.inf) else phase
         caption.set_text(f"{cfg.name} in MuJoCo (its default contact): t = {times[k]:.2f} s, {phase}\n"
                          f"(played {slow:g}x slower than real time)")
         return [im, caption]
@@ -250,17 +381,60 @@ def print_mujoco(out: dict) -> None:
     print("  shared with the project's model by construction (no evidence): "
           + "; ".join(x.split(":")[0] for x in out["shared_by_construction"]))
     print("  independent (what 'MuJoCo agrees' claims): " + "; ".join(x.split(":")[0] for x in out["independent"]))
+    if "landing" in out:
+        print_landing(out["landing"], out["checks"])
     bad = [k for k, c in out["checks"].items() if not c["passed"]]
     print("  MuJoCo checks " + ("PASSED" if not bad else "FAILED: " + ", ".join(bad)))
+
+
+def print_landing(la: dict, checks: dict) -> None:
+    """The landing's lines of :func:`print_mujoco`: plan / stiff contact / default contact."""
+    p, runs = la["plan"], [la["mujoco_stiff_contact"], la["mujoco_default_contact"]]
+
+    def each(key, fmt, scale=1.0):
+        return " / ".join("-" if r.get(key) is None else format(r[key] * scale, fmt) for r in runs)
+    print(f"  landing in MuJoCo (plan / stiff contact / default contact; the impact window "
+          f"{la['impact_window_s'] * 1e3:g} ms from each touchdown):")
+    print(f"    touchdown [s]: {p['touchdown_time_s']:.4f} / {each('touchdown_time_s', '.4f')}")
+    print(f"    ground impulse over the window, normal [N s]: {p['window_impulse_normal_N_s']:.3f} (the plastic "
+          f"L_z {p['impulse_normal_N_s']:.3f} + its stance force) / {each('impulse_normal_N_s', '.3f')}; "
+          f"tangential: {p['window_impulse_tangential_N_s']:.3f} (L_x {p['impulse_tangential_N_s']:.3f}) / "
+          f"{each('impulse_tangential_N_s', '.3f')}")
+    print(f"    momentum over the window, MuJoCo's own (integral of f_z - m g against m d(dz_G), relative): "
+          f"{each('momentum_residual', '+.1%')}")
+    print(f"    peak ground force [N]: {p['peak_ground_force_N']:.1f} (the landing stance's; the impact an impulse) / "
+          f"{each('peak_ground_force_N', '.1f')} (the contact's spike, above the plan's post-impact force for "
+          f"{each('impact_duration_s', '.1f', 1e3)} ms); past the window "
+          f"{each('peak_ground_force_after_impact_N', '.1f')}")
+    print(f"    lowest CoG [mm]: {p['lowest_cog_m'] * 1e3:.1f} / {each('lowest_cog_m', '.1f', 1e3)}; "
+          f"toe slip [mm] {each('toe_slip_m', '.2f', 1e3)}; longest contact gap [ms] "
+          f"{each('longest_contact_gap_s', '.1f', 1e3)}; final joint speed [rad/s] "
+          f"{each('final_joint_speed_max_rad_per_s', '.2f')}")
+    gated = {k.removeprefix("landing_stiff_contact_"): c for k, c in checks.items()
+             if k.startswith("landing_stiff_contact_")}
+    rep = la["default_contact_not_gating"]
+
+    def val(c, scale):
+        v = c["value"]
+        return v if isinstance(v, str) or v is None else f"{v * scale:.2f}"
+    print("    judged on the stiff contact (default contact beside, not judged): "
+          f"landed {val(gated['landed'], 1)} ({val(rep['landed'], 1)}), toe slip {val(gated['toe_slip_m'], 1e3)} mm "
+          f"(at most {MAX_LANDING_SLIP * 1e3:g}; {val(rep['toe_slip_m'], 1e3)}), lowest CoG error "
+          f"{val(gated['lowest_cog_error_m'], 1e3)} mm (at most {MAX_LOWEST_COG_ERROR * 1e3:g}; "
+          f"{val(rep['lowest_cog_error_m'], 1e3)})")
+    print("    the impulse and the peak force are reported, not judged: the plan's impact is plastic (an impulse in "
+          "zero time), MuJoCo's contact spreads it over ~its time constant, so the peak is the contact model's")
 
 
 def run_mujoco(result_dir, out=None, force: bool = False, video: bool = False, progress: bool = True) -> dict:
     """``jumpopt mujoco``: into ``out`` (default ``result_dir/mujoco``)."""
     cfg, plan = load_plan(result_dir)
+    motion = load_motion(result_dir)[1] if is_landing_folder(result_dir) else None
     _mujoco()                       # fail early, before any work, when mujoco is missing
     out = Path(out) if out else Path(result_dir) / "mujoco"
-    res = write_result(out, force, lambda folder: mujoco_into(folder, cfg, plan, video, progress))
+    res = write_result(out, force, lambda folder: mujoco_into(folder, cfg, plan, video, progress, motion))
     if progress:
         gif = ", mujoco.gif" if video and str(res.get("video", "")).startswith("mujoco.gif") else ""
-        print(f"  -> {out}/mujoco.json, model.xml, mujoco.png{gif}")
+        land = ", mujoco_landing.png" if motion is not None else ""
+        print(f"  -> {out}/mujoco.json, model.xml, mujoco.png{land}{gif}")
     return res

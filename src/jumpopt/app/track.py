@@ -12,6 +12,12 @@ Reads a result folder of ``jumpopt solve`` (or one model's folder of ``jumpopt c
 * ``tracking.png`` (plan against tracked joint angles and torques, the nominal trial) and
   ``heights.png`` (the trials' apex heights against the plan and the paper's experiment).
 
+A jump-and-land folder (``problem.task: jump_and_land``, its ``landing.csv``:
+:func:`~jumpopt.app.landing.is_landing_folder`) is tracked as a whole motion, through the touchdown and the
+landing (:func:`~jumpopt.app.landing.load_motion`; the plan's impulse from its ``summary.json``): tracking.json
+gains the plan's and the nominal robot's landing numbers and the landing's failure kinds, trials.csv the
+landing columns (:data:`LANDING_TRIAL_COLUMNS`), tracking.png the whole motion.
+
 Exit status (:mod:`jumpopt.app.exit_status`), by the trust level reached (:mod:`jumpopt.check.trust`):
 0 robust (the plan verified, the nominal tracked jump within its checks, and at least
 ``verification.min_robust_success`` of the mismatched robots succeed); 4 verified on the model but not robust;
@@ -25,6 +31,7 @@ import json
 from pathlib import Path
 
 import matplotlib.pyplot as plt
+import numpy as np
 
 from jumpopt.app.atomic_files import save_figure, write_csv, write_json
 from jumpopt.app.jump_files import read_trajectory_csv, write_config
@@ -32,16 +39,18 @@ from jumpopt.app.result_folder import write_result
 from jumpopt.check.tracking import track_plan
 from jumpopt.check.trust import level_text, trust
 from jumpopt.config.schema import Config, ConfigError, load_config
-from jumpopt.jump.trajectory import JumpTrajectory
+from jumpopt.jump.trajectory import JumpTrajectory, MotionTrajectory
 from jumpopt.plots.tracking import plot_heights, plot_tracking
 from jumpopt.robot.model import robot_of
-from jumpopt.sim.trials import BIMODAL_SHARE, LOW_FRACTION, NEAR_PLAN
+from jumpopt.sim.trials import BIMODAL_SHARE, LANDING_ROW_KEYS, LOW_FRACTION, NEAR_PLAN
 
 #: trials.csv's leading columns (the drawn parameters follow, by name)
 TRIAL_COLUMNS = ["trial", "success", "failures", "status", "takeoff_time_s", "apex_time_s", "apex_height_m",
                  "rise_fraction", "apex_inclination_deg", "apex_toe_clearance_m", "highest_cog_m", "stop_energy_J",
                  "range_excursion_deg", "stance_joint_error_max_deg", "stance_joint_error_rms_deg",
                  "flight_joint_error_max_deg", "flight_joint_error_rms_deg", "peak_command_Nm", "saturated_share"]
+#: a whole motion's trials.csv: these after TRIAL_COLUMNS (then the drawn parameters)
+LANDING_TRIAL_COLUMNS = list(LANDING_ROW_KEYS)
 
 
 def plan_verification(result_dir) -> dict | None:
@@ -67,18 +76,46 @@ def load_plan(result_dir) -> tuple[Config, JumpTrajectory]:
     return cfg, JumpTrajectory.from_table(data, robot_of(cfg.robot))
 
 
-def track_into(folder: Path, cfg: Config, plan: JumpTrajectory, trials=None, seed=None, workers=None,
-               scheduler=None, progress: bool = True, should_stop=None, verification=None) -> dict:
+def plan_impulse(result_dir) -> list | None:
+    """A jump-and-land folder's planned touchdown impulse [L_x, L_z, L_guide] (its ``summary.json``), or None."""
+    try:
+        lam = json.loads((Path(result_dir) / "summary.json").read_text())["landing"]["impulse_N_s"]
+        return [float(v) for v in lam] if len(lam) == 3 else None
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
+class _WholeMotion:
+    """A :class:`MotionTrajectory` as :func:`plot_tracking` reads a plan: one grid over the whole motion."""
+
+    def __init__(self, motion: MotionTrajectory):
+        self.motion = motion
+
+    def grid(self, n_stance: int, n_flight: int) -> np.ndarray:
+        return self.motion.grid(n_stance, n_flight, n_stance)[0]
+
+    def sample(self, t) -> dict:
+        return self.motion.sample(t)
+
+
+def track_into(folder: Path, cfg: Config, plan: JumpTrajectory | MotionTrajectory, trials=None, seed=None,
+               workers=None, scheduler=None, progress: bool = True, should_stop=None, verification=None,
+               impulse=None) -> dict:
     """:func:`track_plan`, its files written into ``folder`` (which exists). ``verification``: the plan's
-    (its ``summary.json``'s), for the trust level (:mod:`jumpopt.check.trust`); None: not verified."""
-    res = track_plan(cfg, plan, trials, seed, workers, scheduler, progress, should_stop)
+    (its ``summary.json``'s), for the trust level (:mod:`jumpopt.check.trust`); None: not verified. A
+    :class:`MotionTrajectory`: the whole motion (``impulse``: the plan's touchdown impulse)."""
+    res = track_plan(cfg, plan, trials, seed, workers, scheduler, progress, should_stop, impulse=impulse)
     res["trust"] = trust(True, verification, res)
     nom, rows, ref = res.pop("_nominal"), res.pop("_rows"), res.pop("_reference")
-    extra = sorted({k for r in [nom.row, *rows] for k in r} - set(TRIAL_COLUMNS))
-    cols = TRIAL_COLUMNS + extra
+    lead = TRIAL_COLUMNS + (LANDING_TRIAL_COLUMNS if ref.has_landing else [])
+    extra = sorted({k for r in [nom.row, *rows] for k in r} - set(lead))
+    cols = lead + extra
     write_csv(folder / "trials.csv", cols, [[r.get(k) for k in cols] for r in [nom.row, *rows]])
     write_json(folder / "tracking.json", res)
-    fig, _ = plot_tracking(plan, nom, ref, title=f"{cfg.name}: plan against the tracked jump (nominal robot)")
+    motion = isinstance(plan, MotionTrajectory)
+    fig, _ = plot_tracking(_WholeMotion(plan) if motion else plan, nom, ref,
+                           title=f"{cfg.name}: plan against the tracked {'motion' if motion else 'jump'} "
+                                 "(nominal robot)")
     save_figure(fig, folder / "tracking.png")
     plt.close(fig)
     fig, _ = plot_heights(res, rows, cfg.name)
@@ -92,12 +129,19 @@ def track_into(folder: Path, cfg: Config, plan: JumpTrajectory, trials=None, see
 
 def run_track(result_dir, out=None, force: bool = False, trials=None, seed=None, workers=None, scheduler=None,
               progress: bool = True, should_stop=None) -> dict:
-    """``jumpopt track``: the plan of ``result_dir`` tracked, into ``out`` (default ``result_dir/tracking``)."""
-    cfg, plan = load_plan(result_dir)
+    """``jumpopt track``: the plan of ``result_dir`` tracked, into ``out`` (default ``result_dir/tracking``); a
+    jump-and-land folder's whole motion, through its landing."""
+    from jumpopt.app.landing import is_landing_folder, load_motion
+    impulse = None
+    if is_landing_folder(result_dir):
+        cfg, plan = load_motion(result_dir)
+        impulse = plan_impulse(result_dir)
+    else:
+        cfg, plan = load_plan(result_dir)
     out = Path(out) if out else Path(result_dir) / "tracking"
     verification = plan_verification(result_dir)
     res = write_result(out, force, lambda folder: track_into(folder, cfg, plan, trials, seed, workers, scheduler,
-                                                             progress, should_stop, verification))
+                                                             progress, should_stop, verification, impulse))
     if progress:
         print(f"  -> {out}/tracking.json, trials.csv, tracking.png, heights.png")
     return res
@@ -105,6 +149,19 @@ def run_track(result_dir, out=None, force: bool = False, trials=None, seed=None,
 
 def _mm(v):
     return "-" if v is None else f"{v * 1e3:.1f}"
+
+
+def _num(v, fmt="{:.3f}"):
+    return "-" if v is None else fmt.format(v)
+
+
+def landing_line(n: dict, plan: dict) -> str:
+    """The nominal robot's landing against the plan's (tracking.json's ``nominal`` and ``plan.landing``)."""
+    return (f"landing: {n['status']}; touchdown {_num(n.get('touchdown_time_s'))} s (plan "
+            f"{plan['touchdown_time_s']:.3f}), impulse {_num(n.get('impulse_normal_N_s'))} N s (plan "
+            f"{plan['impulse_normal_N_s']:.3f}), peak ground force {_num(n.get('landing_peak_ground_force_per_mg'), '{:.2f}')}"
+            f" m g (plan {plan['peak_ground_force_per_mg']:.2f}), lowest CoG {_mm(n.get('lowest_cog_m'))} mm (plan "
+            f"{plan['lowest_cog_m'] * 1e3:.1f}), stops {_mm(n.get('landing_stop_energy_J'))} mJ")
 
 
 def print_tracking(res: dict) -> None:
@@ -116,6 +173,8 @@ def print_tracking(res: dict) -> None:
           f"{p['apex_height_m'] * 1e3:.1f}), beta {beta} deg (plan {p['apex_inclination_deg']:.1f}), toe "
           f"{_mm(n['apex_toe_clearance_m'])} mm (plan {p['apex_toe_clearance_m'] * 1e3:.1f}), stops "
           f"{n['stop_energy_J'] * 1e3:.1f} mJ: {'PASSED' if n['passed'] else 'FAILED'}")
+    if "landing" in p:
+        print("  " + landing_line(n, p["landing"]))
     t = res["trials"]
     if t["finished"]:
         kinds = ", ".join(f"{k} {v}" for k, v in t["failures"].items() if v) or "none"

@@ -35,6 +35,12 @@ PHASE_SOURCES = ("contact", "plan")    #: which half of the plan the controller 
 SUBSAMPLES = 8       #: plan samples per control period averaged into its feed-forward
 #: [s] a whole motion's reference (and its trials) runs this long past the plan's rest, for the robot to settle
 LANDING_SETTLE = 0.3
+#: [s] *inferred* (one 2 ms control period): a whole motion's flight feed-forward takes the landing's first torque
+#: this long before the plan's touchdown. The plan's torque steps at the touchdown (the impact reverses the knee;
+#: the landing brakes it at once), and the command held from the last flight tick into the landing stance is
+#: the flight's: with it the ground pulls (f_z < 0) right after the impact, a micro-hop of tens of um the
+#: simulator ends as a bounce. The nominal robot touches down ~1.6 ms before the plan (coarse Model A land).
+TOUCHDOWN_PRELOAD = 2e-3
 
 
 @dataclass(frozen=True)
@@ -87,10 +93,12 @@ class Reference:
     takeoff goes on, the angles running on at takeoff's rates. The flight rows hold the flight, clamped
     at takeoff (an early takeoff starts from the flight side at takeoff) and held at the apex.
 
-    Of a whole motion (:attr:`has_landing`): the flight rows run on to the plan's touchdown (held there,
-    its posture at rest, past it), and the ``"landing"`` rows are the plan's landing on its own clock: row k
-    is the plan at ``t_touchdown + k sample_time`` (held at rest past ``t_rest``), as many rows as ``t``.
-    ``t_end`` stays the apex's time; ``landing`` holds the plan's landing figures.
+    Of a whole motion (:attr:`has_landing`): the flight rows run on to the plan's touchdown (past it, a late
+    touchdown, the angles run on at touchdown's rates, as the stance's past takeoff), their feed-forward the
+    landing's first torque from :data:`TOUCHDOWN_PRELOAD` before it; the ``"landing"`` rows are the plan's
+    landing on its own clock: row k is the plan at ``t_touchdown + k sample_time`` (held at rest past
+    ``t_rest``), as many rows as ``t``. ``t_end`` stays the apex's time; ``landing`` holds the plan's landing
+    figures (:func:`landing_figures`).
     """
     sample_time: float
     t: np.ndarray               # tick times
@@ -111,14 +119,14 @@ class Reference:
 
     @classmethod
     def from_trajectory(cls, traj, sample_time: float, robot: Robot, t_max: float | None = None,
-                        impulse=None) -> Reference:
+                        impulse=None, preload: float = TOUCHDOWN_PRELOAD) -> Reference:
         """Sample ``traj`` (a :class:`~jumpopt.jump.trajectory.JumpTrajectory`) at the ticks up to ``t_max``
         (default: the plan's apex + 0.3 s). A :class:`~jumpopt.jump.trajectory.MotionTrajectory` gives the
         three halves (class docstring), by default up to its rest + :data:`LANDING_SETTLE`; ``impulse``: the
         plan's touchdown impulse [L_x, L_z, L_guide] (its folder's summary), else the impact law at its
-        touchdown state."""
+        touchdown state; ``preload``: :data:`TOUCHDOWN_PRELOAD` (0: the flight's own torque to touchdown)."""
         if hasattr(traj, "t_touchdown"):
-            return cls._from_motion(traj, sample_time, robot, t_max, impulse)
+            return cls._from_motion(traj, sample_time, robot, t_max, impulse, preload)
         t_max = traj.t_end + 0.3 if t_max is None else t_max
         t = np.arange(0.0, t_max + 1e-12, sample_time)
         theta, dtheta, tau = {}, {}, {}
@@ -129,34 +137,42 @@ class Reference:
                    _apex_figures(traj, traj.t_end, robot), _initial_cog(traj))
 
     @classmethod
-    def _from_motion(cls, traj, sample_time, robot, t_max, impulse) -> Reference:
+    def _from_motion(cls, traj, sample_time, robot, t_max, impulse, preload) -> Reference:
         t_max = traj.t_end + LANDING_SETTLE if t_max is None else t_max
         t = np.arange(0.0, t_max + 1e-12, sample_time)
         theta, dtheta, tau = {}, {}, {}
         sub = (np.arange(SUBSAMPLES) + 0.5) / SUBSAMPLES * sample_time
-        halves = (("stance", t, (0.0, traj.t_takeoff)), ("flight", t, (traj.t_takeoff, traj.t_touchdown)),
-                  ("landing", traj.t_touchdown + t, (traj.t_touchdown, traj.t_end)))
-        for ph, ts, (a, b) in halves:
-            theta[ph], dtheta[ph], tau[ph] = _half(traj, ts, ph, a, b, sub)
+        t_td = traj.t_touchdown
+        first = (t_td - preload, traj.sample([t_td], "landing")["tau"][0])       # the landing's first torque
+        halves = (("stance", t, (0.0, traj.t_takeoff), None), ("flight", t, (traj.t_takeoff, t_td), first),
+                  ("landing", t_td + t, (t_td, traj.t_end), None))
+        for ph, ts, (a, b), tail in halves:
+            theta[ph], dtheta[ph], tau[ph] = _half(traj, ts, ph, a, b, sub, run_on=ph != "landing", tail=tail)
         return cls(float(sample_time), t, theta, dtheta, tau, float(traj.t_takeoff), float(traj.t_apex),
                    _apex_figures(traj, traj.t_apex, robot), _initial_cog(traj), float(traj.t_touchdown),
                    float(traj.t_end), landing_figures(traj, robot, impulse))
 
 
-def _half(traj, t, ph, a, b, sub):
+def _half(traj, t, ph, a, b, sub, run_on: bool | None = None, tail=None):
     """One half of a reference: the plan's ``ph`` side over [a, b] at the times ``t`` (angles, rates and the
-    period's mean torque), continued past its ends (module rules of :class:`Reference`)."""
+    period's mean torque), continued past its ends (rules of :class:`Reference`): past ``b`` the angles run on
+    at its rates (``run_on``, default the stance's) or the posture is held; ``tail`` (t_from, tau): the torque
+    from ``t_from`` on."""
+    run_on = ph == "stance" if run_on is None else run_on
     s = traj.sample(np.clip(t, a, b), ph)
     theta, dtheta = s["q"][:, Q.joints], s["dq"][:, Q.joints]
     # the feed-forward held over a period is the plan's mean torque over it (its impulse), not
     # the torque at its start: where the plan's torque moves within a period (the last ms of
     # stance carry ~250 W), a sample-and-hold would add or drop that period's work
-    ts = np.clip((t[:, None] + sub[None, :]).ravel(), a, b)
-    tau = traj.sample(ts, ph)["tau"].reshape(len(t), SUBSAMPLES, -1).mean(axis=1)
-    if ph == "stance":     # a late takeoff: the push goes on, the angles run on at takeoff's rates
+    ts = (t[:, None] + sub[None, :]).ravel()
+    tau = traj.sample(np.clip(ts, a, b), ph)["tau"]
+    if tail is not None:
+        tau[ts >= tail[0]] = tail[1]
+    tau = tau.reshape(len(t), SUBSAMPLES, -1).mean(axis=1)
+    if run_on:             # a late takeoff (touchdown): the motion goes on, the angles at its end's rates
         late = t > b
         theta[late] += np.outer(t[late] - b, dtheta[late][0]) if late.any() else 0.0
-    else:                  # past the apex (a jump's flight), the touchdown or the rest: hold the posture
+    else:                  # past the apex (a jump's flight) or the rest: hold the posture
         dtheta[t > b] = 0.0
     return theta, dtheta, tau
 

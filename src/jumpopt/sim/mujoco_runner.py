@@ -9,7 +9,14 @@ jump executed there by the tracking controller of eq. (26).
 * :func:`track_in_mujoco` runs :class:`jumpopt.sim.controller.TrackingController` on MuJoCo's physics: every
   2 ms the controller reads the joints, its command is held and saturated by the motor's full envelope
   at each physics step (0.1 ms, RK4), the pretension is applied, and the run ends at the CoG's apex after
-  the toe has left the ground. Contact, friction and joint limits are MuJoCo's own (soft constraints).
+  the toe has left the ground. Contact, friction and joint limits are MuJoCo's own (soft constraints);
+* :func:`land_in_mujoco` runs a whole planned motion (``problem.task: jump_and_land``) on through the flight's
+  descent to MuJoCo's own touchdown (the first toe contact after the flight), then eq. (26) on the plan's landing
+  from the next tick (:class:`LandingCommand`) to the plan's rest and :data:`SETTLE_TIME` on: the touchdown, the
+  ground impulse over :data:`IMPACT_WINDOW` (normal and tangential) with the momentum identity on MuJoCo's data, the
+  peak ground force, the lowest CoG, bounce, slip and the final joint rates, beside the plan's
+  (:func:`landing_figures`, :func:`plan_landing_figures`). The jump's path (:func:`track_in_mujoco`) is unchanged:
+  the two share one loop, which runs the same steps until the apex.
 
 ``mujoco`` is an optional dependency (``pip install -e '.[mujoco]'``); importing this module without it
 raises :class:`MujocoMissing` with the install line.
@@ -103,10 +110,10 @@ class MujocoLeg:
         q[Q["theta1"]], q[Q["theta2"]] = self.joints()[0]
         return q
 
-    def toe_contact(self, data=None) -> tuple[bool, np.ndarray]:
+    def toe_contact(self) -> tuple[bool, np.ndarray]:
         """(in contact, the ground's force on the toe as [f_x, f_z, f_guide] (:data:`jumpopt.robot.layout.F`;
-        f_guide is not measured here: 0)), of ``data`` (default: the leg's own)."""
-        mj, d = self.mj, self.data if data is None else data
+        f_guide is not measured here: 0))."""
+        mj, d = self.mj, self.data
         f6 = np.zeros(6)
         total = np.zeros(3)
         touching = False
@@ -195,7 +202,6 @@ class MujocoRun:
     toe_x: np.ndarray | None = None        # (n,) the toe's x (a landing run only)
     toe_z: np.ndarray | None = None        # (n,) the toe's height (a landing run only)
     cog_vz: np.ndarray | None = None       # (n,) the CoG's dz_G, MuJoCo's subtree velocity (a landing run only)
-    state_force: np.ndarray | None = None  # (n, 3) as ``force``, re-evaluated at each step's end state (landing)
 
 
 def track_in_mujoco(cfg: Config, ref, gains, t_max: float | None = None,
@@ -224,8 +230,7 @@ def _run(cfg: Config, ctrl, t_max: float, solref_timeconst: float | None, landin
     n_sub = max(1, int(round(dt / TIMESTEP)))
     limit = mj.mjtConstraint.mjCNSTR_LIMIT_JOINT
     ts, qs, taus, cons, forces = [], [], [], [], []
-    toe_x, toe_z, cog_vz, state_forces = [], [], [], []
-    scratch = mj.MjData(m) if landing is not None else None
+    toe_x, toe_z, cog_vz = [], [], []
     events: dict = {}
     stop_energy = 0.0
     limit_steps = 0
@@ -294,12 +299,6 @@ def _run(cfg: Config, ctrl, t_max: float, solref_timeconst: float | None, landin
             cons.append(touching)
             forces.append(f)
             if landing is not None:
-                # the contact force at the state the step ends in (a copy's forward pass; d is left alone): after
-                # an RK4 step d holds the last stage's, evaluated at a predicted state, which under the stiff
-                # contact's decaying spike falls short of the step's mean force by ~h / (2 tau)
-                mj.mj_copyData(scratch, m, d)
-                mj.mj_forward(m, scratch)
-                state_forces.append(leg.toe_contact(scratch)[1])
                 mj.mj_subtreeVel(m, d)
                 toe_x.append(float(toe[0]))
                 toe_z.append(float(toe[2]))
@@ -325,7 +324,6 @@ def _run(cfg: Config, ctrl, t_max: float, solref_timeconst: float | None, landin
     run = MujocoRun(np.array(ts), q, np.array(taus), np.array(cons), np.array(forces), events, summary)
     if landing is not None:
         run.toe_x, run.toe_z, run.cog_vz = np.array(toe_x), np.array(toe_z), np.array(cog_vz)
-        run.state_force = np.array(state_forces)
         events["final_joint_rates"] = leg.joints()[1].tolist()
     return run
 
@@ -389,25 +387,41 @@ class LandingCommand:
                 + self.kd * (self.dtheta[j] - x[X.joint_rates]))
 
 
+@dataclasses.dataclass(frozen=True)
+class LandingPlan:
+    """What a landing run takes from the plan, sampled once (the same for every contact): the push and the flight
+    down to the touchdown as a :class:`~jumpopt.sim.controller.Reference`, the landing's :class:`LandingCommand`
+    and the plan's landing figures (:func:`plan_landing_figures`)."""
+    reference: object
+    command: LandingCommand
+    figures: dict
+    window: float
+
+    @classmethod
+    def of(cls, cfg: Config, motion, gains, settle: float = SETTLE_TIME, window: float = IMPACT_WINDOW) -> LandingPlan:
+        from jumpopt.sim.controller import Reference
+        robot = robot_of(cfg.robot)
+        dt = cfg.tracking.controller.sample_time
+        ref = Reference.from_trajectory(_ToTouchdown(motion), dt, robot, t_max=motion.t_touchdown + LATE_TOUCHDOWN)
+        return cls(ref, LandingCommand.from_motion(motion, dt, gains, settle),
+                   plan_landing_figures(motion, robot, window), float(window))
+
+
 def land_in_mujoco(cfg: Config, motion, gains, solref_timeconst: float | None = None,
                    settle: float = SETTLE_TIME, window: float = IMPACT_WINDOW) -> MujocoRun:
-    """A whole planned motion (``motion``, a :class:`~jumpopt.jump.trajectory.MotionTrajectory`) run in MuJoCo
-    through its landing: the push and the flight (down to the plan's touchdown) tracked by eq. (26) as
-    :func:`track_in_mujoco` does, then from the first control tick after MuJoCo's toe touches down, eq. (26) on
-    the plan's landing (:class:`LandingCommand`), until the plan's landing duration and ``settle`` after that
-    touchdown. ``summary`` holds the jump's figures (its apex before the touchdown) and ``summary["landing"]``
-    MuJoCo's landing (:func:`landing_figures`, ``window`` its impact window) beside ``summary["plan_landing"]``,
-    the plan's (:func:`plan_landing_figures`)."""
-    from jumpopt.sim.controller import Reference, TrackingController
-    robot = robot_of(cfg.robot)
-    dt = cfg.tracking.controller.sample_time
-    ref = Reference.from_trajectory(_ToTouchdown(motion), dt, robot, t_max=motion.t_touchdown + LATE_TOUCHDOWN)
-    ctrl = TrackingController(ref, gains, cfg.tracking.controller.phase_source)
-    run = _run(cfg, ctrl, motion.t_touchdown + LATE_TOUCHDOWN, solref_timeconst,
-               LandingCommand.from_motion(motion, dt, gains, settle))
-    plan = plan_landing_figures(motion, robot, window)
-    run.summary["landing"] = landing_figures(run, robot, plan, window)
-    run.summary["plan_landing"] = plan
+    """A whole planned motion (``motion``, a :class:`~jumpopt.jump.trajectory.MotionTrajectory`, or its
+    :class:`LandingPlan`, which then sets ``settle`` and ``window``) run in MuJoCo through its landing: the push
+    and the flight (down to the plan's touchdown) tracked by eq. (26) as :func:`track_in_mujoco` does, then from
+    the first control tick after MuJoCo's toe touches down, eq. (26) on the plan's landing
+    (:class:`LandingCommand`), until the plan's landing duration and ``settle`` after that touchdown.
+    ``summary`` holds the jump's figures (its apex before the touchdown), ``summary["landing"]`` MuJoCo's
+    landing (:func:`landing_figures`) and ``summary["plan_landing"]`` the plan's (:func:`plan_landing_figures`)."""
+    from jumpopt.sim.controller import TrackingController
+    plan = motion if isinstance(motion, LandingPlan) else LandingPlan.of(cfg, motion, gains, settle, window)
+    ctrl = TrackingController(plan.reference, gains, cfg.tracking.controller.phase_source)
+    run = _run(cfg, ctrl, plan.figures["touchdown_time_s"] + LATE_TOUCHDOWN, solref_timeconst, plan.command)
+    run.summary["landing"] = landing_figures(run, robot_of(cfg.robot), plan.figures, plan.window)
+    run.summary["plan_landing"] = plan.figures
     return run
 
 

@@ -175,13 +175,17 @@ def classify(res: SimResult, robot: Robot, ref: Reference, st: TrackingSettings,
     return row
 
 
-def _stop_energy_at(res: SimResult, t: float) -> float:
-    """The energy the stops took out up to ``t`` (the integrated state behind ``res.stop_energy``, from the
-    run's dense output); the run's total where it has none there."""
-    for _ph, t0, t1, sol in res._dense:
-        if t0 - 1e-12 <= t <= t1 + 1e-12:
-            return float(np.asarray(sol(t)).ravel()[-1])
-    return float(res.stop_energy)
+def _stop_energy_at(res: SimResult, robot: Robot, t: float) -> float:
+    """The energy the stops took out up to ``t``: the run's exact total (``res.stop_energy``) split at ``t`` in
+    the ratio of the stops' power (eq. 31) integrated over the run's own samples (trapezoid; exact when one side
+    has none, as when the stops are not touched there)."""
+    total = float(res.stop_energy)
+    if total == 0.0 or t >= res.t[-1]:
+        return total
+    power = np.array([-float(np.dot(robot.stop_torque(q, dq), dq[Q.joints])) for q, dq in zip(res.q, res.dq)])
+    work = np.concatenate([[0.0], np.cumsum(0.5 * (power[1:] + power[:-1]) * np.diff(res.t))])
+    before, whole = float(np.interp(t, res.t, work)), float(work[-1])
+    return total * before / whole if whole != 0.0 else total
 
 
 def landing_start_tick(touchdown_time: float, sample_time: float) -> int:
@@ -202,13 +206,11 @@ def _classify_motion(res: SimResult, robot: Robot, ref: Reference, st: TrackingS
     t_to = res.takeoff_time
     if t_to is not None and (t_to < ref.t_takeoff - st.early_liftoff or (t_apex is not None and t_apex == t_to)):
         kinds.append("early_liftoff")
-    q_apex = res.state_at(t_apex, "flight")[X.q] if t_apex is not None and (res.phase == "flight").any() else None
-    if q_apex is None and t_apex is not None:         # an apex at a takeoff descending, the run over at once
-        q_apex = res.q[int(np.searchsorted(res.t, t_apex, side="right")) - 1]
+    q_apex = _apex_state(res, t_apex)
     toe = float(robot.positions(q_apex)["toe"][1]) if q_apex is not None else None
     if (res.status == "fell" and not landed_phase) or (toe is not None and toe < st.min_toe_clearance):
         kinds.append("fall")
-    e_apex = _stop_energy_at(res, t_apex) if t_apex is not None else float(res.stop_energy)
+    e_apex = _stop_energy_at(res, robot, t_apex) if t_apex is not None else float(res.stop_energy)
     if e_apex > st.stop_impact_energy:
         kinds.append("stop_impact")
     if t_apex is None and res.status in ("timeout", "landed"):
@@ -243,6 +245,16 @@ def _classify_motion(res: SimResult, robot: Robot, ref: Reference, st: TrackingS
     row.update(_joint_errors(res, ref, t_flight_end=t_td))
     row.update(_landing_numbers(res, robot, ref, e_land, landing_tick))
     return row
+
+
+def _apex_state(res: SimResult, t_apex: float | None):
+    """q at the run's apex: from its dense output (the flight's side), else its last sample up to the apex."""
+    if t_apex is None:
+        return None
+    try:
+        return res.state_at(t_apex, "flight")[X.q]
+    except ValueError:              # no flight segment there (a result without dense output)
+        return res.q[max(int(np.searchsorted(res.t, t_apex, side="right")) - 1, 0)]
 
 
 def _landing_numbers(res: SimResult, robot: Robot, ref: Reference, e_land: float, landing_tick: int | None) -> dict:
@@ -281,10 +293,13 @@ def _saturated_share(res: SimResult) -> float | None:
     return float(np.mean(cut))
 
 
-def run_trial(cfg: Config, ref: Reference, index: int | None, seed: int = 0) -> Trial:
-    """Track the plan on the nominal robot (``index`` None) or on trial ``index``'s draw for ``seed``."""
+def run_trial(cfg: Config, ref: Reference, index: int | None, seed: int = 0, real: RealRobot | None = None) -> Trial:
+    """Track the plan on the nominal robot (``index`` None) or on trial ``index``'s draw for ``seed`` (or on
+    ``real``, a robot given). A reference with a landing: on through the touchdown to ``ref.t``'s end (the
+    plan's rest + the settling margin)."""
     st = cfg.tracking
-    real = nominal(cfg) if index is None else draw(cfg, st.mismatch, seed, index)
+    if real is None:
+        real = nominal(cfg) if index is None else draw(cfg, st.mismatch, seed, index)
     robot = robot_of(real.params, spring_width=0.0, guide_friction=real.guide_friction)
     # gains designed on the model the controller knows (never on the drawn robot)
     gains = trial_gains(cfg)
