@@ -159,8 +159,9 @@ def landing_line(n: dict, plan: dict) -> str:
     """The nominal robot's landing against the plan's (tracking.json's ``nominal`` and ``plan.landing``)."""
     return (f"landing: {n['status']}; touchdown {_num(n.get('touchdown_time_s'))} s (plan "
             f"{plan['touchdown_time_s']:.3f}), impulse {_num(n.get('impulse_normal_N_s'))} N s (plan "
-            f"{plan['impulse_normal_N_s']:.3f}), peak ground force {_num(n.get('landing_peak_ground_force_per_mg'), '{:.2f}')}"
-            f" m g (plan {plan['peak_ground_force_per_mg']:.2f}), lowest CoG {_mm(n.get('lowest_cog_m'))} mm (plan "
+            f"{plan['impulse_normal_N_s']:.3f}), peak ground force "
+            f"{_num(n.get('landing_peak_ground_force_per_mg'), '{:.2f}')} m g (plan "
+            f"{plan['peak_ground_force_per_mg']:.2f}), lowest CoG {_mm(n.get('lowest_cog_m'))} mm (plan "
             f"{plan['lowest_cog_m'] * 1e3:.1f}), stops {_mm(n.get('landing_stop_energy_J'))} mJ")
 
 

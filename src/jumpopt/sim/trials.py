@@ -270,7 +270,8 @@ def _landing_numbers(res: SimResult, robot: Robot, ref: Reference, e_land: float
     out.update({"touchdown_time_s": t_td,
                 "impulse_normal_N_s": float(res.impact_impulse[1]) if res.impact_impulse is not None else None,
                 "impact_energy_lost_J": res.impact_energy_lost,
-                "landing_peak_ground_force_N": float(fz.max()), "landing_peak_ground_force_per_mg": float(fz.max() / mg),
+                "landing_peak_ground_force_N": float(fz.max()),
+                "landing_peak_ground_force_per_mg": float(fz.max() / mg),
                 "lowest_cog_m": float(res.q[land, Q["z_G"]].min()),
                 "final_joint_speed_rad_per_s": float(np.abs(res.dq[-1, Q.joints]).max())})
     k0 = landing_start_tick(t_td, ref.sample_time) if landing_tick is None else landing_tick
