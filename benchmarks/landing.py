@@ -6,10 +6,14 @@ Solves, per model (configs/model_a_land.yaml, configs/model_b_land.yaml, full me
 1. the max-height jump that must land (``landing.objective: height``), against the apex-only optimum of the same
    robot (the price of the landing), its landing numbers and the landing's checks (replay through the impact,
    the energy audit);
-2. a soft landing of the same jump (apex at least 99 % of that max-height landing's): ``peak_force``, against
-   the max-height landing's peak ground force;
-3. the three soft objectives (peak_force, impulse, negative_work) for one jump both models can make (apex at
-   least 98 % of the lower of their max-height landings): what the spring buys in landing;
+2. a soft landing of the same jump (apex at least 99 % of that max-height landing's, its touchdown impulse L_z at
+   most the max-height landing's: ``landing.max_impulse_N_s``): ``peak_force``, against the max-height landing's
+   peak ground force;
+3. the four soft objectives (peak_force, impulse, force_rate, negative_work) for one jump both models can make
+   (apex at least 98 % of the lower of their max-height landings, L_z at most each model's max-height landing's):
+   what the spring buys in landing;
+4. each model's max-height landing run in MuJoCo (its soft contact an independent model of the impact), with the
+   stiff and the default contact, against the plan;
 and for Model A the rotor inertia's effect (motor.rotor_inertia_kg_m2 = 0, the inferred 2.3e-6, and 1.5e-5).
 Every number below is computed by this script; nothing is typed in.
 """
@@ -28,12 +32,13 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from jumpopt import load_config  # noqa: E402
 from jumpopt.app.landing import landing_summary  # noqa: E402
+from jumpopt.app.mujoco import mujoco_available  # noqa: E402
 from jumpopt.jump.landing import LandingProblem  # noqa: E402
 from jumpopt.plots.landing import plot_ground_force, plot_landing  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = {"Model A": ROOT / "configs" / "model_a_land.yaml", "Model B": ROOT / "configs" / "model_b_land.yaml"}
-SOFT = ("peak_force", "impulse", "negative_work")
+SOFT = ("peak_force", "impulse", "force_rate", "negative_work")
 ROTORS = (0.0, 1.5e-5)
 
 
@@ -60,6 +65,22 @@ def run(cfg, start=None, label=""):
             "wall_s": wall}
 
 
+def in_mujoco(cfg, ls) -> dict:
+    """The plan's landing run in MuJoCo with the stiff and the default contact: ``mujoco.json``'s landing section
+    (:func:`jumpopt.app.mujoco.mujoco_into`'s, the same functions)."""
+    from jumpopt.app.mujoco import _landing_section, landing_checks
+    from jumpopt.sim.mujoco_runner import LandingPlan, land_in_mujoco
+    from jumpopt.sim.trials import trial_gains
+    mc, gains = cfg.mujoco, trial_gains(cfg)
+    plan = LandingPlan.of(cfg, ls.trajectory, gains)
+    runs = {k: land_in_mujoco(cfg, plan, gains, solref_timeconst=tc)
+            for k, tc in (("mujoco_default_contact", mc.contact_timeconst),
+                          ("mujoco_stiff_contact", mc.stiff_contact_timeconst))}
+    sec = _landing_section(runs, plan.figures, mc)
+    sec["checks"] = landing_checks(sec["mujoco_stiff_contact"], plan.figures, mc)
+    return sec
+
+
 def mm(v):
     return f"{1e3 * v:.1f}"
 
@@ -77,20 +98,24 @@ def main() -> None:
         print(f"{name}: the max-height jump that lands", flush=True)
         best[name] = run(cfg, label="height")
         h = best[name]["ls"].apex_height_m
-        own_soft[name] = run(with_landing(cfg, objective="peak_force", apex_height_min=0.99 * h),
+        bound = float(best[name]["ls"].impulse[1])
+        own_soft[name] = run(with_landing(cfg, objective="peak_force", apex_height_min=0.99 * h, max_impulse=bound),
                              best[name]["ls"].apex_only, label="peak_force, 99 % of its height")
     h_common = 0.98 * min(b["ls"].apex_height_m for b in best.values())
     common = {}
     for name, cfg in cfgs.items():
         print(f"{name}: soft landings of a {mm(h_common)} mm jump", flush=True)
-        common[name] = {k: run(with_landing(cfg, objective=k, apex_height_min=h_common), best[name]["ls"].apex_only,
-                               label=k) for k in SOFT}
+        bound = float(best[name]["ls"].impulse[1])
+        common[name] = {k: run(with_landing(cfg, objective=k, apex_height_min=h_common, max_impulse=bound),
+                               best[name]["ls"].apex_only, label=k) for k in SOFT}
     rotor = {}
     base = cfgs["Model A"]
     print("Model A: the rotor inertia", flush=True)
     for J in ROTORS:
         rotor[J] = run(with_rotor(base, J), label=f"J = {J:g}")
     rotor[base.robot.motor.rotor_inertia] = best["Model A"]
+    print("MuJoCo: the max-height landings", flush=True)
+    mj = {name: in_mujoco(cfgs[name], best[name]["ls"]) for name in cfgs} if mujoco_available() else {}
     wall = time.perf_counter() - t0
 
     # figures
@@ -159,25 +184,32 @@ def main() -> None:
           "## A soft landing of the same jump", "",
           "`landing.objective: peak_force` minimises the peak ground force of the landing (an epigraph variable "
           "over the landing's points) for a jump whose apex is at least `landing.apex_height_min_mm`, here 99 % of "
-          "the max-height landing's.", "",
+          "the max-height landing's. A stance objective alone would move the load into the impact (an impulse, "
+          "which no stance point holds): `landing.max_impulse_N_s` bounds the touchdown's L_z, here by the "
+          "max-height landing's own.", "",
           "| | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
     o = {n: own_soft[n]["s"] for n in names}
     row("apex [mm]", lambda n: mm(o[n]["price_of_landing"]["landed_height_m"]))
     row("peak ground force [N]: max-height landing → soft (change)", lambda n: (
         f"{s[n]['peak_ground_force_N']:.1f} → {o[n]['peak_ground_force_N']:.1f} "
         f"({100 * (o[n]['peak_ground_force_N'] / s[n]['peak_ground_force_N'] - 1):+.0f} %)"))
-    row("impulse L_z [N s]: max-height → soft", lambda n: f"{s[n]['impulse_normal_N_s']:.3f} → "
-        f"{o[n]['impulse_normal_N_s']:.3f}")
+    row("impulse L_z [N s]: max-height → soft (bound: the max-height's)",
+        lambda n: f"{s[n]['impulse_normal_N_s']:.3f} → {o[n]['impulse_normal_N_s']:.3f}")
+    row("peak force rate [N/s]: max-height → soft", lambda n: f"{s[n]['peak_force_rate_N_per_s']:.0f} → "
+        f"{o[n]['peak_force_rate_N_per_s']:.0f}")
     row("time to rest [s]", lambda n: f"{o[n]['time_to_rest_s']:.3f}")
     row("landing checks", lambda n: "passed" if own_soft[n]["checks_passed"] else "FAILED")
     L += ["", "![ground force, max-height against soft landing](figures/landing_soft.png)", "",
           f"## What the spring buys in landing: one jump ({mm(h_common)} mm), landed softly", "",
           "Both models land the same jump (apex at least 98 % of the lower max-height landing), each objective "
-          "solved on its own:", "",
+          "solved on its own, the touchdown impulse L_z at most the model's own max-height landing's "
+          "(`force_rate`: the integral of (df_z/dt / m g)² over the landing, by the collocation layer's rate "
+          "cost):", "",
           "| objective | figure | " + " | ".join(names) + " | A / B |", "|---|---|" + "---|" * (len(names) + 1)]
     figs = (("peak ground force [N]", lambda x: x["peak_ground_force_N"]),
             ("impulse L_z [N s]", lambda x: x["impulse_normal_N_s"]),
             ("impact loss [J]", lambda x: x["impact_energy_lost_J"]),
+            ("peak force rate [N/s]", lambda x: x["peak_force_rate_N_per_s"]),
             ("peak knee torque [Nm]", lambda x: x["peak_joint_torque_Nm"]["theta2"]),
             ("motors' negative work [J]", lambda x: -x["motor_negative_work_J"]),
             ("spring's share of the landing energy", lambda x: x["shares_of_landing_energy"]["spring_stored"]))
@@ -188,6 +220,39 @@ def main() -> None:
             ok = all(common[n][k]["checks_passed"] for n in names)
             L.append(f"| {k} | {label} | " + " | ".join(f"{v:.3f}" for v in vals) + f" | {ratio:.2f}"
                      + ("" if ok else " (checks failed)") + " |")
+    if mj:
+        L += ["", "## In MuJoCo: the max-height landings against the plan", "",
+              "`jumpopt mujoco` on a jump-and-land folder runs the landing too: the controller of eq. (26) switches "
+              "to the landing plan at MuJoCo's own touchdown. MuJoCo's soft contact is an independent model of "
+              "the impact. " + next(iter(mj.values()))["note"][0].upper() + next(iter(mj.values()))["note"][1:] + ".",
+              "", "| | contact | " + " | ".join(names) + " |", "|---|---|" + "---|" * len(names)]
+
+        def mrow(label, run, fn):
+            cells = []
+            for n in names:
+                try:
+                    cells.append(fn(mj[n], mj[n].get(run, {})))
+                except (KeyError, TypeError):
+                    cells.append("–")
+            L.append(f"| {label} | {run.removeprefix('mujoco_').replace('_contact', '')} | " + " | ".join(cells)
+                     + " |")
+        for run_ in ("mujoco_stiff_contact", "mujoco_default_contact"):
+            mrow("landed (status)", run_, lambda m, r: r["status"])
+            mrow("touchdown time [s]: MuJoCo / plan", run_,
+                 lambda m, r: f"{r['touchdown_time_s']:.3f} / {m['plan']['touchdown_time_s']:.3f}")
+            mrow("impulse over the window [N s]: MuJoCo / plan (ratio)", run_,
+                 lambda m, r: f"{r['impulse_normal_N_s']:.3f} / {m['plan']['window_impulse_normal_N_s']:.3f} "
+                              f"({r['compared_with_plan']['window_impulse_normal_ratio']:.2f})")
+            mrow("peak ground force [N]: MuJoCo / plan's stance", run_,
+                 lambda m, r: f"{r['peak_ground_force_N']:.0f} / {m['plan']['peak_ground_force_N']:.1f}")
+            mrow("lowest CoG [mm]: MuJoCo − plan", run_,
+                 lambda m, r: f"{1e3 * r['compared_with_plan']['lowest_cog_difference_m']:+.1f}")
+            mrow("toe slip [mm]", run_, lambda m, r: f"{1e3 * r['toe_slip_m']:.2f}")
+        L.append("| judged on the stiff contact (landed, toe slip, lowest CoG) | stiff | " + " | ".join(
+            "passed" if all(c["passed"] for c in mj[n]["checks"].values()) else "FAILED: " + ", ".join(
+                k for k, c in mj[n]["checks"].items() if not c["passed"]) for n in names) + " |")
+        L += ["", f"The impact window is {1e3 * next(iter(mj.values()))['impact_window_s']:.0f} ms from MuJoCo's "
+              "own touchdown; thresholds `mujoco.max_landing_toe_slip_mm` and `mujoco.max_lowest_cog_error_mm`."]
     L += ["", "## The rotor inertia (Model A, max-height landing)", "",
           "| rotor inertia [kg m²] | γ² J [kg m²] | apex-only [mm] | landed [mm] | L_z [N s] | impact loss [J] | "
           "peak f_z [N] |", "|---|---|---|---|---|---|---|"]

@@ -47,6 +47,9 @@ GENERATORS = [
     ("docs/mujoco.md",
      "python benchmarks/mujoco_sim2sim.py results/compare/model_a results/compare/model_b --markdown docs/mujoco.md",
      "about a minute", "results/compare/model_a, results/compare/model_b (their plans and resolved configs)"),
+    ("docs/landing.md", "python benchmarks/landing.py --markdown docs/landing.md --figures docs/figures",
+     "about 20 min (per model the max-height landing, five soft landings, MuJoCo; Model A's rotor inertias)",
+     f"configs/model_a_land.yaml, configs/model_b_land.yaml, {CODE}"),
     ("docs/config-reference.md", "python -m jumpopt.config.reference > docs/config-reference.md", "seconds",
      "src/jumpopt/config/schema.py"),
     ("docs/reliability.md", "python benchmarks/reliability_doc.py --markdown docs/reliability.md", "seconds "

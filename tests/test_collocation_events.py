@@ -289,3 +289,49 @@ def test_an_epigraph_held_everywhere_bounds_the_interpolant_between_the_points()
     assert 1 / 6 - 1e-9 <= s <= s_upper + 1e-9
     assert top <= s + 1e-9
     assert prob.layout.phases[0].g_between.shape == (4, 4)          # 4 inner control points per interval
+
+
+# ------------------------------------------------------------------------------------------------
+# a rate cost (Phase.add_rate_cost): the integral of |de/dt|^2 by the points' differences
+# ------------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("solver", SOLVERS)
+@pytest.mark.parametrize("sch", ["hermite-simpson", "trapezoidal"])
+def test_a_rate_cost_of_an_algebraic_quantity_is_least_on_a_straight_line(sch, solver):
+    """x' = u from x(0) = 0 to x(T) = 1, T = 2, on a graded mesh; z = 3 x (an algebraic variable); cost
+    int |dz/dt|^2 dt as sum |z_i+1 - z_i|^2 / dt_i. By Cauchy-Schwarz the sum is at least
+    (sum dz)^2 / sum dt = 9 / T, with equality for dz proportional to dt: z (and x) straight in t, which
+    the scheme holds exactly (u constant). So the optimum is 4.5, x(t) = t / 2."""
+    X1, U1_, Z1 = ca.SX.sym("x"), ca.SX.sym("u"), ca.SX.sym("z")
+    ph = Phase("line", ca.Function("f", [X1, U1_, Z1], [U1_]), 7, 2.0, scheme=sch,
+               algebraic=ca.Function("a", [X1, U1_, Z1], [Z1 - 3 * X1]), mesh=np.linspace(1.0, 3.0, 7))
+    ph.bound_at("start", "x", [0], 0.0, 0.0)
+    ph.bound_at("end", "x", [0], 1.0, 1.0)
+    ph.add_rate_cost(lambda x, u, z: z, 1.0, name="dz/dt")
+    prob = MultiPhaseProblem(solver=solver)
+    prob.add_phase(ph)
+    prob.set_objective(lambda ends: 0.0)
+    sol = prob.solve([Guess(2.0, np.array([0.0, 1.0]), np.array([[0.0], [1.0]]), np.array([[0.3], [0.3]]),
+                            np.array([[0.0], [3.0]]))], IPOPT)
+    assert sol.success, sol.status
+    assert sol.objective == pytest.approx(9 / 2.0, rel=1e-8)
+    ps = sol.phases[0]
+    np.testing.assert_allclose(ps.x[:, 0], ps.t / 2.0, atol=1e-7)
+    np.testing.assert_allclose(ps.z[:, 0], 3 * ps.t / 2.0, atol=1e-7)
+
+
+def test_a_rate_cost_of_a_constant_is_zero_and_its_weight_is_checked():
+    """x'' = u from rest at x = 1, the rate of x the only cost: x stays at 1 (u = 0) at no cost, from a guess
+    that moves; a weight of 0 or below is refused."""
+    ph2 = Phase("rest", DOUBLE_INTEGRATOR, 5, 1.0)
+    ph2.bound_at("start", "x", [0, 1], [1.0, 0.0], [1.0, 0.0])
+    ph2.add_rate_cost(lambda x, u, z: x[0], 2.0)
+    prob2 = MultiPhaseProblem()
+    prob2.add_phase(ph2)
+    prob2.set_objective(lambda ends: 0.0)
+    sol2 = prob2.solve([Guess(1.0, np.array([0.0, 1.0]), np.array([[1.0, 0.0], [1.3, 0.2]]), np.zeros((2, 1)))],
+                       IPOPT)
+    assert sol2.success and sol2.objective == pytest.approx(0.0, abs=1e-9)
+    np.testing.assert_allclose(sol2.phases[0].x[:, 0], 1.0, atol=1e-6)
+    for w in (0.0, -1.0):
+        with pytest.raises(ValueError, match="weight"):
+            ph2.add_rate_cost(lambda x, u, z: x[0], w)

@@ -149,10 +149,35 @@ def test_the_soft_landing_lowers_the_peak_ground_force(landed):
     from jumpopt.check.landing import landing_numbers
     cfg, _, ls = landed
     h = ls.apex_height_m
+    bound = float(ls.impulse[1])
     soft_cfg = dataclasses.replace(cfg, landing=dataclasses.replace(cfg.landing, objective="peak_force",
-                                                                    apex_height_min=0.99 * h))
+                                                                    apex_height_min=0.99 * h, max_impulse=bound))
     soft = LandingProblem(soft_cfg).solve(ls.apex_only)
     assert soft.success and soft.apex_height_m >= 0.99 * h - 1e-6
     peak = landing_numbers(ls.trajectory, ls.impulse, ls.impact_energy_lost())["peak_ground_force_N"]
     peak_soft = landing_numbers(soft.trajectory, soft.impulse, soft.impact_energy_lost())["peak_ground_force_N"]
     assert peak_soft < 0.9 * peak
+    assert soft.impulse[1] <= bound * (1 + 1e-6)          # landing.max_impulse_N_s holds: no harder impact
+
+
+@pytest.mark.slow
+def test_the_force_rate_objective_lowers_the_force_rate(landed):
+    """landing.objective force_rate (the collocation layer's rate cost on f_z / m g over the landing): the same
+    jump's landing with a lower integral of (df_z/dt)^2 and a lower peak rate than the max-height landing's."""
+    from jumpopt.check.landing import landing_numbers
+    cfg, _, ls = landed
+    h = ls.apex_height_m
+    soft_cfg = dataclasses.replace(cfg, landing=dataclasses.replace(cfg.landing, objective="force_rate",
+                                                                    apex_height_min=0.99 * h,
+                                                                    max_impulse=float(ls.impulse[1])))
+    soft = LandingProblem(soft_cfg).solve(ls.apex_only)
+    assert soft.success and soft.apex_height_m >= 0.99 * h - 1e-6
+
+    def rate_integral(s):
+        ps = s.phase("landing")
+        fz, t = ps.z[:, Z["stance"]["f_z"]], ps.t
+        return float(np.sum(np.diff(fz) ** 2 / np.diff(t)))
+    assert rate_integral(soft) < 0.5 * rate_integral(ls)
+    rate = landing_numbers(ls.trajectory, ls.impulse, ls.impact_energy_lost())["peak_force_rate_N_per_s"]
+    rate_soft = landing_numbers(soft.trajectory, soft.impulse, soft.impact_energy_lost())["peak_force_rate_N_per_s"]
+    assert rate_soft < rate

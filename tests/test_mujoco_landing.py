@@ -16,7 +16,7 @@ from jumpopt.robot.layout import F, Q
 
 mujoco = pytest.importorskip("mujoco")
 
-from jumpopt.app.mujoco import MAX_LANDING_SLIP, MAX_LOWEST_COG_ERROR, landing_checks  # noqa: E402
+from jumpopt.app.mujoco import landing_checks  # noqa: E402
 from jumpopt.robot.model import robot_of  # noqa: E402
 from jumpopt.sim.mujoco_runner import (  # noqa: E402
     BOUNCE_TIME,
@@ -70,11 +70,12 @@ def landing(solved):
 def test_the_coarse_plan_lands_in_mujoco(landing):
     cfg, plan, _, runs = landing
     p = plan.figures
+    mc = cfg.mujoco
     for name in RUNS:
         la = runs[name].summary["landing"]
         assert la["status"] == "landed" and not la["bounced"], (name, la)
         assert la["longest_contact_gap_s"] <= BOUNCE_TIME
-        assert la["toe_slip_m"] < MAX_LANDING_SLIP
+        assert la["toe_slip_m"] < mc.max_landing_toe_slip
         assert la["final_joint_speed_max_rad_per_s"] < 1.0
         assert la["end_time_s"] == pytest.approx(la["touchdown_time_s"] + plan.command.duration
                                                  + plan.command.settle, abs=3 * cfg.tracking.controller.sample_time)
@@ -82,12 +83,12 @@ def test_the_coarse_plan_lands_in_mujoco(landing):
         assert 0 <= la["landing_command_time_s"] - la["touchdown_time_s"] <= cfg.tracking.controller.sample_time
     la = runs["stiff"].summary["landing"]
     assert abs(la["touchdown_time_s"] - p["touchdown_time_s"]) < 0.01
-    assert abs(la["lowest_cog_m"] - p["lowest_cog_m"]) < MAX_LOWEST_COG_ERROR
+    assert abs(la["lowest_cog_m"] - p["lowest_cog_m"]) < mc.max_lowest_cog_error
     assert la["toe_slip_m"] < 5e-4                                  # the stiff contact barely creeps
-    assert all(c["passed"] for c in landing_checks(la, p).values())
+    assert all(c["passed"] for c in landing_checks(la, p, mc).values())
     # the gates can fail: a slip, a bounce and a deeper landing, each past its threshold
-    bad = landing_checks({**la, "toe_slip_m": 2 * MAX_LANDING_SLIP, "status": "bounced",
-                          "lowest_cog_m": p["lowest_cog_m"] - 2 * MAX_LOWEST_COG_ERROR}, p)
+    bad = landing_checks({**la, "toe_slip_m": 2 * mc.max_landing_toe_slip, "status": "bounced",
+                          "lowest_cog_m": p["lowest_cog_m"] - 2 * mc.max_lowest_cog_error}, p, mc)
     assert not any(c["passed"] for c in bad.values())
 
 

@@ -285,3 +285,16 @@ def test_track_into_writes_the_landing(motion, tmp_path):
     header = next(csv.reader((tmp_path / "trials.csv").read_text().splitlines()))
     assert header[:len(TRIAL_COLUMNS) + len(LANDING_TRIAL_COLUMNS)] == TRIAL_COLUMNS + LANDING_TRIAL_COLUMNS
     assert (tmp_path / "tracking.png").is_file() and res["trials"]["finished"] == 1
+
+
+def test_the_landing_rate_is_over_the_robots_whose_jump_succeeded():
+    """A robot that lifts off early comes down at once and is counted in a landing kind too: the landing's own
+    rate is over the robots whose jump had no failure (here 3 jumped, 2 of them landed)."""
+    def row(failures):
+        return {"success": not failures, "failures": failures, "touchdown_time_s": 0.7}
+    rows = [row(""), row(""), row("bounce"), row("early_liftoff;fall;landing_slip"), row("slip;landing_fall")]
+    la = summarize_trials(rows, requested=5)["landing_after_a_successful_jump"]
+    assert la["jumps_succeeded"] == 3 and la["landed"] == 2 and la["rate"] == pytest.approx(2 / 3)
+    assert la["failures"]["bounce"] == 1 and la["failures"]["landing_slip"] == 0 and la["failures"]["landing_fall"] == 0
+    assert "landing_after_a_successful_jump" not in summarize_trials(
+        [{"success": True, "failures": ""}], requested=1)

@@ -200,6 +200,8 @@ def _landing_rows(models: list, row) -> None:
             return (_fmt(v, scale, digits) if isinstance(v, float) else str(v)) + ("" if la["verified"] else
                                                                                    " (not verified)")
         return cell
+    row("landing: motor.rotor_inertia_kg_m2 (0: the paper's model; docs/landing.md: the inferred 2.3e-6)", land(
+        lambda la: f"{la['rotor_inertia_kg_m2']:g}"))
     row("landing: apex of the jump that lands [mm] (price against the apex-only optimum)", land(
         lambda la: f"{la['price_of_landing']['landed_height_m'] * 1e3:.1f} "
                    f"({la['price_of_landing']['price_m'] * 1e3:+.1f})"))

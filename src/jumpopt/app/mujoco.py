@@ -18,9 +18,9 @@ A jump-and-land folder (``problem.task: jump_and_land``, its ``landing.csv``) is
 touchdown, impulse over :data:`~jumpopt.sim.mujoco_runner.IMPACT_WINDOW`, peak ground force, lowest CoG, bounce,
 slip and final joint rates beside the plan's, and ``mujoco_landing.png`` the landing. The stiff contact's landing
 is judged on what MuJoCo can be trusted for (it lands: no bounce, the toe slips at most
-:data:`MAX_LANDING_SLIP`, the lowest CoG within :data:`MAX_LOWEST_COG_ERROR` of the plan's); the impulse and the
-peak force are reported, not judged (:data:`LANDING_NOTE`: a soft contact spreads the plan's plastic impulse over
-milliseconds, so its peak is the contact model's).
+``mujoco.max_landing_toe_slip_mm``, the lowest CoG within ``mujoco.max_lowest_cog_error_mm`` of the plan's); the
+impulse and the peak force are reported, not judged (:data:`LANDING_NOTE`: a soft contact spreads the plan's
+plastic impulse over milliseconds, so its peak is the contact model's).
 """
 
 from __future__ import annotations
@@ -72,13 +72,6 @@ INDEPENDENT = (
     "the spring's elastic force: MuJoCo's fixed tendon with its dead band (its length, eq. 1, is ours)",
 )
 
-#: [m] the landing's gates on the stiff contact (*inferred*, module constants: the config schema has none): the toe's
-#: travel along the ground after the touchdown (the plan's toe is pinned; MuJoCo's stiff contact creeps ~0.1 mm,
-#: a slip is millimetres and more) ...
-MAX_LANDING_SLIP = 5e-3
-#: ... and the lowest CoG against the plan's (the plan's landing sinks the CoG ~0.1 m; the stiff contact sinks the
-#: toe ~1 mm and the controller's tracking error is a few mm)
-MAX_LOWEST_COG_ERROR = 5e-3
 #: why the impulse and the peak force are reported, not judged
 LANDING_NOTE = (
     "the plan's touchdown is a plastic impact: an impulse L in zero time (no peak force; its peak_ground_force_N "
@@ -103,16 +96,16 @@ def flight_checks(summary: dict, plan_apex: dict, mc) -> dict:
             "joint_limit_energy_J": at_most(summary["joint_limit_energy_J"], mc.max_joint_limit_energy)}
 
 
-def landing_checks(landing: dict, plan: dict) -> dict:
+def landing_checks(landing: dict, plan: dict, mc) -> dict:
     """A landing run's figures (``summary["landing"]`` of :func:`land_in_mujoco`) against the plan's
     (``summary["plan_landing"]``): it landed (touched down, no bounce), the toe's slip [m] and the lowest CoG's
-    error [m] within :data:`MAX_LANDING_SLIP` and :data:`MAX_LOWEST_COG_ERROR`, each {"value", "threshold",
-    "passed"}."""
+    error [m] within ``mc`` (the config's ``mujoco``) ``max_landing_toe_slip`` and ``max_lowest_cog_error``, each
+    {"value", "threshold", "passed"}."""
     landed = landing.get("touchdown_time_s") is not None
     low = abs(landing["lowest_cog_m"] - plan["lowest_cog_m"]) if landed else None
     return {"landed": {"value": landing["status"], "threshold": "landed", "passed": landing["status"] == "landed"},
-            "toe_slip_m": at_most(landing.get("toe_slip_m"), MAX_LANDING_SLIP),
-            "lowest_cog_error_m": at_most(low, MAX_LOWEST_COG_ERROR)}
+            "toe_slip_m": at_most(landing.get("toe_slip_m"), mc.max_landing_toe_slip),
+            "lowest_cog_error_m": at_most(low, mc.max_lowest_cog_error)}
 
 
 def mujoco_available() -> bool:
@@ -151,9 +144,9 @@ def mujoco_into(folder: Path, cfg: Config, plan, video: bool = False, progress: 
         landing_runs = {k: land_in_mujoco(cfg, prepared, gains, solref_timeconst=tc)
                         for k, tc in (("mujoco_default_contact", mc.contact_timeconst),
                                       ("mujoco_stiff_contact", mc.stiff_contact_timeconst))}
-        landing = _landing_section(landing_runs, prepared.figures)
+        landing = _landing_section(landing_runs, prepared.figures, mc)
         checks.update({f"landing_stiff_contact_{k}": c for k, c in
-                       landing_checks(landing[GATED_RUN], prepared.figures).items()})
+                       landing_checks(landing[GATED_RUN], prepared.figures, mc).items()})
     out = {"config": cfg.name, "agreement": agree, "checks": checks,
            "passed": all(c["passed"] for c in checks.values()), "gated_run": GATED_RUN,
            "default_contact_not_gating": flight_checks(runs[REPORTED_RUN].summary, ref.apex, mc),
@@ -201,17 +194,17 @@ def _compared(lf: dict, plan: dict) -> dict:
             "lowest_cog_difference_m": lf["lowest_cog_m"] - plan["lowest_cog_m"]}
 
 
-def _landing_section(runs: dict, plan: dict) -> dict:
+def _landing_section(runs: dict, plan: dict, mc) -> dict:
     """``mujoco.json``'s ``landing``: the plan's landing figures, each run's beside them, the default contact's
     checks (not judged) and why the impulse and the peak are not judged."""
     out = {"gated_run": GATED_RUN, "impact_window_s": plan["impact_window_s"], "note": LANDING_NOTE,
-           "inferred_thresholds": {"max_toe_slip_m": MAX_LANDING_SLIP, "max_lowest_cog_error_m": MAX_LOWEST_COG_ERROR},
+           "thresholds": {"max_toe_slip_m": mc.max_landing_toe_slip, "max_lowest_cog_error_m": mc.max_lowest_cog_error},
            "plan": plan}
     for k, r in runs.items():
         lf = r.summary["landing"]
         out[k] = {**lf, "compared_with_plan": _compared(lf, plan),
                   "jump": {n: r.summary[n] for n in ("takeoff_time_s", "apex_height_m", "apex_inclination_deg")}}
-    out["default_contact_not_gating"] = landing_checks(out[REPORTED_RUN], plan)
+    out["default_contact_not_gating"] = landing_checks(out[REPORTED_RUN], plan, mc)
     return out
 
 
@@ -419,8 +412,8 @@ def print_landing(la: dict, checks: dict) -> None:
         return v if isinstance(v, str) or v is None else f"{v * scale:.2f}"
     print("    judged on the stiff contact (default contact beside, not judged): "
           f"landed {val(gated['landed'], 1)} ({val(rep['landed'], 1)}), toe slip {val(gated['toe_slip_m'], 1e3)} mm "
-          f"(at most {MAX_LANDING_SLIP * 1e3:g}; {val(rep['toe_slip_m'], 1e3)}), lowest CoG error "
-          f"{val(gated['lowest_cog_error_m'], 1e3)} mm (at most {MAX_LOWEST_COG_ERROR * 1e3:g}; "
+          f"(at most {la['thresholds']['max_toe_slip_m'] * 1e3:g}; {val(rep['toe_slip_m'], 1e3)}), lowest CoG error "
+          f"{val(gated['lowest_cog_error_m'], 1e3)} mm (at most {la['thresholds']['max_lowest_cog_error_m'] * 1e3:g}; "
           f"{val(rep['lowest_cog_error_m'], 1e3)})")
     print("    the impulse and the peak force are reported, not judged: the plan's impact is plastic (an impulse in "
           "zero time), MuJoCo's contact spreads it over ~its time constant, so the peak is the contact model's")

@@ -185,6 +185,11 @@ def print_tracking(res: dict) -> None:
               f"({100 * t['success_rate']:.0f} %, needed {100 * t['min_robust_success']:.0f} %); failures: {kinds}")
         for line in height_lines(t):
             print("    " + line)
+        la = t.get("landing_after_a_successful_jump")
+        if la:
+            lk = ", ".join(f"{k} {v}" for k, v in la["failures"].items() if v) or "none"
+            print(f"    landing: {la['landed']} of the {la['jumps_succeeded']} robots whose jump succeeded land "
+                  f"({_pc(la['rate'])}); their landing failures: {lk}")
     if "trust" in res:
         print(f"  trust: {level_text(res['trust'])}")
 

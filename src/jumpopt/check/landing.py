@@ -20,8 +20,10 @@ import numpy as np
 
 from jumpopt.collocation.transcription import scheme
 from jumpopt.jump.trajectory import MotionTrajectory
-from jumpopt.robot.layout import JOINTS, Q, U, X
+from jumpopt.robot.layout import JOINTS, Q, U, X, Z
 from jumpopt.robot.layout import F as FORCES
+
+FZ = Z["stance"]["f_z"]
 
 #: the motion's phases for the energy bars, each with the collocation phases that make it
 ENERGY_PHASES = {"push": ("stance",), "flight": ("flight", "descent"), "landing": ("landing",)}
@@ -76,6 +78,14 @@ def phase_energy(traj: MotionTrajectory, impact_loss: float) -> dict:
     return out
 
 
+def _peak_force_rate(traj: MotionTrajectory) -> float:
+    """The largest |df_z/dt| [N/s] of the landing stance, between consecutive collocation points (after the impact,
+    whose impulse is a force in zero time and not a rate)."""
+    ps = next(p for p in traj.solution.phases if p.name == "landing")
+    fz = ps.z[:, FZ]
+    return float(np.max(np.abs(np.diff(fz)) / np.maximum(np.diff(ps.t), 1e-12)))
+
+
 def landing_numbers(traj: MotionTrajectory, impulse, impact_loss: float, n: int = 600) -> dict:
     """The landing's figures (SI) from the plan: see the module docstring."""
     r = traj.robot
@@ -102,6 +112,7 @@ def landing_numbers(traj: MotionTrajectory, impulse, impact_loss: float, n: int 
         "impact_energy_lost_J": impact_loss,
         "impact_loss_share_of_touchdown_kinetic": impact_loss / max(e_td["K"], 1e-12),
         "peak_ground_force_N": float(fz.max()), "peak_ground_force_per_mg": float(fz.max() / mg),
+        "peak_force_rate_N_per_s": _peak_force_rate(traj),
         "peak_joint_torque_Nm": {j: float(np.abs(tau[:, i]).max()) for i, j in enumerate(JOINTS)},
         "peak_joint_speed_rad_per_s": {j: float(np.abs(s["dq"][:, Q[j]]).max()) for j in JOINTS},
         "lowest_cog_m": float(z[i_low]), "lowest_cog_time_s": float(ts[i_low]),

@@ -61,6 +61,14 @@ WHERE = ("points", "points-but-last", "everywhere", "between")
 
 
 @dataclass
+class RateCost:
+    """A cost weight * int |d fn(x, u, z)/dt|^2 dt (:meth:`Phase.add_rate_cost`)."""
+    fn: object                 # callable returning an SX column
+    weight: float
+    name: str = ""
+
+
+@dataclass
 class Constraint:
     """An expression with its bounds (scalar bounds broadcast)."""
     fn: object                 # callable returning an SX column
@@ -170,7 +178,8 @@ class Phase:
     ``control_rate_weight`` w: adds w sum |u_i+1 - u_i|^2 / (t_i+1 - t_i) over consecutive
     collocation points (the integral of
     w |du/dt|^2 for controls linear between the points): a cost on the control's rate, which leaves
-    a constant control free.
+    a constant control free. :meth:`add_rate_cost` does the same for any function of (x, u, z) (e.g. a
+    contact force's rate).
     """
     name: str
     dynamics: ca.Function
@@ -195,6 +204,7 @@ class Phase:
     path: list = field(default_factory=list)
     boundary: list = field(default_factory=list)
     integrals: list = field(default_factory=list)
+    rate_costs: list = field(default_factory=list)
 
     def __post_init__(self):
         if self.linear_controls is None:
@@ -305,6 +315,21 @@ class Phase:
         quadrature (the one of the running cost). ``fn`` -> SX column."""
         self.integrals.append(Constraint(fn, lb, ub, name))
         self._changed()
+
+    def add_rate_cost(self, fn, weight: float, name: str = ""):
+        """Adds ``weight`` sum |e_i+1 - e_i|^2 / (t_i+1 - t_i) over consecutive collocation points to the cost,
+        e = ``fn(x, u, z)`` (an SX column): the integral of weight |de/dt|^2 for e linear between the points, as
+        ``control_rate_weight`` does for the controls. A constant e costs nothing."""
+        if not weight > 0:
+            raise ValueError(f"phase {self.name}: rate cost {name!r}: weight = {weight!r}, expected > 0")
+        self.rate_costs.append(RateCost(fn, float(weight), name))
+        self._changed()
+
+    @property
+    def has_cost(self) -> bool:
+        """Whether the phase adds to the objective (a running cost, a control tie's or a rate's weight)."""
+        return (self.running_cost is not None or self.midpoint_control_weight > 0 or self.control_rate_weight > 0
+                or bool(self.rate_costs))
 
     def add_boundary(self, fn, lb, ub, name: str = ""):
         """``fn(ends: Ends)`` -> SX column on the phase's end points."""

@@ -437,6 +437,11 @@ class MultiPhaseProblem:
             fr = [0.0, *sch.inner_fractions, 1.0]
             cost += ph.control_rate_weight * sum(ca.sumsqr(U[i + 1] - U[i]) / ((fr[i + 1] - fr[i]) * h)
                                                  for i in range(s))
+        if ph.rate_costs:
+            fr = [0.0, *sch.inner_fractions, 1.0]
+            for c in ph.rate_costs:
+                E = [ca.vec(call(c.fn, X[i], U[i], Z[i], tp[i], p)) for i in range(s + 1)]
+                cost += c.weight * sum(ca.sumsqr(E[i + 1] - E[i]) / ((fr[i + 1] - fr[i]) * h) for i in range(s))
         d = ca.vertcat(d, *lin)
         integ = [sum(wi * ca.vec(call(c.fn, X[i], U[i], Z[i], tp[i], p)) for wi, i in zip(sch.quadrature(h),
                                                                                         range(s + 1)))
@@ -569,7 +574,7 @@ class MultiPhaseProblem:
         em.ubg.append(np.tile(bub, ph.intervals))
         g_btw = em.gc.take(nb * ph.intervals).reshape(ph.intervals, nb)
         # the running cost, the midpoint-control and the control-rate costs (zero when none is set)
-        if ph.running_cost is not None or ph.midpoint_control_weight > 0 or ph.control_rate_weight > 0:
+        if ph.has_cost:
             em.cost = em.cost + ca.sum2(c)
         return g_def, g_btw, qi
 

@@ -458,5 +458,5 @@ class _PhaseStages:
         if b.shape[0]:
             src = np.asarray(pl.g_between[k], int)
             st.rows.append((b, prob.lbg[src], prob.ubg[src], src))
-        if ph.running_cost is not None or ph.midpoint_control_weight > 0 or ph.control_rate_weight > 0:
+        if ph.has_cost:
             st.cost = c

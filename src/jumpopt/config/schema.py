@@ -289,10 +289,20 @@ class Landing:
     # the paper's whole control time was 0.6 s (§IV-C): a landing as long as the push is ample
     max_duration: float = _f("max_duration_s", 1.0, "positive", default=0.6)
     objective: str = _f("objective", default="height",
-                        doc="height (the jump's objective, the landing a constraint), peak_force, impulse or "
-                            "negative_work (a soft landing of a given jump: landing.apex_height_min_mm)")
+                        doc="height (the jump's objective, the landing a constraint), peak_force, impulse, "
+                            "force_rate or negative_work (a soft landing of a given jump: "
+                            "landing.apex_height_min_mm)")
     apex_height_min: float | None = _f("apex_height_min_mm", 1e-3, "positive", default=None,
                                        doc="the jump to land softly: its CoG apex at least this (soft objectives)")
+    # a soft objective over the landing stance alone moves the load into the impact, a force no stance point
+    # holds (peak_force took L_z from 0.49 to 1.21 N s): bound it, e.g. by the max-height landing's impulse
+    max_impulse: float | None = _f("max_impulse_N_s", 1.0, "positive", default=None,
+                                   doc="a bound on the touchdown's normal impulse L_z (none: unbounded)")
+    # the landing's own cone as a share of mu (none: problem.friction_safety_factor, the push's). Measured (coarse
+    # Model A plan, 10 mismatched robots): 0.6 leaves all 10 slipping in the landing, as 0.9 does
+    friction_safety_factor: float | None = _f("friction_safety_factor", 1.0, "fraction", default=None,
+                                              doc="the landing's friction cone (stance and touchdown impulse) as "
+                                                  "a share of mu (none: problem.friction_safety_factor)")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -620,6 +630,13 @@ class Mujoco:
                                              "reported, not judged")
     stiff_contact_timeconst: float = _f("stiff_contact_timeconst_ms", 1e-3, "positive", default=1e-3,
                                         doc="the stiff-contact variant (contact and joint limits) the checks gate on")
+    # the landing's gates on the stiff contact (inferred, ours): the toe's travel along the ground after the
+    # touchdown (the plan's toe is pinned; MuJoCo's stiff contact creeps ~0.1 mm, a slip is millimetres and more)
+    max_landing_toe_slip: float = _f("max_landing_toe_slip_mm", 1e-3, "positive", default=5e-3,
+                                     doc="stiff contact: the toe's travel along the ground after touchdown")
+    # the plan's landing sinks the CoG ~0.1 m; the stiff contact sinks the toe ~1 mm, the tracking error is a few mm
+    max_lowest_cog_error: float = _f("max_lowest_cog_error_mm", 1e-3, "positive", default=5e-3,
+                                     doc="stiff contact: the landing's lowest CoG against the plan's")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -661,7 +678,7 @@ class Config:
 
 OBJECTIVES = ("paper", "height")
 TASKS = ("jump", "jump_and_land")
-LANDING_OBJECTIVES = ("height", "peak_force", "impulse", "negative_work")
+LANDING_OBJECTIVES = ("height", "peak_force", "impulse", "force_rate", "negative_work")
 GUESSES = ("shallow", "medium", "deep")
 
 

@@ -22,8 +22,11 @@ x_toe(q-) = the landing's toe position. The kinetic energy lost is 1/2 (v- - v+)
 
 Objectives (``landing.objective``): ``height`` (the jump's eq. (46) at the apex; the landing a constraint),
 or a soft landing of a given jump (apex at least ``landing.apex_height_min_mm``): ``peak_force`` (an epigraph
-over the landing's points of f_z, per m g), ``impulse`` (L_z per m sqrt(2 g h)), ``negative_work`` (the
-motors' absorbed work, the integral of a smooth max(0, -tau dtheta) per joint, per m g h).
+over the landing's points of f_z, per m g), ``impulse`` (L_z per m sqrt(2 g h)), ``force_rate`` (the integral
+of (df_z/dt / (m g))^2 over the landing, by the points' differences: the collocation layer's rate cost),
+``negative_work`` (the motors' absorbed work, the integral of a smooth max(0, -tau dtheta) per joint, per m g h).
+``landing.max_impulse_N_s`` bounds L_z (the stance objectives otherwise move the load into the impact), and
+``landing.friction_safety_factor`` sets the landing's own cone (stance and impulse).
 
 The guess of the landing phases is the time reversal of the jump's optimum: rigid-body dynamics with
 conservative springs are time-reversible (M, H quadratic in the rates, G), so the reversed push is a
@@ -51,6 +54,9 @@ from jumpopt.robot.model import POINTS, Robot
 PHASE_NAMES = ("push", "flight", "descent", "landing")
 #: the touchdown event's variables: the impulse [N s] and the toe's landing position [m]
 EVENT_VARIABLES = ("L_x", "L_z", "L_guide", "x_toe")
+#: [s] the force-rate objective is this times int (df_z/dt / (m g))^2 dt over the landing (dimensionless; ours:
+#: a landing's ~4 m g over ~0.05 s gives ~1, the scale IPOPT likes)
+FORCE_RATE_WEIGHT_S = 1e-3
 NEGATIVE_WORK_SMOOTHING_W = 0.05     #: [W] width of the smooth max(0, -P) (inferred: 1 % of the ~5 W peaks)
 
 
@@ -149,13 +155,15 @@ class LandingProblem(JumpProblem):
         prob.link_states(up, down)
         self._toe_row = {}
         land = prob.add_phase(self._landing_phase())
-        fn, lb, ub = impact_rows(self.robot, self.robot.mu * pr.friction_safety_factor)
+        la = self.cfg.landing
+        fn, lb, ub = impact_rows(self.robot, self.robot.mu * self.landing_friction_factor)
         m, g = self.robot.total_mass, self.robot.g
         index = prob.add_event(down, land, "touchdown", 4, fn, lb, ub,
-                               var_lb=[-np.inf, 0.0, -np.inf, -np.inf], scale=[m, m, m, 0.1])
+                               var_lb=[-np.inf, 0.0, -np.inf, -np.inf],
+                               var_ub=[np.inf, np.inf if la.max_impulse is None else la.max_impulse, np.inf, np.inf],
+                               scale=[m, m, m, 0.1])
         self._toe_row["k"] = index.start + 3
         self._event_rows = index
-        la = self.cfg.landing
         if la.objective != "height":
             prob.add_boundary([up], lambda ends: ends[0].xf[X["z_G"]], la.apex_height_min, np.inf,
                               name="the jump to land")
@@ -164,6 +172,12 @@ class LandingProblem(JumpProblem):
                                            where="points", scale=m * g)
         prob.set_objective(self._objective_of(la.objective, index, m, g))
         return prob
+
+    @property
+    def landing_friction_factor(self) -> float:
+        """The landing's cone as a share of mu: ``landing.friction_safety_factor``, else the push's."""
+        f = self.cfg.landing.friction_safety_factor
+        return self.cfg.problem.friction_safety_factor if f is None else f
 
     def _objective_of(self, kind: str, index: slice, m: float, g: float):
         h = self.cfg.landing.apex_height_min or 0.5
@@ -174,7 +188,7 @@ class LandingProblem(JumpProblem):
             return lambda ends: ends[0].p[k] / (m * g)
         if kind == "impulse":
             return lambda ends: ends[0].p[index.start + 1] / (m * np.sqrt(2 * g * h))
-        return lambda ends: 0.0          # negative work: the running cost of the landing phase
+        return lambda ends: 0.0          # force rate, negative work: the landing phase's own cost
 
     def _descent_phase(self) -> Phase:
         """A flight from the apex to touchdown (its end is the event's), the toe above the ground before it."""
@@ -205,8 +219,11 @@ class LandingProblem(JumpProblem):
                               w_reg=pr.torque_regularization, rate=pr.stance_torque_rate_weight,
                               negative_work_weight=w_neg)
         self._robot_limits(ph)
+        if la.objective == "force_rate":
+            mg = r.total_mass * r.g
+            ph.add_rate_cost(lambda x, u, z: z[Z["stance"]["f_z"]] / mg, FORCE_RATE_WEIGHT_S, name="df_z/dt")
         ph.bound_algebraic(pr.min_normal_force, None, index=Z["stance"]["f_z"])
-        ph.add_path(C.friction_cone(r.mu * pr.friction_safety_factor), -np.inf, 0.0, name="friction cone",
+        ph.add_path(C.friction_cone(r.mu * self.landing_friction_factor), -np.inf, 0.0, name="friction cone",
                     where="points")
         rates = list(range(len(X)))[X.joint_rates]
         ph.bound_at("end", "x", rates, 0.0, 0.0)                         # at rest

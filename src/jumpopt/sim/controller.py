@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from jumpopt.config.schema import Controller
-from jumpopt.robot.layout import JOINTS, Q, X
+from jumpopt.robot.layout import JOINTS, F, Q, X
 from jumpopt.robot.model import Robot
 
 PHASE_SOURCES = ("contact", "plan")    #: which half of the plan the controller follows (see TrackingController)
@@ -196,7 +196,7 @@ def landing_figures(traj, robot: Robot, impulse=None, n: int = 600) -> dict:
     _, lam_law, lost = robot.impact(before["q"][0], before["dq"][0])
     lam = np.asarray(lam_law if impulse is None else impulse, float).ravel()
     s = traj.sample(np.linspace(traj.t_touchdown, traj.t_end, n), "landing")
-    fz = s["f"][:, 1]                      # [f_x, f_z, f_guide]
+    fz = s["f"][:, F["f_z"]]
     mg = robot.total_mass * robot.g
     return {"touchdown_time_s": float(traj.t_touchdown), "rest_time_s": float(traj.t_end),
             "impulse_N_s": lam.tolist(), "impulse_normal_N_s": float(lam[1]),

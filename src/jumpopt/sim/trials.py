@@ -411,6 +411,15 @@ def summarize_trials(rows: list, requested: int, plan_apex_height: float | None 
            "failures": {k: sum(k in r["failures"].split(";") for r in rows) for k in kinds}}
     keys = ("apex_height_m", "apex_inclination_deg", "apex_toe_clearance_m", "stop_energy_J",
             "takeoff_time_s", "stance_joint_error_max_deg", "flight_joint_error_max_deg")
+    if landing:
+        # a robot whose jump failed (an early liftoff, a slip in the push) often comes down at once and is counted
+        # in the landing's kinds too: the landing's own rate is over the robots whose jump succeeded
+        jumped = [r for r in rows if not set(r["failures"].split(";")) & set(FAILURES)]
+        landed = [r for r in jumped if not set(r["failures"].split(";")) & set(LANDING_FAILURES)]
+        out["landing_after_a_successful_jump"] = {
+            "jumps_succeeded": len(jumped), "landed": len(landed),
+            "rate": len(landed) / len(jumped) if jumped else None,
+            "failures": {k: sum(k in r["failures"].split(";") for r in jumped) for k in LANDING_FAILURES}}
     if set(LANDING_FAILURES) & set(kinds):
         keys += ("touchdown_time_s", "impulse_normal_N_s", "impact_energy_lost_J", "landing_peak_ground_force_per_mg",
                  "lowest_cog_m", "landing_stop_energy_J", "final_joint_speed_rad_per_s", "landing_joint_error_max_deg")
