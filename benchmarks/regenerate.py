@@ -26,15 +26,15 @@ ROOT = Path(__file__).resolve().parents[1]
 INDEX = "docs/generators.md"
 
 COMPARE = ("jumpopt compare configs/model_a.yaml configs/model_b.yaml --paper-class --baseline-starts 6 "
-           "--baseline-budget 300 --out results/compare --force")
+           "--baseline-budget 300 --land --out results/compare --force")
 REPORT = "python -m jumpopt.app.report results/compare/comparison.json README.md"
 CONFIGS = "configs/model_a.yaml, configs/model_b.yaml"
 CODE = "src/jumpopt"
 
 #: (path, command, what it costs roughly, reads from): in the order they run
 GENERATORS = [
-    ("results/compare", COMPARE, "about 30 min (both models solved, tracked on 100 robots, MuJoCo, the body band, "
-     "the B-spline class by collocation and by 6 shooting starts)", f"{CONFIGS}, {CODE}"),
+    ("results/compare", COMPARE, "about 45 min (both models solved, tracked on 100 robots, MuJoCo, the body band, "
+     "the B-spline class by collocation and by 6 shooting starts, each model landed)", f"{CONFIGS}, {CODE}"),
     ("README.md", REPORT, "seconds (the results block between its markers only)", "results/compare/comparison.json"),
     ("docs/findings.md", REPORT, "with README.md", "results/compare/comparison.json"),
     ("docs/figures/motion_strips.png", REPORT, "with README.md (copied)", "results/compare"),
