@@ -62,7 +62,7 @@ def run(cfg, start=None, label=""):
           + (f"peak f_z {section['peak_ground_force_N']:.1f} N, L_z {section['impulse_normal_N_s']:.3f} N s, "
              if ls.success else "") + f"{wall:.0f} s", flush=True)
     return {"ls": ls, "s": section, "checks_passed": all(c.passed for c in checks) if checks else False,
-            "wall_s": wall}
+            "failed": [c.name.removeprefix("landing_") for c in checks if not c.passed], "wall_s": wall}
 
 
 def in_mujoco(cfg, ls) -> dict:
@@ -216,15 +216,18 @@ def main() -> None:
     for k in SOFT:
         for label, fn in figs:
             vals = [fn(common[n][k]["s"]) for n in names]
-            ratio = vals[0] / vals[1] if len(vals) == 2 and vals[1] else float("nan")
+            ratio = f"{vals[0] / vals[1]:.2f}" if len(vals) == 2 and abs(vals[1]) > 1e-9 else "–"
             ok = all(common[n][k]["checks_passed"] for n in names)
-            L.append(f"| {k} | {label} | " + " | ".join(f"{v:.3f}" for v in vals) + f" | {ratio:.2f}"
-                     + ("" if ok else " (checks failed)") + " |")
+            L.append(f"| {k} | {label} | " + " | ".join(f"{v:.3f}" for v in vals) + f" | {ratio}"
+                     + ("" if ok else " (checks failed: " + ", ".join(
+                         f"{n}: {', '.join(common[n][k]['failed'])}" for n in names if common[n][k]["failed"])
+                        + ")") + " |")
     if mj:
+        note = next(iter(mj.values()))["note"]
         L += ["", "## In MuJoCo: the max-height landings against the plan", "",
               "`jumpopt mujoco` on a jump-and-land folder runs the landing too: the controller of eq. (26) switches "
               "to the landing plan at MuJoCo's own touchdown. MuJoCo's soft contact is an independent model of "
-              "the impact. " + next(iter(mj.values()))["note"][0].upper() + next(iter(mj.values()))["note"][1:] + ".",
+              "the impact. " + note[0].upper() + note[1:].rstrip(".") + ".",
               "", "| | contact | " + " | ".join(names) + " |", "|---|---|" + "---|" * len(names)]
 
         def mrow(label, run, fn):

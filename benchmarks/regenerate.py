@@ -50,6 +50,9 @@ GENERATORS = [
     ("docs/landing.md", "python benchmarks/landing.py --markdown docs/landing.md --figures docs/figures",
      "about 20 min (per model the max-height landing, five soft landings, MuJoCo; Model A's rotor inertias)",
      f"configs/model_a_land.yaml, configs/model_b_land.yaml, {CODE}"),
+    ("docs/hopping.md", "python benchmarks/hopping.py --markdown docs/hopping.md --figures docs/figures",
+     "about 20 min (per model a periodic hop at 4 heights for each of 3 costs, each verified)",
+     f"configs/model_a_hop.yaml, configs/model_b_hop.yaml, {CODE}"),
     ("docs/config-reference.md", "python -m jumpopt.config.reference > docs/config-reference.md", "seconds",
      "src/jumpopt/config/schema.py"),
     ("docs/reliability.md", "python benchmarks/reliability_doc.py --markdown docs/reliability.md", "seconds "

@@ -298,3 +298,24 @@ def test_the_landing_rate_is_over_the_robots_whose_jump_succeeded():
     assert la["failures"]["bounce"] == 1 and la["failures"]["landing_slip"] == 0 and la["failures"]["landing_fall"] == 0
     assert "landing_after_a_successful_jump" not in summarize_trials(
         [{"success": True, "failures": ""}], requested=1)
+
+
+def test_compares_landing_rows_carry_each_models_landing():
+    """`jumpopt compare --land`'s rows: a verified landing's figures, '(not verified)' when its checks failed,
+    'solve failed' and '–' (no landing run) as they are."""
+    from jumpopt.app.compare import _landing_rows
+    la = {"success": True, "verified": True, "rotor_inertia_kg_m2": 0.0,
+          "price_of_landing": {"landed_height_m": 0.5919, "price_m": 0.0001},
+          "impulse_normal_N_s": 0.358, "impact_energy_lost_J": 0.681, "impact_loss_share_of_touchdown_kinetic": 0.2,
+          "peak_ground_force_N": 68.1, "peak_ground_force_per_mg": 6.3,
+          "peak_joint_torque_Nm": {"theta1": 1.0, "theta2": 2.5}, "lowest_cog_m": 0.12, "time_to_rest_s": 0.19,
+          "landing_energy_J": 5.0, "shares_of_landing_energy": {"impact": 0.2, "motors_absorbed": 0.5,
+                                                                "spring_stored": 0.3}}
+    models = [{"landing": la}, {"landing": {**la, "verified": False}}, {"landing": {"success": False}}, {}]
+    rows = {}
+    _landing_rows(models, lambda label, cell: rows.setdefault(label, [cell(m) for m in models]))
+    assert len(rows) == 4
+    first = next(v for k, v in rows.items() if k.startswith("landing: apex"))
+    assert first == ["591.9 (+0.1); 0", "591.9 (+0.1); 0 (not verified)", "solve failed", "–"]
+    energy = next(v for k, v in rows.items() if k.startswith("landing energy"))
+    assert energy[0] == "5.00: 20 % / 50 % / 30 %"

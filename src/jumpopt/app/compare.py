@@ -200,20 +200,17 @@ def _landing_rows(models: list, row) -> None:
             return (_fmt(v, scale, digits) if isinstance(v, float) else str(v)) + ("" if la["verified"] else
                                                                                    " (not verified)")
         return cell
-    row("landing: motor.rotor_inertia_kg_m2 (0: the paper's model; docs/landing.md: the inferred 2.3e-6)", land(
-        lambda la: f"{la['rotor_inertia_kg_m2']:g}"))
-    row("landing: apex of the jump that lands [mm] (price against the apex-only optimum)", land(
-        lambda la: f"{la['price_of_landing']['landed_height_m'] * 1e3:.1f} "
-                   f"({la['price_of_landing']['price_m'] * 1e3:+.1f})"))
-    row("landing: touchdown impulse L_z [N s] / impact loss [J] (share of K)", land(
+    row("landing: apex of the jump that lands [mm] (price against the apex-only optimum); motor.rotor_inertia_kg_m2 "
+        "(0: the paper's model; its effect: docs/landing.md)", land(
+            lambda la: f"{la['price_of_landing']['landed_height_m'] * 1e3:.1f} "
+                       f"({la['price_of_landing']['price_m'] * 1e3:+.1f}); {la['rotor_inertia_kg_m2']:g}"))
+    row("landing: touchdown impulse L_z [N s] / impact loss [J] (share of K); peak ground force [N] (/ m g)", land(
         lambda la: f"{la['impulse_normal_N_s']:.3f} / {la['impact_energy_lost_J']:.3f} "
-                   f"({100 * la['impact_loss_share_of_touchdown_kinetic']:.0f} %)"))
-    row("landing: peak ground force [N] (/ m g)", land(
-        lambda la: f"{la['peak_ground_force_N']:.1f} ({la['peak_ground_force_per_mg']:.2f})"))
-    row("landing: peak hip / knee torque [Nm]", land(
-        lambda la: " / ".join(f"{v:.2f}" for v in la["peak_joint_torque_Nm"].values())))
-    row("landing: lowest CoG [mm] / time to rest [s]", land(
-        lambda la: f"{la['lowest_cog_m'] * 1e3:.1f} / {la['time_to_rest_s']:.3f}"))
+                   f"({100 * la['impact_loss_share_of_touchdown_kinetic']:.0f} %); {la['peak_ground_force_N']:.1f} "
+                   f"({la['peak_ground_force_per_mg']:.2f})"))
+    row("landing: peak hip / knee torque [Nm]; lowest CoG [mm]; time to rest [s]", land(
+        lambda la: " / ".join(f"{v:.2f}" for v in la["peak_joint_torque_Nm"].values())
+        + f"; {la['lowest_cog_m'] * 1e3:.1f}; {la['time_to_rest_s']:.3f}"))
     row("landing energy [J]: impact / motors absorb / spring stores", land(
         lambda la: f"{la['landing_energy_J']:.2f}: " + " / ".join(
             f"{100 * la['shares_of_landing_energy'][k]:.0f} %" for k in ("impact", "motors_absorbed",

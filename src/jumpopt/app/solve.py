@@ -152,6 +152,18 @@ def run_solve(cfg: Config, out, force: bool = False, warm_start=None, refine_mes
               check: bool = True, progress: bool = True, csv_grid: str = "fine") -> SolveRun:
     """``jumpopt solve``: :func:`solve_into` a fresh result folder ``out`` (``problem.task: jump_and_land``:
     :func:`jumpopt.app.landing.solve_landing_into`)."""
+    if cfg.problem.task == "hop":
+        if warm_start is not None or refine_mesh:
+            raise ConfigError("problem.task = hop: --warm-start and --refine are for the jump task (expected neither)")
+        from jumpopt.app.hop import solve_hop_into
+
+        def hop(folder):
+            summary, sol, hp, verification = solve_hop_into(folder, cfg, check, progress)
+            return SolveRun(summary, sol, hp, verification)
+        run = write_result(out, force, hop)
+        if progress:
+            print(f"  -> {out}")
+        return run
     if cfg.problem.task == "jump_and_land":
         if warm_start is not None or refine_mesh:
             raise ConfigError("problem.task = jump_and_land: --warm-start and --refine are for the jump task "

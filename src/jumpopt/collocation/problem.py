@@ -335,6 +335,24 @@ class MultiPhaseProblem:
         self.multiphase_boundaries.append((list(phases), fn, lb, ub, name))
         self._nlp = None
 
+    def add_periodic(self, first: int, last: int, index=None, offset=None, name: str = "periodic"):
+        """Periodicity over the phase sequence: the state at the end of phase ``last`` equals the state at the
+        start of phase ``first`` (``index``: some of the states; ``offset``: x_last(end) = x_first(start) +
+        offset, e.g. a stride), as one boundary constraint over both phases (:meth:`add_boundary`), rows
+        ``layout.g_multiphase``. A cycle of free durations (a hop, a gait) is then one period of an orbit.
+        The stage-wise transcription (FATROP) cannot hold it (it couples the first stage to the last)."""
+        if not (0 <= first < len(self.phases) and 0 <= last < len(self.phases)):
+            raise ValueError(f"periodic {name!r}: phases {first} and {last}, expected indices of the "
+                             f"{len(self.phases)} phases added")
+        idx = slice(None) if index is None else index
+        if offset is None:
+            n = self.phases[first].nx if index is None else len(np.arange(self.phases[first].nx)[idx])
+            off = np.zeros(n)
+        else:
+            off = np.asarray(offset, float)
+        self.add_boundary([first, last], lambda ends: ends[1].xf[idx] - ends[0].x0[idx] - ca.DM(off), 0.0, 0.0,
+                          name=name)
+
     def set_start_time(self, lb: float, ub: float, guess: float | None = None):
         """Make the first phase's start time a decision variable within [lb, ub] (by default the
         problem starts at t = 0); ``guess`` defaults to the middle of a finite range, else to the

@@ -269,8 +269,9 @@ class Problem:
     guesses: list = _f("guesses", factory=lambda: ["medium", "deep"],
                        doc="structured initial guesses to try (shallow, medium, deep); the best wins")
     objective: Objective = _f("objective", factory=Objective)
-    task: str = _f("task", default="jump", doc="jump (push and flight to the apex) or jump_and_land "
-                                                 "(on through touchdown and a landing stance to rest: landing)")
+    task: str = _f("task", default="jump", doc="jump (push and flight to the apex), jump_and_land (on through "
+                                                 "touchdown and a landing stance to rest: landing) or hop (a "
+                                                 "periodic hop, apex to apex: hop)")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -303,6 +304,28 @@ class Landing:
     friction_safety_factor: float | None = _f("friction_safety_factor", 1.0, "fraction", default=None,
                                               doc="the landing's friction cone (stance and touchdown impulse) as "
                                                   "a share of mu (none: problem.friction_safety_factor)")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Hop:
+    """A periodic hop (``problem.task: hop``, issue 32): from an apex, down to touchdown (a plastic impact), one
+    stance that lands and pushes again, a flight up to the same apex, every state periodic. Every default is
+    ours (*inferred*: the paper's §V names continuous jumping as its goal and gives no numbers for it)."""
+    apex_height: float | None = _f("apex_height_mm", 1e-3, "positive", default=None,
+                                   doc="the CoG's apex height the hop repeats (required for task hop)")
+    objective: str = _f("objective", default="positive_work",
+                        doc="per hop: positive_work (the motors' positive mechanical work), heat (the motors' "
+                            "I^2 R, eq. 19) or electrical (mechanical power plus heat, regeneration off)")
+    descent_intervals: int = _f("descent_intervals", check="intervals", default=20,
+                                doc="collocation intervals of the flight from the apex down to touchdown")
+    stance_intervals: int = _f("stance_intervals", check="intervals", default=60,
+                               doc="collocation intervals of the stance (landing and push again)")
+    stance_duration_min: float = _f("stance_duration_min_s", 1.0, "positive", default=0.05,
+                                    doc="bounds of the free stance duration")
+    stance_duration_max: float = _f("stance_duration_max_s", 1.0, "positive", default=0.6)
+    # a smooth max(0, P) for the costs that count only one sign of a power: 1 % of the ~5 W peaks
+    power_smoothing: float = _f("power_smoothing_W", 1.0, "positive", default=0.05,
+                                doc="width of the smooth max(0, P) in the positive-work and electrical costs")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -384,6 +407,9 @@ class Verification:
     # the landing's replay (jump_and_land): its impulse against the plan's, as the replayed apex's 2 %
     max_impulse_error_percent: float = _f("max_impulse_error_percent", 1.0, "positive", default=2.0,
                                           doc="landing: the replayed touchdown impulse against the plan's")
+    # the hop's period (problem.task: hop): equality rows of the NLP, met to IPOPT's tolerance (~1e-9)
+    max_periodicity_residual: float = _f("max_periodicity_residual", 1.0, "positive", default=1e-6,
+                                         doc="hop: max |x(end) - x(start)| over the states of a period (SI)")
     max_stop_energy: float = _f("max_stop_energy_mJ", 1e-3, "nonnegative", default=1e-3,
                                    doc="open-loop replay: energy the joint stops absorb")
     open_loop_flight_gates: bool = _f("open_loop_flight_gates", default=False,
@@ -673,11 +699,13 @@ class Config:
     mujoco: Mujoco = _f("mujoco", factory=Mujoco)
     design: Design = _f("design", factory=Design)
     landing: Landing = _f("landing", factory=Landing)
+    hop: Hop = _f("hop", factory=Hop)
     source: str = field(default="", metadata={"internal": True})
 
 
 OBJECTIVES = ("paper", "height")
-TASKS = ("jump", "jump_and_land")
+TASKS = ("jump", "jump_and_land", "hop")
+HOP_OBJECTIVES = ("positive_work", "heat", "electrical")
 LANDING_OBJECTIVES = ("height", "peak_force", "impulse", "force_rate", "negative_work")
 GUESSES = ("shallow", "medium", "deep")
 
@@ -861,6 +889,18 @@ def _validate(cfg: Config, src: str) -> None:
         fail("problem.objective.kind", p.objective.kind, f"one of {', '.join(OBJECTIVES)}")
     if p.task not in TASKS:
         fail("problem.task", p.task, f"one of {', '.join(TASKS)}")
+    hp = cfg.hop
+    if hp.objective not in HOP_OBJECTIVES:
+        fail("hop.objective", hp.objective, f"one of {', '.join(HOP_OBJECTIVES)}")
+    if p.task == "hop" and not p.linear_controls:
+        # measured: free inner controls let the energy objectives feed on the discretisation (node/midpoint
+        # alternation), the period's energy audit then off by 4 % (0.06 % with linear controls)
+        fail("problem.linear_controls", False, "true for problem.task = hop (an energy objective exploits free "
+                                               "inner controls)")
+    if p.task == "hop" and hp.apex_height is None:
+        fail("hop.apex_height_mm", None, "a height in mm (problem.task = hop repeats an apex)")
+    if hp.stance_duration_min >= hp.stance_duration_max:
+        fail("hop.stance_duration_min_s", hp.stance_duration_min, "a value below hop.stance_duration_max_s")
     la = cfg.landing
     if la.objective not in LANDING_OBJECTIVES:
         fail("landing.objective", la.objective, f"one of {', '.join(LANDING_OBJECTIVES)}")

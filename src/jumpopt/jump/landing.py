@@ -190,15 +190,17 @@ class LandingProblem(JumpProblem):
             return lambda ends: ends[0].p[index.start + 1] / (m * np.sqrt(2 * g * h))
         return lambda ends: 0.0          # force rate, negative work: the landing phase's own cost
 
-    def _descent_phase(self) -> Phase:
-        """A flight from the apex to touchdown (its end is the event's), the toe above the ground before it."""
+    def _descent_phase(self, intervals: int | None = None) -> Phase:
+        """A flight from the apex to touchdown (its end is the event's), the toe above the ground before it;
+        ``intervals``: its mesh (default ``landing.descent_intervals``)."""
         r, pr, la = self.robot, self.cfg.problem, self.cfg.landing
+        N = la.descent_intervals if intervals is None else intervals
         dyn, alg, inv, nc = _phase_functions(r, "flight")
         g0 = self.g0[-nc:]
         inv_shift = ca.Function("inv0_descent", inv.sx_in(), [inv(*inv.sx_in()) - ca.vertcat(ca.DM(g0), 0)])
-        ph = self._make_phase("descent", dyn, alg, inv_shift, la.descent_intervals,
+        ph = self._make_phase("descent", dyn, alg, inv_shift, N,
                               (pr.flight_duration_min, la.descent_duration_max), "flight",
-                              mesh=graded_mesh(la.descent_intervals, 1.0 / pr.flight_mesh_ratio),
+                              mesh=graded_mesh(N, 1.0 / pr.flight_mesh_ratio),
                               w_reg=pr.flight_torque_regularization, rate=pr.flight_torque_rate_weight)
         self._robot_limits(ph)
         ph.add_path(C.toe_above_ground(r.f_positions), 0.0, np.inf, name="toe above ground",
