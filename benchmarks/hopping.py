@@ -25,9 +25,9 @@ import numpy as np  # noqa: E402
 from jumpopt import load_config  # noqa: E402
 from jumpopt.check.hop import hop_checks  # noqa: E402
 from jumpopt.config.schema import HOP_OBJECTIVES  # noqa: E402
-from jumpopt.jump.hop import HopProblem  # noqa: E402
+from jumpopt.jump.hop import HopProblem, StartSolveFailed  # noqa: E402
 from jumpopt.plots.hop import plot_hop  # noqa: E402
-from jumpopt.robot.layout import X  # noqa: E402
+from jumpopt.robot.layout import Q, U, X  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = {"Model A": ROOT / "configs" / "model_a_hop.yaml", "Model B": ROOT / "configs" / "model_b_hop.yaml"}
@@ -44,7 +44,7 @@ def solve(cfg, start, label):
     t = time.perf_counter()
     try:
         sol = HopProblem(cfg).solve(start if start is not None else "auto")
-    except RuntimeError as e:                # the jump's own solve failed
+    except StartSolveFailed as e:            # the jump's own solve failed
         print(f"  {label}: {e}", flush=True)
         return None
     wall = time.perf_counter() - t
@@ -66,7 +66,7 @@ def spring_share(sol) -> float:
     kinetic energy the robot brings to the touchdown."""
     r = sol.robot
     st, down = sol.phase("stance"), sol.phase("descent")
-    us = np.array([float(r.f_energy(x[X.q], np.zeros(5))[2]) for x in st.x])
+    us = np.array([float(r.f_energy(x[X.q], np.zeros(len(Q)))[2]) for x in st.x])
     K = float(r.f_energy(down.x[-1, X.q], down.x[-1, X.dq])[0])
     return float((us.max() - us[0]) / K) if K > 0 else float("nan")
 
@@ -127,7 +127,8 @@ def main() -> None:
          "impact's loss), and the hop replayed open loop from 20 ms before touchdown, through the impact and the "
          "stance, to its next apex, meets the plan (touchdown and takeoff time, impulse, apex height).", "",
          "Cost of transport of a vertical hop: the energy per hop over m g h, h the fall from the apex to the "
-         "touchdown. Rotor inertia 0 (the paper's model), as in `configs/model_a.yaml`.", ""]
+         "touchdown. `motor.rotor_inertia_kg_m2`: " + ", ".join(
+             f"{n} {load_config(p).robot.motor.rotor_inertia:g}" for n, p in CONFIGS.items()) + ".", ""]
     for obj in HOP_OBJECTIVES:
         key, label = FIGURE[obj]
         L += [f"## min {label} per hop", "",
@@ -148,7 +149,7 @@ def main() -> None:
                              + ("" if row["passed"] else " (checks FAILED)"))
                 vals.append(e[key])
                 sol = row["sol"]
-                knee = float(np.abs(np.concatenate([ps.u[:, 1] for ps in sol.collocation.phases])).max())
+                knee = float(np.abs(np.concatenate([ps.u[:, U["tau2"]] for ps in sol.collocation.phases])).max())
                 more.append(f"{sol.period_s:.3f}, {knee:.2f}, {100 * spring_share(sol):.0f} %")
             ratio = f"{vals[0] / vals[1]:.2f}" if len(vals) == 2 and all(vals) else "–"
             L.append(f"| {1e3 * h:.0f} | " + " | ".join(cells) + f" | {ratio} | " + " | ".join(more) + " |")

@@ -16,7 +16,7 @@ from jumpopt.collocation import Solution
 from jumpopt.collocation.solution import PhaseSolution
 from jumpopt.config.schema import ConfigError
 from jumpopt.jump.hop import HopProblem, HopSolution, hop_energy
-from jumpopt.robot.layout import JOINTS, U, X, Z
+from jumpopt.robot.layout import U, X, Z
 from jumpopt.robot.model import Robot
 
 from .helpers import CONFIGS, quick_config
@@ -32,49 +32,70 @@ def _phase(name, t0, T, n, x, u, nz):
 
 
 def test_the_energy_per_hop_on_a_known_case():
-    """Constant joint torques c1, c2 and rates w1, w2 over a period of T = 0.6 s (three phases): the hip's power
-    c1 w1 > 0, the knee's c2 w2 < 0; each motor's heat (c / (gamma K_T))^2 R. Positive work c1 w1 T, negative
-    c2 w2 T, heat the sum of both T, electrical (regeneration off) max(0, P + heat) per motor times T, the
-    impact's loss zero (no change of rate), each cost of transport per m g h with h the fall height (0.2 m)."""
+    """Constant joint torques c1, c2 over a period of T = 0.6 s (three phases); the hip's rate grows linearly,
+    w1(t) = a t (power c1 a t > 0, exact under the schemes' quadrature), the knee's is constant with c2 w2 < 0;
+    each motor's heat (c / (gamma K_T))^2 R. Positive work c1 a T^2 / 2, negative c2 w2 T, heat the sum of both
+    times T, electrical (regeneration off) int max(0, P + heat) per motor (the knee's P + heat < 0 here: none),
+    the impact's loss zero (no change of rate at touchdown, the stance's first rate the descent's last), each cost
+    of transport per m g h (h the fall, 0.2 m), and the audit: net work - loss - the change of K + U."""
     cfg = load_config(CONFIGS / "model_a.yaml")
     r = Robot(cfg.robot)
     m = cfg.robot.motor
-    c, w = np.array([0.6, -0.9]), np.array([5.0, 2.0])
-    x = np.zeros(len(X))
-    x[X["z_G"]] = 0.3
-    for j, wj in zip(JOINTS, w):
-        x[X[f"d{j}"]] = wj
+    c, a, w2 = np.array([0.6, -0.1]), 20.0, 100.0
     u = np.zeros(len(U))
     u[U["tau1"]], u[U["tau2"]] = c
+    x = np.zeros(len(X))
+    x[X["z_G"]], x[X["dtheta2"]] = 0.3, w2
     phases = [_phase("descent", 0.0, 0.2, 4, x, u, len(Z["flight"])),
               _phase("stance", 0.2, 0.25, 5, x, u, len(Z["stance"])),
               _phase("flight", 0.45, 0.15, 3, x, u, len(Z["flight"]))]
+    for ps in phases:
+        ps.x[:, X["dtheta1"]] = a * ps.t
     phases[0].x[0, X["z_G"]] = 0.5                      # the apex: the fall height 0.5 - 0.3
     sol = HopSolution(Solution(phases=phases, objective=0.0, status="x", success=True, iterations=0,
                                solve_time=0.0, build_time=0.0, n_variables=0, n_constraints=0,
                                parameters={"touchdown": np.zeros(4)}), r, "test")
     e = hop_energy(sol)
     T = 0.6
-    P = c * w
     heat = (c / (m.gear_ratio * m.torque_constant)) ** 2 * m.resistance
-    assert e["motor_positive_work_J"] == pytest.approx(P[0] * T, rel=1e-12)
-    assert e["motor_negative_work_J"] == pytest.approx(P[1] * T, rel=1e-12)
+    pos, neg = c[0] * a * T ** 2 / 2, c[1] * w2 * T
+    assert c[1] * w2 + heat[1] < 0                       # the knee brakes harder than it heats: no electrical
+    assert e["motor_positive_work_J"] == pytest.approx(pos, rel=1e-12)
+    assert e["motor_negative_work_J"] == pytest.approx(neg, rel=1e-12)
     assert e["heat_J"] == pytest.approx(heat.sum() * T, rel=1e-12)
-    assert e["electrical_no_regeneration_J"] == pytest.approx(np.maximum(P + heat, 0).sum() * T, rel=1e-12)
+    assert e["electrical_no_regeneration_J"] == pytest.approx(pos + heat[0] * T, rel=1e-12)
     assert e["impact_energy_lost_J"] == 0.0 and e["fall_height_m"] == pytest.approx(0.2)
     mgh = r.total_mass * r.g * 0.2
+    assert e["cost_of_transport"]["positive_work"] == pytest.approx(pos / mgh, rel=1e-12)
     assert e["cost_of_transport"]["heat"] == pytest.approx(heat.sum() * T / mgh, rel=1e-12)
-    assert e["audit_residual_J"] == pytest.approx(P.sum() * T, rel=1e-12)   # the net work, no loss to balance it
+    assert e["cost_of_transport"]["electrical"] == pytest.approx((pos + heat[0] * T) / mgh, rel=1e-12)
+    E = [float(sum(r.f_energy(xx[X.q], xx[X.dq])[:2])) for xx in (phases[0].x[0], phases[2].x[-1])]
+    assert e["audit_residual_J"] == pytest.approx(pos + neg - (E[1] - E[0]), rel=1e-9)
 
 
 @pytest.mark.parametrize("keys,expect", [
     ({"problem": {"task": "hop", "linear_controls": True}}, "hop.apex_height_mm"),
     ({"problem": {"task": "hop"}, "hop": {"apex_height_mm": 400}}, "problem.linear_controls = False"),
     ({"hop": {"objective": "speed"}}, "hop.objective = 'speed'"),
-    ({"hop": {"stance_duration_min_s": 0.7}}, "hop.stance_duration_min_s = 0.7")])
+    ({"hop": {"stance_duration_min_s": 0.7}}, "hop.stance_duration_min_s = 0.7"),
+    ({"problem": {"task": "hop", "linear_controls": True}, "hop": {"apex_height_mm": 400},
+      "solver": {"name": "fatrop"}}, "solver.name = 'fatrop'")])
 def test_bad_hop_keys_are_one_line(tmp_path, keys, expect):
     with pytest.raises(ConfigError, match=expect.replace(".", r"\.")):
         load_config(quick_config(tmp_path, **keys))
+
+
+@pytest.mark.parametrize("command", ["compare", "design", "sweep", "baseline"])
+def test_the_jump_only_commands_refuse_another_task(tmp_path, command):
+    """compare, design, sweep and baseline plan the jump alone: a hop or a landing config is one line, exit 2."""
+    cfg = quick_config(tmp_path, problem={"task": "jump_and_land"})
+    args = {"compare": ["compare", str(cfg)], "design": ["design", str(cfg)],
+            "sweep": ["sweep", str(cfg), "--set", "robot.spring.stiffness_N_per_mm=0.1:0.2:2"],
+            "baseline": ["baseline", str(cfg)]}[command]
+    p = subprocess.run([sys.executable, "-m", "jumpopt", *args, "--out", str(tmp_path / "out")], capture_output=True,
+                       text=True, env={**os.environ, "MPLBACKEND": "Agg"})
+    assert p.returncode == 2 and "problem.task = 'jump_and_land'" in p.stderr and "Traceback" not in p.stderr, p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1 and not (tmp_path / "out").exists()
 
 
 def coarse(cfg, **hop):
@@ -125,7 +146,20 @@ def test_the_hops_checks_pass_and_each_can_fail(hopped):
     strong = [dataclasses.replace(ps) for ps in col.phases]
     strong[1] = dataclasses.replace(strong[1], u=1.1 * strong[1].u)
     _, c3 = hop_checks(HopSolution(dataclasses.replace(col, phases=strong), sol.robot, sol.guess), cfg)
-    assert not c3["replay_apex_height_error"]["passed"]
+    assert not c3["replay_apex_height_error"]["passed"] and not c3["energy_residual"]["passed"]
+    assert not c3["takeoff_time_error_s"]["passed"]
+    # the descent 5 mm higher than planned: the replay touches down ~2 ms late; an impulse 10 % of the touchdown
+    # momentum off the replay's
+    high = [dataclasses.replace(ps) for ps in col.phases]
+    high[0] = dataclasses.replace(high[0], x=high[0].x.copy())
+    high[0].x[:, X["z_G"]] += 5e-3
+    _, c4 = hop_checks(HopSolution(dataclasses.replace(col, phases=high), sol.robot, sol.guess), cfg)
+    assert not c4["touchdown_time_error_s"]["passed"]
+    lam = np.asarray(col.parameters["touchdown"], float).copy()
+    lam[1] += 0.1 * numbers["touchdown_momentum_N_s"]
+    _, c5 = hop_checks(HopSolution(dataclasses.replace(col, parameters={**col.parameters, "touchdown": lam}),
+                                   sol.robot, sol.guess), cfg)
+    assert not c5["impulse_error_per_momentum"]["passed"] and c5["touchdown_time_error_s"]["passed"]
 
 
 @pytest.mark.slow

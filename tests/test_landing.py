@@ -142,6 +142,32 @@ def test_the_landing_energy_audit_and_replay_pass(landed):
     assert n["peak_ground_force_per_mg"] > 1.0 and n["lowest_cog_m"] < z0 + 0.1
 
 
+def test_each_landing_check_can_fail(landed):
+    """The gated landing checks on a broken plan: the impulse 10 % of the touchdown momentum off the replay's; the
+    landing's torques 10 % stronger than its states (the audit); the descent 5 mm higher (a late touchdown)."""
+    from jumpopt.check.landing import landing_checks
+    cfg, lp, ls = landed
+    col = ls.collocation
+
+    def broken(**kw):
+        s = dataclasses.replace(ls, collocation=dataclasses.replace(col, **kw))
+        return landing_checks(s.trajectory, s.impulse, s.impact_energy_lost(), cfg)
+    lam = np.asarray(col.parameters["touchdown"], float).copy()
+    out, _ = landing_checks(ls.trajectory, ls.impulse, ls.impact_energy_lost(), cfg)
+    lam[1] += 0.1 * out["touchdown_momentum_N_s"]
+    _, c1 = broken(parameters={**col.parameters, "touchdown": lam})
+    assert not c1["impulse_error_per_momentum"]["passed"] and c1["touchdown_time_error_s"]["passed"]
+    phases = list(col.phases)
+    phases[3] = dataclasses.replace(phases[3], u=1.1 * phases[3].u)
+    _, c2 = broken(phases=phases)
+    assert not c2["motion_energy_residual"]["passed"]
+    phases = list(col.phases)
+    phases[2] = dataclasses.replace(phases[2], x=phases[2].x.copy())
+    phases[2].x[:, X["z_G"]] += 5e-3
+    _, c3 = broken(phases=phases)
+    assert not c3["touchdown_time_error_s"]["passed"]
+
+
 @pytest.mark.slow
 def test_the_soft_landing_lowers_the_peak_ground_force(landed):
     """The same jump (apex at least the max-height landing's, less 1 %) landed to minimise the peak f_z: lower

@@ -90,7 +90,18 @@ def test_the_nominal_robot_tracked_through_the_landing_lands(motion, nominal_tri
     assert row["landing_stop_energy_J"] <= cfg.tracking.max_stop_energy
     checks = nominal_checks(row, ref, cfg.tracking)
     assert checks["landed"]["passed"] and checks["succeeded"]["passed"] == (row["failures"] == "")
-    assert checks["landing_stop_energy_J"]["passed"] and "impulse_error" in checks
+    assert checks["landing_stop_energy_J"]["passed"]
+    # the impulse against the plan's, per the touchdown momentum m |v_z| (computed here from the row and the plan);
+    # measured on this coarse plan: 0.023, the tracked touchdown 2.9 ms early (reported in the closing note)
+    p = ref.landing
+    err = abs(row["impulse_normal_N_s"] - p["impulse_normal_N_s"]) / (tr.robot.total_mass
+                                                                     * abs(p["touchdown_cog_speed_m_per_s"]))
+    assert checks["impulse_error"]["value"] == pytest.approx(err, rel=1e-9)
+    assert checks["impulse_error"]["passed"] == (err <= cfg.tracking.max_impulse_error_percent / 100)
+    far = nominal_checks({**row, "impulse_normal_N_s": p["impulse_normal_N_s"] + 0.05 * p["touchdown_momentum_N_s"]},
+                         ref, cfg.tracking)
+    near = nominal_checks({**row, "impulse_normal_N_s": p["impulse_normal_N_s"]}, ref, cfg.tracking)
+    assert not far["impulse_error"]["passed"] and near["impulse_error"]["passed"]
 
 
 def test_the_landing_clock_starts_at_the_robots_own_touchdown_tick(motion):
@@ -279,7 +290,7 @@ def test_track_into_writes_the_landing(motion, tmp_path):
     assert t["plan"]["landing"]["lowest_cog_m"] == pytest.approx(ref.landing["lowest_cog_m"])
     assert t["plan"]["touchdown_time_s"] == pytest.approx(traj.t_touchdown)
     assert t["nominal"]["status"] == "landed" and t["nominal"]["checks"]["landed"]["passed"]
-    assert "touchdown_time_error_s" in t["nominal"]["landing"] and "impulse_error_rel" in t["nominal"]["landing"]
+    assert {"touchdown_time_error_s", "impulse_error_per_momentum"} <= set(t["nominal"]["landing"])
     assert set(LANDING_FAILURES) <= set(t["trials"]["failures"]) and set(LANDING_FAILURES) <= set(
         t["trials"]["failure_kinds"])
     header = next(csv.reader((tmp_path / "trials.csv").read_text().splitlines()))

@@ -19,7 +19,7 @@ from jumpopt.app.result_folder import write_result
 from jumpopt.app.solve import solve_into
 from jumpopt.baseline.shooting import cluster_optima, multistart, shooting_problem
 from jumpopt.check.metrics import jump_metrics
-from jumpopt.config.schema import Config
+from jumpopt.config.schema import Config, require_jump_task
 from jumpopt.plots.jump import plot_summary
 
 STARTS_COLUMNS = ["start", "origin", "status", "objective", "jump_height_m", "inclination_deg", "toe_clearance_m",
@@ -93,6 +93,7 @@ def run_baseline(cfg: Config, out, force: bool = False, starts=None, workers=Non
                  progress: bool = True, should_stop=None) -> dict:
     """``jumpopt baseline``: :func:`baseline_into` a fresh result folder (an interrupted run keeps its
     finished starts, marked ``"interrupted": true``)."""
+    require_jump_task(cfg, "baseline")
     summary = write_result(out, force, lambda folder: baseline_into(folder, cfg, starts, workers, seed, scheduler,
                                                                     progress, should_stop))
     if progress:

@@ -18,7 +18,7 @@ from jumpopt.app.provenance import RESULT_MODULES, RESULT_WINGS, fingerprint
 from jumpopt.app.result_folder import write_result
 from jumpopt.app.solve import solve_into
 from jumpopt.app.track import load_plan, track_into
-from jumpopt.config.schema import DEG, Config, ConfigError
+from jumpopt.config.schema import DEG, Config, ConfigError, require_jump_task
 from jumpopt.plots.jump import animate, plot_comparison, plot_strips
 from jumpopt.robot.statics import static_power_analysis
 
@@ -301,6 +301,8 @@ def _landing_entry(folder: Path, cfg: Config, progress: bool) -> dict:
     land_cfg = dataclasses.replace(cfg, problem=dataclasses.replace(cfg.problem, task="jump_and_land"))
     summary, ls, _, verification = solve_landing_into(folder, land_cfg, progress=progress)
     sec = summary["landing"]
+    if ls is None:                             # the jump it starts from failed
+        return {"success": False, "verified": False, "failed_checks": [], "status": sec["status"]}
     return {"success": bool(ls.success), "verified": bool(verification is not None and verification.passed),
             "failed_checks": [] if verification is None else verification.failed_checks,
             "objective": sec["objective"], "rotor_inertia_kg_m2": sec["rotor_inertia_kg_m2"],
@@ -323,6 +325,8 @@ def compare(cfgs: list[Config], paths: list, out, force: bool = False, baseline_
     is written at once (nothing on Ctrl-C).
 
     ``result["ok"]`` is True only when every model solved and passed its verification."""
+    for c in cfgs:
+        require_jump_task(c, "compare")
     slugs = [slug(c.name) for c in cfgs]
     dup = next((s for s in slugs if slugs.count(s) > 1), None)
     if dup is not None:

@@ -29,7 +29,7 @@ from jumpopt.app.solve import jump_summary, print_summary
 from jumpopt.check.metrics import spring_signals
 from jumpopt.check.verify import Check, verify
 from jumpopt.config.design_space import DESIGN
-from jumpopt.config.schema import Config, dump_config, free_bounds
+from jumpopt.config.schema import Config, dump_config, free_bounds, require_jump_task
 from jumpopt.jump.problem import JumpProblem
 from jumpopt.robot.design import with_design
 
@@ -169,6 +169,7 @@ def design_into(folder: Path, cfg: Config, progress: bool = True, resolve: bool 
 
 def run_design(cfg: Config, out, force: bool = False, progress: bool = True, resolve: bool = True) -> dict:
     """``jumpopt design``: :func:`design_into` a fresh result folder ``out``."""
+    require_jump_task(cfg, "design")
     summary = write_result(out, force, lambda folder: design_into(Path(folder), cfg, progress, resolve))
     if progress:
         print(f"  -> {out}")

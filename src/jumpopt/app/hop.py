@@ -20,7 +20,7 @@ from jumpopt.check.hop import hop_checks
 from jumpopt.check.trust import trust
 from jumpopt.check.verify import Check, Verification
 from jumpopt.config.schema import Config
-from jumpopt.jump.hop import HopProblem, HopSolution
+from jumpopt.jump.hop import HopProblem, HopSolution, StartSolveFailed
 from jumpopt.plots.hop import plot_hop
 from jumpopt.robot.layout import CONTROL_NAMES, JOINTS, STATE_NAMES, U, X
 
@@ -68,7 +68,17 @@ def solve_hop_into(folder: Path, cfg: Config, check: bool = True, progress: bool
         print(f"{cfg.name}: periodic hop at a {cfg.hop.apex_height * 1e3:.0f} mm apex ({cfg.problem.scheme}, descent "
               f"{cfg.hop.descent_intervals} + stance {cfg.hop.stance_intervals} + flight {hp.n_flight} intervals), "
               f"objective {cfg.hop.objective}; the jump first:", flush=True)
-    sol = hp.solve(progress=_progress_printer("  ") if progress else None)
+    try:
+        sol = hp.solve(progress=_progress_printer("  ") if progress else None)
+    except StartSolveFailed as e:              # no optimum: a summary that says so (exit 1)
+        summary = {"config": cfg.name, "task": "hop", "status": f"start_failed: {e.start.status}", "success": False,
+                   "hop": {"status": str(e), "success": False}, "verification": None, "verified": False,
+                   "trust": trust(False, None, None)}
+        write_json(folder / "summary.json", summary)
+        write_config(folder, cfg)
+        if progress:
+            print(f"  SOLVE FAILED: {e}")
+        return summary, None, hp, None
     section, verification = hop_summary(cfg, sol, check)
     summary = {"config": cfg.name, "task": "hop", "status": sol.status, "success": bool(sol.success),
                "hop": section, "verification": None if verification is None else verification.to_dict(),

@@ -24,6 +24,7 @@ from jumpopt.app.jump_files import TrajectoryFileError
 from jumpopt.check.landing import landing_checks, landing_numbers, phase_energy
 from jumpopt.check.verify import Check, verify
 from jumpopt.config.schema import Config
+from jumpopt.jump.hop import StartSolveFailed
 from jumpopt.jump.landing import LandingProblem, LandingSolution
 from jumpopt.jump.trajectory import MotionTrajectory
 from jumpopt.plots.landing import plot_landing
@@ -105,7 +106,20 @@ def solve_landing_into(folder: Path, cfg: Config, check: bool = True, progress: 
         print(f"{cfg.name}: jump and land ({cfg.problem.scheme}, push {lp.n_stance} + flight {lp.n_flight} + "
               f"descent {cfg.landing.descent_intervals} + landing {cfg.landing.stance_intervals} intervals), "
               f"landing objective {cfg.landing.objective}", flush=True)
-    ls = lp.solve(progress=_progress_printer("  ") if progress else None)
+    try:
+        ls = lp.solve(progress=_progress_printer("  ") if progress else None)
+    except StartSolveFailed as e:              # no optimum: a summary that says so (exit 1)
+        from jumpopt.app.atomic_files import write_json
+        from jumpopt.app.jump_files import write_config
+        from jumpopt.check.trust import trust
+        summary = {"config": cfg.name, "task": "jump_and_land", "status": f"start_failed: {e.start.status}",
+                   "success": False, "landing": {"status": str(e), "success": False}, "verification": None,
+                   "verified": False, "trust": trust(False, None, None)}
+        write_json(folder / "summary.json", summary)
+        write_config(folder, cfg)
+        if progress:
+            print(f"  SOLVE FAILED: {e}")
+        return summary, None, lp, None
     verification = verify(ls.jump.trajectory, cfg) if (check and ls.success) else None
     section, checks = landing_summary(cfg, ls, check)
     if verification is not None:

@@ -29,7 +29,7 @@ from jumpopt.jump.problem import JumpProblem, JumpSolution
 class SolveRun:
     """A solve with its verification and summary (what ``jumpopt solve`` writes)."""
     summary: dict
-    solution: JumpSolution
+    solution: JumpSolution | None       # a hop's: its HopSolution; None when a landing's or hop's start failed
     problem: JumpProblem
     verification: Verification | None
 
@@ -151,7 +151,7 @@ def solve_into(folder: Path, cfg: Config, warm_start=None, refine_mesh: bool = F
 def run_solve(cfg: Config, out, force: bool = False, warm_start=None, refine_mesh: bool = False,
               check: bool = True, progress: bool = True, csv_grid: str = "fine") -> SolveRun:
     """``jumpopt solve``: :func:`solve_into` a fresh result folder ``out`` (``problem.task: jump_and_land``:
-    :func:`jumpopt.app.landing.solve_landing_into`)."""
+    :func:`jumpopt.app.landing.solve_landing_into`; ``hop``: :func:`jumpopt.app.hop.solve_hop_into`)."""
     if cfg.problem.task == "hop":
         if warm_start is not None or refine_mesh:
             raise ConfigError("problem.task = hop: --warm-start and --refine are for the jump task (expected neither)")
@@ -172,7 +172,7 @@ def run_solve(cfg: Config, out, force: bool = False, warm_start=None, refine_mes
 
         def land(folder):
             summary, ls, lp, verification = solve_landing_into(folder, cfg, check, progress)
-            return SolveRun(summary, ls.jump, lp, verification)
+            return SolveRun(summary, ls.jump if ls is not None else None, lp, verification)
         run = write_result(out, force, land)
         if progress:
             print(f"  -> {out}")

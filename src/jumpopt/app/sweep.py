@@ -46,7 +46,7 @@ from jumpopt.app.result_folder import STOP, FolderLock, ResultExistsError, write
 from jumpopt.check.metrics import spring_signals
 from jumpopt.check.verify import verify
 from jumpopt.config.design_space import BY_KEY
-from jumpopt.config.schema import Config, ConfigError, check_value, dump_config, short, with_key
+from jumpopt.config.schema import Config, ConfigError, check_value, dump_config, require_jump_task, short, with_key
 from jumpopt.jump.bound import height_bound
 from jumpopt.jump.problem import JumpProblem, JumpSolution
 
@@ -278,6 +278,7 @@ def run_sweep(cfg: Config, sets: list[str], out, force: bool = False, workers: i
               check: bool = True, progress: bool = True, figure: bool = True, reference: dict | None = None) -> dict:
     """``jumpopt sweep``: the grid of ``sets`` (``KEY=START:STOP:N``, one or two) into ``out``.
     ``reference``: optional heights to mark on the figure (label -> height [m], e.g. Model B's)."""
+    require_jump_task(cfg, "sweep")
     from jumpopt.workers import require_dask
     if not 1 <= len(sets) <= 2:
         raise ConfigError(f"--set: {len(sets)} given: expected one (a 1-D sweep) or two (2-D)")

@@ -9,12 +9,13 @@ simulator's ``bounce`` event: here the takeoff); then from that state the flight
 until the apex.
 
 Gated (:func:`hop_checks`, each with its threshold of ``verification``): the plan's periodicity residual
-(``max_periodicity_residual``), the audit (the motors' net work over the period equals the impact's loss, the
-state repeating; within ``max_energy_residual_percent`` of the positive work), the replay's touchdown and takeoff
-within ``max_takeoff_time_error_ms`` of the plan's, its impulse within ``max_impulse_error_percent`` of the
-touchdown momentum, and its apex within ``max_replay_height_error_percent`` of the plan's; the replay starts 20 ms
-before the plan's touchdown, as the landing's. Reported: the replayed apex state against the start, and the whole
-period replayed from the plan's apex (:func:`replay_period`: one open-loop hop's drift from the orbit).
+(``max_periodicity_residual``), the audit (the motors' net work over the period equals the impact's loss plus the
+change of K + U; within ``max_energy_residual_percent`` of the positive work), the replay's touchdown and takeoff
+within ``max_touchdown_time_error_ms`` and ``max_takeoff_time_error_ms`` of the plan's, its impulse within
+``max_impulse_error_percent`` of the touchdown momentum, and its apex within ``max_replay_height_error_percent``
+of the plan's; the replay starts 20 ms before the plan's touchdown, as the landing's. Reported: the replayed apex
+state against the start, and the whole period replayed from the plan's apex (:func:`replay_period`: one open-loop
+hop's drift from the orbit).
 """
 
 from __future__ import annotations
@@ -89,7 +90,7 @@ def _drift(rep: dict, sol: HopSolution) -> dict | None:
     xa = rep["apex_state"]
     if xa is None:
         return None
-    x0 = sol.phase("descent").x[0]
+    x0 = sol.phase("descent").x[0, :]
     return {"height_m": xa[Q["z_G"]] - x0[X["z_G"]],
             "joint_angles_deg": {j: float(np.rad2deg(xa[Q[j]] - x0[X[j]])) for j in JOINTS},
             "joint_rates_rad_per_s": {j: float(xa[len(Q) + Q[j]] - x0[X[f"d{j}"]]) for j in JOINTS}}
@@ -109,7 +110,7 @@ def hop_checks(sol: HopSolution, cfg) -> tuple[dict, dict]:
               "energy_residual": at_most(energy["audit_residual_rel"], v.max_energy_residual_percent / 100)}
     td, to = rep["touchdown_time_s"], rep["takeoff_time_s"]
     checks["touchdown_time_error_s"] = at_most(None if td is None else abs(td - down.tf),
-                                               v.max_takeoff_time_error)
+                                               v.max_touchdown_time_error)
     imp = rep["impulse_N_s"]
     checks["impulse_error_per_momentum"] = at_most(
         None if imp is None else float(np.linalg.norm(np.subtract(imp, sol.impulse)) / max(momentum, 1e-9)),

@@ -30,15 +30,17 @@ ENERGY_PHASES = {"push": ("stance",), "flight": ("flight", "descent"), "landing"
 
 
 def _work(ps) -> tuple[float, float]:
-    """(positive, negative) work of the motors over a collocation phase, by its scheme's quadrature."""
+    """(positive, negative) work of the motors over a collocation phase, by its scheme's quadrature, each motor's
+    own (a joint's braking does not pay for the other's push: the landing's ``negative_work`` objective is per
+    joint too)."""
     sch = scheme(ps.scheme)
     s = sch.points_per_interval
-    P = np.sum(ps.u[:, [U["tau1"], U["tau2"]]] * ps.x[:, X.joint_rates], axis=1)
+    P = ps.u[:, [U["tau1"], U["tau2"]]] * ps.x[:, X.joint_rates]        # per joint [W]
     pos = neg = 0.0
     for k in range(ps.intervals):
         for w, j in zip(sch.quadrature(ps.h[k]), range(s * k, s * k + s + 1)):
-            pos += w * max(P[j], 0.0)
-            neg += w * min(P[j], 0.0)
+            pos += w * np.maximum(P[j], 0.0).sum()
+            neg += w * np.minimum(P[j], 0.0).sum()
     return float(pos), float(neg)
 
 
@@ -156,7 +158,7 @@ def replay_landing(traj: MotionTrajectory, lead: float = 0.02, rtol: float = 1e-
 def landing_checks(traj: MotionTrajectory, impulse, impact_loss: float, cfg) -> tuple[dict, list]:
     """The landing's numbers and checks (each with its threshold of ``verification``).
 
-    Gated: the replay's own touchdown within ``max_takeoff_time_error_ms`` of the plan's, its impulse within
+    Gated: the replay's own touchdown within ``max_touchdown_time_error_ms`` of the plan's, its impulse within
     ``max_impulse_error_percent`` of the touchdown's momentum m |v_z| (a share of the momentum, so that a landing
     planned with no impulse is judged on the same scale), and the energy audit of the whole motion, the impact's
     loss a term, within ``max_energy_residual_percent`` of the motors' positive work. Reported with their verdict,
@@ -184,13 +186,13 @@ def landing_checks(traj: MotionTrajectory, impulse, impact_loss: float, cfg) -> 
                     "replay_impulse_N_s": lam_r.tolist(), "plan_impulse_N_s": lam.tolist(),
                     "replay_impact_energy_lost_J": res.impact_energy_lost, "plan_impact_energy_lost_J": impact_loss,
                     "replay_landing_joint_error_max_deg": err, "replay_stop_energy_J": res.stop_energy})
-        checks["touchdown_time_error_s"] = at_most(abs(t_td - traj.t_touchdown), v.max_takeoff_time_error)
+        checks["touchdown_time_error_s"] = at_most(abs(t_td - traj.t_touchdown), v.max_touchdown_time_error)
         checks["impulse_error_per_momentum"] = at_most(float(np.linalg.norm(lam_r - lam) / max(momentum, 1e-9)),
                                                        v.max_impulse_error_percent / 100)
         reported["open_loop_landing_joint_error_deg"] = at_most(err, v.max_stance_joint_error_deg)
         reported["open_loop_landing_stop_energy_J"] = at_most(res.stop_energy, v.max_stop_energy)
     else:
-        checks["touchdown_time_error_s"] = at_most(None, v.max_takeoff_time_error)
+        checks["touchdown_time_error_s"] = at_most(None, v.max_touchdown_time_error)
     audit = phase_energy(traj, impact_loss)["motion"]
     out["energy"] = audit
     checks["motion_energy_residual"] = at_most(audit["residual_rel"], v.max_energy_residual_percent / 100)

@@ -83,8 +83,9 @@ def track_plan(cfg: Config, plan: JumpTrajectory | MotionTrajectory, trials: int
     if ref.has_landing:
         out["plan"].update({"touchdown_time_s": ref.t_touchdown, "rest_time_s": ref.t_rest, "landing": ref.landing})
         out["nominal"]["landing"] = {**landing_against_plan(nom.row, ref), "landing_tick": nom.controller.landing_tick,
-                                     "note": "tracked - plan (impulse: relative); judged: landed, impulse_error "
-                                             "(tracking.max_impulse_error_percent), landing_stop_energy_J"}
+                                     "note": "tracked - plan (impulse: per the touchdown momentum); judged: landed, "
+                                             "impulse_error (tracking.max_impulse_error_percent), "
+                                             "landing_stop_energy_J"}
         out["controller"]["landing"] = (
             "on contact: the plan's landing on its own clock from the first tick the robot is seen in landing "
             f"(a contact sensor); the flight's feed-forward takes the landing's first torque "

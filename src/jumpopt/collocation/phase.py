@@ -316,6 +316,19 @@ class Phase:
         self.integrals.append(Constraint(fn, lb, ub, name))
         self._changed()
 
+    def add_running_cost(self, fn) -> None:
+        """Adds ``fn(x, u, z)`` (a Function, scalar) to the phase's running cost (integrated by the scheme's
+        quadrature, as ``running_cost``)."""
+        fn = _with_z(fn, "running cost")
+        if self.running_cost is None:
+            self.running_cost = fn
+        else:
+            x, u, z = (ca.SX.sym(n, k) for n, k in (("x", self.nx), ("u", self.nu), ("z", self.nz)))
+            old = self.running_cost
+            self.running_cost = ca.Function("running_cost", [x, u, z], [old(x, u, z) + fn(x, u, z)],
+                                            ["x", "u", "z"], ["cost"])
+        self._changed()
+
     def add_rate_cost(self, fn, weight: float, name: str = ""):
         """Adds ``weight`` sum |e_i+1 - e_i|^2 / (t_i+1 - t_i) over consecutive collocation points to the cost,
         e = ``fn(x, u, z)`` (an SX column): the integral of weight |de/dt|^2 for e linear between the points, as

@@ -39,6 +39,14 @@ class ConfigError(ValueError):
     """A config file cannot be used; the message is one line naming file, key, value, expectation."""
 
 
+def require_jump_task(cfg, command: str) -> None:
+    """Commands that plan the jump alone (compare, design, sweep, baseline) refuse another ``problem.task`` in one
+    line (``jumpopt solve`` plans jump_and_land and hop)."""
+    if cfg.problem.task != "jump":
+        raise ConfigError(f"{short_path(cfg.source) if cfg.source else 'config'}: problem.task = {cfg.problem.task!r}: "
+                          f"expected 'jump' for jumpopt {command} (jumpopt solve plans {cfg.problem.task})")
+
+
 # --------------------------------------------------------------------------------------------------
 # field helpers
 # --------------------------------------------------------------------------------------------------
@@ -323,6 +331,9 @@ class Hop:
     stance_duration_min: float = _f("stance_duration_min_s", 1.0, "positive", default=0.05,
                                     doc="bounds of the free stance duration")
     stance_duration_max: float = _f("stance_duration_max_s", 1.0, "positive", default=0.6)
+    descent_duration_max: float = _f("descent_duration_max_s", 1.0, "positive", default=0.6,
+                                     doc="bound of the free descent duration (its lower bound: "
+                                         "problem.flight_duration_min_s)")
     # a smooth max(0, P) for the costs that count only one sign of a power: 1 % of the ~5 W peaks
     power_smoothing: float = _f("power_smoothing_W", 1.0, "positive", default=0.05,
                                 doc="width of the smooth max(0, P) in the positive-work and electrical costs")
@@ -404,9 +415,13 @@ class Verification:
                                                doc="open-loop flight: beta at the apex against the plan's")
     max_apex_toe_clearance_error_percent: float = _f("max_apex_toe_clearance_error_percent", 1.0, "positive",
                                                      default=3.0, doc="open-loop flight: toe clearance at the apex")
-    # the landing's replay (jump_and_land): its impulse against the plan's, as the replayed apex's 2 %
+    # the landing's and the hop's replay: the impulse against the plan's, per the touchdown momentum m |v_z| (a
+    # soft landing's L_z may be ~0), as the replayed apex's 2 %; the touchdown's time as the takeoff's 1 ms
     max_impulse_error_percent: float = _f("max_impulse_error_percent", 1.0, "positive", default=2.0,
-                                          doc="landing: the replayed touchdown impulse against the plan's")
+                                          doc="landing, hop: the replayed touchdown impulse against the plan's, per "
+                                              "the touchdown momentum")
+    max_touchdown_time_error: float = _f("max_touchdown_time_error_ms", 1e-3, "positive", default=1e-3,
+                                         doc="landing, hop: the replay's own touchdown against the plan's")
     # the hop's period (problem.task: hop): equality rows of the NLP, met to IPOPT's tolerance (~1e-9)
     max_periodicity_residual: float = _f("max_periodicity_residual", 1.0, "positive", default=1e-6,
                                          doc="hop: max |x(end) - x(start)| over the states of a period (SI)")
@@ -605,9 +620,11 @@ class Tracking:
                                                doc="nominal: beta at the apex against the plan's")
     max_toe_clearance_error_percent: float = _f("max_toe_clearance_error_percent", 1.0, "positive", default=3.0,
                                                 doc="nominal: toe clearance at the apex against the plan's")
-    # the landing's replay (jump_and_land): its impulse against the plan's, as the replayed apex's 2 %
+    # the tracked landing (jump_and_land): its impulse against the plan's, per the touchdown momentum, as
+    # verification's
     max_impulse_error_percent: float = _f("max_impulse_error_percent", 1.0, "positive", default=2.0,
-                                          doc="landing: the replayed touchdown impulse against the plan's")
+                                          doc="landing: the tracked touchdown impulse against the plan's, per the "
+                                              "touchdown momentum")
     max_stop_energy: float = _f("max_stop_energy_mJ", 1e-3, "nonnegative", default=1e-3,
                                    doc="nominal: energy the joint stops absorb")
     # a trial fails on: slip, a fall, an early liftoff, a stop impact (inferred thresholds)
@@ -935,6 +952,10 @@ def _validate(cfg: Config, src: str) -> None:
     free_bounds(cfg, src)
     if cfg.solver.name not in SOLVERS:
         fail("solver.name", cfg.solver.name, " or ".join(SOLVERS))
+    if cfg.solver.name != "ipopt" and cfg.problem.task != "jump":
+        # the touchdown event links phases through a parameter of an invariant; the hop's period couples the last
+        # stage to the first: neither has the stage-wise form FATROP needs
+        fail("solver.name", cfg.solver.name, f"ipopt for problem.task = {cfg.problem.task}")
     for key in ("ipopt", "warm_start_ipopt"):
         try:
             check_ipopt_options(getattr(cfg.solver, key))

@@ -14,8 +14,9 @@ impulse [L_x, L_z, L_guide] and the toe's position as its variables. **Periodici
 :meth:`~jumpopt.collocation.MultiPhaseProblem.add_periodic`: every state at the end of the flight up equals the
 state at the start of the descent (height, body angle, joint angles and every rate), so the hop repeats.
 
-Objectives (``hop.objective``), per hop over the whole period, divided by m g h (h: the apex height above the CoG
-at touchdown, the fall the hop repeats; the dimensionless cost of transport of a vertical hop):
+Objectives (``hop.objective``), per hop over the whole period (scaled by m g h, h the rise from the config's squat
+to the apex; :func:`hop_energy` reports each energy and its dimensionless cost of transport per m g h with h the
+fall from the apex to touchdown):
 ``positive_work`` (sum over the joints of a smooth max(0, tau dtheta)), ``heat`` (the motors' I^2 R with
 I = tau / (gamma K_T), eq. 19), ``electrical`` (a smooth max(0, tau dtheta + I^2 R) per motor: regeneration off).
 The exact figures (no smoothing) are reported by :func:`hop_energy`.
@@ -40,6 +41,14 @@ from jumpopt.robot.layout import JOINTS, U, X, Z
 from jumpopt.robot.model import Robot
 
 PHASE_NAMES = ("descent", "stance", "flight")
+
+
+class StartSolveFailed(RuntimeError):
+    """The jump's optimum a hop (or a landing) starts from could not be solved: no periodic hop was attempted."""
+
+    def __init__(self, message: str, start):
+        super().__init__(message)
+        self.start = start          # the failed JumpSolution
 HOP_COSTS = ("positive_work", "heat", "electrical")
 
 
@@ -100,7 +109,7 @@ class HopSolution:
 
     def periodicity_residual(self) -> float:
         """max |x(end of the flight up) - x(start of the descent)| over the states (SI)."""
-        return float(np.abs(self.phase("flight").x[-1] - self.phase("descent").x[0]).max())
+        return float(np.abs(self.phase("flight").x[-1, :] - self.phase("descent").x[0, :]).max())
 
     def impact_energy_lost(self) -> float:
         d, st = self.phase("descent"), self.phase("stance")
@@ -127,8 +136,8 @@ class HopSolution:
 def hop_energy(sol: HopSolution) -> dict:
     """Per hop, exact (no smoothing) by each phase's own quadrature: the motors' positive and negative mechanical
     work, their heat, the electrical energy with regeneration off, the impact's loss; each cost of transport
-    (energy / (m g h), h the fall height); and the energy audit of the period (the motors' net work = the impact's
-    loss, since the state repeats)."""
+    (energy / (m g h), h the fall height); and the energy audit of the period: the motors' net work = the impact's
+    loss + the change of K + U from the start to the end (zero to the periodicity residual)."""
     from jumpopt.collocation.transcription import scheme
     r = sol.robot
     params = r.params
@@ -148,12 +157,15 @@ def hop_energy(sol: HopSolution) -> dict:
                 heat += w * Hh[j].sum()
                 elec += w * np.maximum(P[j] + Hh[j], 0).sum()
     loss = sol.impact_energy_lost()
+    first, last = sol.phase("descent").x[0, :], sol.phase("flight").x[-1, :]
+    dE = float(sum(r.f_energy(last[X.q], last[X.dq])[:2])) - float(sum(r.f_energy(first[X.q], first[X.dq])[:2]))
     mgh = r.total_mass * r.g * sol.fall_height_m()
     return {"motor_positive_work_J": pos, "motor_negative_work_J": neg, "heat_J": heat,
             "electrical_no_regeneration_J": elec, "impact_energy_lost_J": loss,
             "fall_height_m": sol.fall_height_m(),
             "cost_of_transport": {"positive_work": pos / mgh, "heat": heat / mgh, "electrical": elec / mgh},
-            "audit_residual_J": pos + neg - loss, "audit_residual_rel": abs(pos + neg - loss) / max(pos, 1e-12)}
+            "energy_change_J": dE, "audit_residual_J": pos + neg - loss - dE,
+            "audit_residual_rel": abs(pos + neg - loss - dE) / max(pos, 1e-12)}
 
 
 class HopProblem(LandingProblem):
@@ -166,10 +178,10 @@ class HopProblem(LandingProblem):
         self._declare_design(prob)
         pr, hp = self.cfg.problem, self.cfg.hop
         self._toe_row = {}
-        down = prob.add_phase(self._cost(self._descent_phase(hp.descent_intervals)))
+        down = prob.add_phase(self._cost(self._descent_phase(hp.descent_intervals, hp.descent_duration_max)))
         stance = prob.add_phase(self._cost(self._hop_stance()))
         up = prob.add_phase(self._cost(self._phase("flight", pr.flight_torque_rate_weight)))
-        fn, lb, ub = impact_rows(self.robot, self.robot.mu * self.landing_friction_factor)
+        fn, lb, ub = impact_rows(self.robot, self.robot.mu * pr.friction_safety_factor)     # the push's cone
         m = self.robot.total_mass
         index = prob.add_event(down, stance, "touchdown", 4, fn, lb, ub,
                                var_lb=[-np.inf, 0.0, -np.inf, -np.inf], scale=[m, m, m, 0.1])
@@ -197,20 +209,19 @@ class HopProblem(LandingProblem):
         ph.bound_algebraic(pr.min_normal_force, None, index=Z["stance"]["f_z"])
         for idx, value in C.takeoff_guard():
             ph.bound_at("end", "z", idx, value, value)
-        ph.add_path(C.friction_cone(r.mu * self.landing_friction_factor), -np.inf, 0.0, name="friction cone",
+        ph.add_path(C.friction_cone(r.mu * pr.friction_safety_factor), -np.inf, 0.0, name="friction cone",
                     where="points-but-last")
         return ph
 
     def _cost(self, ph: Phase) -> Phase:
-        """The phase's running cost plus the hop's objective integrand / (m g h)."""
+        """The phase's running cost plus the hop's objective integrand / (m g h), h the rise from the config's squat
+        to the apex (a scale of the objective only; the figures reported are :func:`hop_energy`'s)."""
         hp, r = self.cfg.hop, self.robot
         x, u, z = ca.SX.sym("x", ph.nx), ca.SX.sym("u", ph.nu), ca.SX.sym("z", ph.nz)
-        base = ph.running_cost(x, u, z) if ph.running_cost is not None else 0
         z0 = float(r.initial_q(self.cfg.initial_posture)[X["z_G"]])
-        mgh = r.total_mass * r.g * max(hp.apex_height - z0, 0.05)       # a scale only: the rise from the squat
-        cost = base + hop_cost_rate(hp.objective, r.params, x, u, hp.power_smoothing) / mgh
-        ph.running_cost = ca.Function(f"cost_{ph.name}", [x, u, z], [cost], ["x", "u", "z"], ["cost"])
-        ph._changed()
+        mgh = r.total_mass * r.g * (hp.apex_height - z0)
+        ph.add_running_cost(ca.Function(f"hop_cost_{ph.name}", [x, u, z],
+                                        [hop_cost_rate(hp.objective, r.params, x, u, hp.power_smoothing) / mgh]))
         return ph
 
     # ------------------------------------------------------------------------------------------
@@ -256,7 +267,7 @@ class HopProblem(LandingProblem):
             js = guess if isinstance(guess, JumpSolution) else JumpProblem(self.cfg, robot=self.robot).solve(
                 guess, progress=progress)
             if not js.success:
-                raise RuntimeError(f"hop: the jump's own solve failed ({js.status}): no hop to start from")
+                raise StartSolveFailed(f"the jump's own solve failed ({js.status}): no hop to start from", js)
             g, name = self.jump_guess(js), f"{js.guess} as a hop"
             params = {"touchdown": self.event_guess(g)}
         t = time.perf_counter()

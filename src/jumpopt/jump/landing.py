@@ -190,16 +190,17 @@ class LandingProblem(JumpProblem):
             return lambda ends: ends[0].p[index.start + 1] / (m * np.sqrt(2 * g * h))
         return lambda ends: 0.0          # force rate, negative work: the landing phase's own cost
 
-    def _descent_phase(self, intervals: int | None = None) -> Phase:
+    def _descent_phase(self, intervals: int | None = None, duration_max: float | None = None) -> Phase:
         """A flight from the apex to touchdown (its end is the event's), the toe above the ground before it;
-        ``intervals``: its mesh (default ``landing.descent_intervals``)."""
+        ``intervals`` and ``duration_max``: its mesh and longest duration (default the landing's keys)."""
         r, pr, la = self.robot, self.cfg.problem, self.cfg.landing
         N = la.descent_intervals if intervals is None else intervals
+        T_max = la.descent_duration_max if duration_max is None else duration_max
         dyn, alg, inv, nc = _phase_functions(r, "flight")
         g0 = self.g0[-nc:]
         inv_shift = ca.Function("inv0_descent", inv.sx_in(), [inv(*inv.sx_in()) - ca.vertcat(ca.DM(g0), 0)])
         ph = self._make_phase("descent", dyn, alg, inv_shift, N,
-                              (pr.flight_duration_min, la.descent_duration_max), "flight",
+                              (pr.flight_duration_min, T_max), "flight",
                               mesh=graded_mesh(N, 1.0 / pr.flight_mesh_ratio),
                               w_reg=pr.flight_torque_regularization, rate=pr.flight_torque_rate_weight)
         self._robot_limits(ph)
@@ -297,8 +298,8 @@ class LandingProblem(JumpProblem):
             js = guess if isinstance(guess, JumpSolution) else JumpProblem(self.cfg, robot=self.robot).solve(
                 guess, progress=progress)
             if not js.success:
-                raise RuntimeError(f"jump_and_land: the jump's own solve failed ({js.status}): "
-                                   "no landing to start from")
+                from jumpopt.jump.hop import StartSolveFailed
+                raise StartSolveFailed(f"the jump's own solve failed ({js.status}): no landing to start from", js)
             g, name = self.reversed_guess(js), f"{js.guess} reversed"
             params = {"touchdown": self.event_guess(g)}
         if self.cfg.landing.objective == "peak_force" and not isinstance(guess, LandingSolution):

@@ -203,7 +203,8 @@ def landing_figures(traj, robot: Robot, impulse=None, n: int = 600) -> dict:
             "impulse_from": "impact law at the plan's touchdown state" if impulse is None else "the plan's solve",
             "impact_energy_lost_J": float(lost), "peak_ground_force_N": float(fz.max()),
             "peak_ground_force_per_mg": float(fz.max() / mg), "lowest_cog_m": float(s["q"][:, Q["z_G"]].min()),
-            "touchdown_cog_speed_m_per_s": float(before["dq"][0][Q["z_G"]])}
+            "touchdown_cog_speed_m_per_s": float(before["dq"][0][Q["z_G"]]),
+            "touchdown_momentum_N_s": float(robot.total_mass * abs(before["dq"][0][Q["z_G"]]))}
 
 
 class TrackingController:

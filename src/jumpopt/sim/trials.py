@@ -24,7 +24,7 @@ import numpy as np
 
 from jumpopt.config.schema import Config
 from jumpopt.config.schema import Tracking as TrackingSettings
-from jumpopt.robot.layout import JOINTS, Q, X
+from jumpopt.robot.layout import JOINTS, F, Q, X
 from jumpopt.robot.model import Robot, robot_of
 from jumpopt.sim.controller import Gains, Reference, TrackingController, design_gains
 from jumpopt.sim.mismatch import RealRobot, draw, nominal
@@ -265,7 +265,7 @@ def _landing_numbers(res: SimResult, robot: Robot, ref: Reference, e_land: float
     if t_td is None:
         return out
     land = res.phase == "landing"
-    fz = res.f[land, 1]
+    fz = res.f[land, F["f_z"]]
     mg = robot.total_mass * robot.g
     out.update({"touchdown_time_s": t_td,
                 "impulse_normal_N_s": float(res.impact_impulse[1]) if res.impact_impulse is not None else None,
@@ -369,7 +369,7 @@ def nominal_checks(row: dict, ref: Reference, st: TrackingSettings) -> dict:
     if ref.has_landing:
         d = landing_against_plan(row, ref)
         out["landed"] = {"value": row["status"], "threshold": "landed", "passed": row["status"] == "landed"}
-        out["impulse_error"] = at_most(d["impulse_error_rel"], st.max_impulse_error_percent / 100)
+        out["impulse_error"] = at_most(d["impulse_error_per_momentum"], st.max_impulse_error_percent / 100)
         out["landing_stop_energy_J"] = at_most(row.get("landing_stop_energy_J"), st.max_stop_energy)
     return out
 
@@ -377,7 +377,8 @@ def nominal_checks(row: dict, ref: Reference, st: TrackingSettings) -> dict:
 def landing_against_plan(row: dict, ref: Reference) -> dict:
     """A tracked landing's numbers against the plan's (:attr:`Reference.landing`), reported without a
     threshold but the impulse's (:func:`nominal_checks`): touchdown time error [s] (tracked - plan), normal
-    impulse relative error, impact loss, peak ground force and lowest CoG differences (tracked - plan)."""
+    impulse error per the touchdown's momentum, impact loss, peak ground force and lowest CoG differences
+    (tracked - plan)."""
     p = ref.landing or {}
 
     def diff(key, plan_key, rel=False):
@@ -386,7 +387,10 @@ def landing_against_plan(row: dict, ref: Reference) -> dict:
             return None
         return abs(v - w) / max(abs(w), 1e-12) if rel else v - w
     return {"touchdown_time_error_s": diff("touchdown_time_s", "touchdown_time_s"),
-            "impulse_error_rel": diff("impulse_normal_N_s", "impulse_normal_N_s", rel=True),
+            # per the touchdown's momentum m |v_z|, as verification's (a soft landing's L_z may be ~0)
+            "impulse_error_per_momentum": (None if row.get("impulse_normal_N_s") is None or "impulse_normal_N_s"
+                                           not in p else abs(row["impulse_normal_N_s"] - p["impulse_normal_N_s"])
+                                           / max(p.get("touchdown_momentum_N_s") or 0.0, 1e-9)),
             "impact_energy_lost_difference_J": diff("impact_energy_lost_J", "impact_energy_lost_J"),
             "peak_ground_force_difference_N": diff("landing_peak_ground_force_N", "peak_ground_force_N"),
             "peak_ground_force_per_mg_difference": diff("landing_peak_ground_force_per_mg", "peak_ground_force_per_mg"),
