@@ -1,6 +1,6 @@
 # Model B hopping (issue 32): one period of a vertical hop, apex to apex (descent, touchdown as a plastic impact,
 # one stance that lands and pushes again, flight up), every state periodic; per hop the least positive work of the
-# motors at a CoG apex of 450 mm (ours: between the standing CoG and the 592 mm single-jump optimum).
+# motors at a CoG apex of 450 mm (ours: between the standing CoG and the 487 mm single-jump optimum).
 extends: model_b.yaml
 name: Model B hop
 problem:

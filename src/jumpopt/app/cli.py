@@ -88,6 +88,11 @@ def cmd_statics(args, stop) -> int:
 
 def cmd_solve(args, stop) -> int:
     cfg = load_config(args.config)
+    for section, task in (("hop", "hop"), ("landing", "jump_and_land")):
+        default = type(getattr(cfg, section))()
+        if cfg.problem.task != task and getattr(cfg, section) != default:
+            print(f"jumpopt: note: the {section}: section is read only by problem.task = {task} "
+                  f"(this config's task: {cfg.problem.task})", file=sys.stderr)
     out = Path(args.out) if args.out else _default_out(args.config, "solve")
     run = run_solve(cfg, out, force=args.force, warm_start=args.warm_start, refine_mesh=args.refine,
                     check=not args.no_verify, progress=True, csv_grid=args.csv_grid)
@@ -272,7 +277,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("config", help="YAML config")
     out_force(s, "results/statics/<config name>")
 
-    s = command("solve", "optimal jump by multi-phase direct collocation (IPOPT or FATROP), verified", cmd_solve)
+    s = command("solve", "the optimum of the config's problem.task (jump, jump_and_land or hop) by multi-phase "
+                "direct collocation (IPOPT; FATROP for the jump), verified", cmd_solve)
     s.add_argument("config", help="YAML config")
     out_force(s, "results/solve/<config name>")
     s.add_argument("--warm-start", metavar="DIR", help="a result folder (its trajectory.csv) as the initial guess")

@@ -41,12 +41,20 @@ def hop_summary(cfg: Config, sol: HopSolution, check: bool = True) -> tuple[dict
            "apex_height_m": sol.apex_height_m, "period_s": sol.period_s,
            "durations_s": {n: float(sol.phase(n).T) for n in ("descent", "stance", "flight")},
            "periodicity_residual": sol.periodicity_residual(),
-           "impulse_N_s": sol.impulse.tolist(), "impact_energy_lost_J": sol.impact_energy_lost(),
+           "impulse_N_s": sol.impulse.tolist(), "impulse_components": ["L_x", "L_z", "L_guide"],
+           "impact_energy_lost_J": sol.impact_energy_lost(),
            "peak_ground_force_N": float(s["f_z"][stance].max()),
            "peak_ground_force_per_mg": float(s["f_z"][stance].max() / (r.total_mass * r.g)),
            "lowest_cog_m": float(s["x"][:, X["z_G"]].min()),
            "peak_joint_torque_Nm": {j: float(np.abs(s["u"][:, U[t]]).max()) for j, t in zip(JOINTS, CONTROL_NAMES)},
-           "rotor_inertia_kg_m2": cfg.robot.motor.rotor_inertia, "attempts": sol.attempts}
+           "spring_energy_peak_J": max(float(r.f_energy(x[X.q], 0 * x[X.dq])[2]) for x in s["x"]),
+           "state_names": list(STATE_NAMES), "mesh": {"scheme": cfg.problem.scheme,
+                                                      "intervals": {"descent": cfg.hop.descent_intervals,
+                                                                    "stance": cfg.hop.stance_intervals,
+                                                                    "flight": cfg.problem.flight_intervals}},
+           "rotor_inertia_kg_m2": cfg.robot.motor.rotor_inertia, "attempts": sol.attempts,
+           "attempts_note": "jump_height_m of an attempt: the apex the hop repeats (the jump solved first to start "
+                            "from is not listed)"}
     if not (check and sol.success):
         from jumpopt.jump.hop import hop_energy
         if sol.success:
@@ -67,7 +75,8 @@ def solve_hop_into(folder: Path, cfg: Config, check: bool = True, progress: bool
     if progress:
         print(f"{cfg.name}: periodic hop at a {cfg.hop.apex_height * 1e3:.0f} mm apex ({cfg.problem.scheme}, descent "
               f"{cfg.hop.descent_intervals} + stance {cfg.hop.stance_intervals} + flight {hp.n_flight} intervals), "
-              f"objective {cfg.hop.objective}; the jump first:", flush=True)
+              f"objective {cfg.hop.objective}; first the jump it starts from (this config's mesh and controls):",
+              flush=True)
     try:
         sol = hp.solve(progress=_progress_printer("  ") if progress else None)
     except StartSolveFailed as e:              # no optimum: a summary that says so (exit 1)
@@ -108,9 +117,11 @@ def print_hop(s: dict, verification) -> None:
     if e:
         cot = e["cost_of_transport"]
         print(f"  per hop: positive work {e['motor_positive_work_J']:.3f} J, negative {e['motor_negative_work_J']:.3f} "
-              f"J, heat {e['heat_J']:.2f} J, electrical {e['electrical_no_regeneration_J']:.2f} J, impact "
-              f"{e['impact_energy_lost_J']:.3f} J; cost of transport (per m g h, h = {e['fall_height_m'] * 1e3:.0f} "
-              f"mm): {cot['positive_work']:.3f} / {cot['heat']:.2f} / {cot['electrical']:.2f}")
+              f"J, heat I²R {e['heat_J']:.2f} J, electrical (per motor max(0, P + I²R): no regeneration) "
+              f"{e['electrical_no_regeneration_J']:.2f} J, impact {e['impact_energy_lost_J']:.3f} J")
+        print(f"  cost of transport, energy / (m g h), h = the fall from the apex to touchdown "
+              f"{e['fall_height_m'] * 1e3:.0f} mm: positive work {cot['positive_work']:.3f}, heat {cot['heat']:.2f}, "
+              f"electrical {cot['electrical']:.2f}")
     print(f"  touchdown impulse L_z {s['impulse_N_s'][1]:.3f} N s; peak ground force {s['peak_ground_force_N']:.1f} N "
           f"({s['peak_ground_force_per_mg']:.2f} m g); periodicity residual {s['periodicity_residual']:.1e}")
     if verification is None:

@@ -117,6 +117,9 @@ def read_trajectory_csv(path: str | Path, what: str = "--warm-start", problem=No
     f = p / "trajectory.csv" if p.is_dir() else p
     where = f"{what} = {str(path)!r}"
     if not f.is_file():
+        if p.is_dir() and (p / "hop.csv").is_file():
+            raise TrajectoryFileError(f"{where}: a hop folder (problem.task: hop): expected a jump's or a landing's "
+                                      "result folder (hop folders are not read by this command yet)")
         raise TrajectoryFileError(f"{where}: expected a result folder with trajectory.csv")
     try:
         with open(f, newline="", encoding="utf-8") as fh:

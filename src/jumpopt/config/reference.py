@@ -16,7 +16,7 @@ _UNITS = {"_mm": "mm", "_deg": "deg", "_g": "g", "_kg_m2": "kg m²", "_N_per_mm"
           "_Nm_per_A": "Nm/A", "_V_s_per_rad": "V s/rad", "_Nm": "Nm", "_V": "V", "_m_per_s2": "m/s²", "_s": "s",
           "_per_Nm2_s": "1/(Nm² s)", "_Nm_per_rad_pow_1_2": "Nm/rad^1.2", "_Nm_s_per_rad": "Nm s/rad",
           "_percent": "%", "_s_per_Nm2": "s/Nm²", "_ms": "ms", "_Hz": "Hz", "_Nm_per_rad": "Nm/rad",
-          "_rad_per_s": "rad/s", "_N_s_per_m": "N s/m", "_mJ": "mJ"}
+          "_rad_per_s": "rad/s", "_N_s_per_m": "N s/m", "_mJ": "mJ", "_N_s": "N s", "_W": "W"}
 
 
 def _unit(key: str) -> str:

@@ -32,7 +32,8 @@ def plot_hop_strip(sol: HopSolution, ax=None, n: int = 11, title: str = ""):
     ax.set(xlabel="time of the snapshot [s] (the snapshots spread in x)", ylabel="height z [m]",
            title=title or "one period of the hop, apex to apex")
     ax.legend(handles=[Line2D([], [], color=FLIGHT_COLOR, lw=2, label="flight"),
-                       Line2D([], [], color=STANCE_COLOR, lw=2, label="stance")], fontsize=7, loc="upper left")
+                       Line2D([], [], color=STANCE_COLOR, lw=2, label="stance"),
+                       Line2D([], [], color="C3", ls="none", marker="x", label="CoG")], fontsize=7, loc="upper left")
     return fig, ax
 
 
@@ -60,8 +61,8 @@ def plot_height_and_force(sol: HopSolution, ax=None):
     ax2.plot(s["t"], s["f_z"], color=STANCE_COLOR, lw=1.2, label="f_z [N]")
     t_td = sol.phase("stance").t0
     ax2.axvline(t_td, color="0.4", ls=":", lw=1)
-    ax2.annotate(f"impulse L_z = {sol.impulse[1]:.3f} N s", (t_td, 0), xytext=(5, 10), textcoords="offset points",
-                 fontsize=7)
+    ax2.annotate(f"touchdown: impulse L_z = {sol.impulse[1]:.3f} N s", (t_td, 1.0), xycoords=("data", "axes fraction"),
+                 xytext=(4, -12), textcoords="offset points", fontsize=7)
     ax2.set_ylabel("ground force f_z [N]")
     ax.set_title("CoG height and ground force")
     return fig, (ax, ax2)
@@ -74,11 +75,14 @@ def plot_energy_per_hop(energy: dict, ax=None):
     terms = (("motor_positive_work_J", "positive work", "C3"), ("motor_negative_work_J", "negative work", "C9"),
              ("impact_energy_lost_J", "impact loss", "k"), ("heat_J", "heat I²R", "C1"),
              ("electrical_no_regeneration_J", "electrical", "C4"))
-    ax.bar(range(len(terms)), [energy[k] for k, _, _ in terms], color=[c for _, _, c in terms])
-    ax.set_xticks(range(len(terms)), [lab for _, lab, _ in terms], fontsize=7)
-    ax.set_yscale("symlog", linthresh=1.0)
+    vals = [energy[k] for k, _, _ in terms]
+    bars = ax.bar(range(len(terms)), vals, color=[c for _, _, c in terms])
+    ax.bar_label(bars, [f"{v:.2f}" for v in vals], fontsize=7, padding=2)
+    ax.set_xticks(range(len(terms)), [lab for _, lab, _ in terms], fontsize=7, rotation=25, ha="right")
     ax.axhline(0, color="0.3", lw=0.8)
-    ax.set(ylabel="energy per hop [J]", title="energy per hop")
+    lo, hi = min(vals + [0.0]), max(vals + [0.0])
+    ax.set_ylim(lo - 0.12 * (hi - lo), hi + 0.12 * (hi - lo))
+    ax.set(ylabel="energy per hop [J]", title="energy per hop (electrical: per motor max(0, P + I²R))")
     return fig, ax
 
 
