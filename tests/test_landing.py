@@ -136,8 +136,16 @@ def test_the_landing_energy_audit_and_replay_pass(landed):
     assert out["replay_status"] == "landed"
     n = landing_numbers(ls.trajectory, ls.impulse, loss)
     shares = n["shares_of_landing_energy"]
-    assert sum(shares.values()) == pytest.approx(1.0, abs=1e-9)      # the residual makes it add up exactly
-    assert abs(shares["residual"]) < 0.01
+    # the landing's energy from the robot's own energies here: K just before the touchdown plus the height the
+    # CoG then sinks to rest; the impact's share is the plan's own loss over it, the spring's its energy change
+    d, la = ls.phase("descent"), ls.phase("landing")
+    K_td, U_td, Us_td = (float(v) for v in lp.robot.f_energy(d.x[-1, X.q], d.x[-1, X.dq]))
+    K_r, U_r, Us_r = (float(v) for v in lp.robot.f_energy(la.x[-1, X.q], la.x[-1, X.dq]))
+    e_land = K_td + (U_td - Us_td) - (U_r - Us_r)
+    assert n["landing_energy_J"] == pytest.approx(e_land, rel=1e-6)
+    assert shares["impact"] == pytest.approx(loss / e_land, rel=1e-6)
+    assert shares["spring_stored"] == pytest.approx((Us_r - Us_td) / e_land, rel=1e-6)
+    assert abs(shares["residual"]) < 0.01                            # the audit of the landing closes
     z0 = ls.trajectory.sample([0.0])["q"][0][Q["z_G"]]
     assert n["peak_ground_force_per_mg"] > 1.0 and n["lowest_cog_m"] < z0 + 0.1
 

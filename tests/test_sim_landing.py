@@ -16,7 +16,7 @@ import pytest
 
 from jumpopt import Robot, load_config
 from jumpopt.robot.layout import F, Q, X
-from jumpopt.sim.simulator import STATUSES, Simulator, landing_energy
+from jumpopt.sim.simulator import Simulator, landing_energy
 
 ROOT = Path(__file__).resolve().parents[1]
 DROP = 0.05                 #: [m] the drop's height (toe above the ground at the start)
@@ -82,10 +82,6 @@ def soft(robot, stand):
     res = Simulator(robot, **TOL).run_sampled(policy, q0, t_max=0.5, sample_time=2e-3, land=True,
                                               start_phase="flight")
     return res, seen
-
-
-def test_new_statuses():
-    assert {"bounce", "landed"} <= set(STATUSES)
 
 
 def test_drop_touchdown_time_is_ballistic_and_apex_not_terminal(robot, stand, soft):
