@@ -117,7 +117,7 @@ def test_a_coarse_jump_and_land_optimum_holds_its_impact_and_rest(landed):
     assert np.allclose(ls.impulse, lam, rtol=1e-5, atol=1e-6)
     assert np.allclose(la.x[0, X.dq], vp, rtol=1e-5, atol=1e-6)
     assert ls.impact_energy_lost() == pytest.approx(loss, rel=1e-5)
-    assert ls.impulse[1] >= 0 and abs(ls.impulse[0]) <= lp.robot.mu * ls.impulse[1] + 1e-9
+    assert ls.impulse[1] >= 0 and abs(ls.impulse[0]) <= lp.robot.mu * lp.landing_friction_factor * ls.impulse[1] + 1e-9
     # the toe landed at the ground and stays there; at rest at the end, its weight on the toe
     toe = [lp.robot.positions(q)["toe"] for q in la.x[:, X.q]]
     assert max(abs(p[1]) for p in toe) < 1e-7 and np.ptp([p[0] for p in toe]) < 1e-7

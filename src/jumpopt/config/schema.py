@@ -334,7 +334,8 @@ class Hop:
     descent_duration_max: float = _f("descent_duration_max_s", 1.0, "positive", default=0.6,
                                      doc="bound of the free descent duration (its lower bound: "
                                          "problem.flight_duration_min_s)")
-    # a smooth max(0, P) for the costs that count only one sign of a power: 1 % of the ~5 W peaks
+    # a smooth max(0, P) for the costs that count only one sign of a power (inferred: small against the joints'
+    # powers, tens to hundreds of W at their peaks; its bias is w/2 per joint, ~0.03 J over a 0.6 s period)
     power_smoothing: float = _f("power_smoothing_W", 1.0, "positive", default=0.05,
                                 doc="width of the smooth max(0, P) in the positive-work and electrical costs")
 

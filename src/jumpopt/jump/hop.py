@@ -28,17 +28,17 @@ reversed (a landing to the squat) then its push as the stance, its flight as the
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
-from typing import ClassVar
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
-from jumpopt.collocation import Guess, Phase
+from jumpopt.collocation import Guess, Phase, Solution
 from jumpopt.jump import constraints as C
-from jumpopt.jump.landing import LandingProblem, TouchdownSolution, impact_rows, phase_guess
-from jumpopt.jump.problem import JumpProblem, JumpSolution
+from jumpopt.jump.landing import LandingProblem, impact_rows
+from jumpopt.jump.problem import JumpProblem, JumpSolution, _phase_functions
 from jumpopt.robot.layout import JOINTS, U, X, Z
+from jumpopt.robot.model import Robot
 
 PHASE_NAMES = ("descent", "stance", "flight")
 
@@ -75,12 +75,29 @@ def hop_cost_rate(kind: str, robot_params, x, u, width: float):
 
 
 @dataclass
-class HopSolution(TouchdownSolution):
+class HopSolution:
     """A solved periodic hop: the collocation solution of its three phases and the impact's variables."""
+    collocation: Solution
+    robot: Robot
+    guess: str
+    attempts: list = field(default_factory=list)
     start: JumpSolution | None = None          # the jump's optimum it started from
 
-    PHASE_NAMES: ClassVar[tuple] = PHASE_NAMES
-    AFTER_IMPACT: ClassVar[str] = "stance"
+    @property
+    def success(self) -> bool:
+        return self.collocation.success
+
+    @property
+    def status(self) -> str:
+        return self.collocation.status
+
+    def phase(self, name: str):
+        return self.collocation.phases[PHASE_NAMES.index(name)]
+
+    @property
+    def impulse(self) -> np.ndarray:
+        """[L_x, L_z, L_guide] [N s] of the touchdown."""
+        return np.asarray(self.collocation.parameters["touchdown"], float).ravel()[:3]
 
     @property
     def apex_height_m(self) -> float:
@@ -93,6 +110,12 @@ class HopSolution(TouchdownSolution):
     def periodicity_residual(self) -> float:
         """max |x(end of the flight up) - x(start of the descent)| over the states (SI)."""
         return float(np.abs(self.phase("flight").x[-1, :] - self.phase("descent").x[0, :]).max())
+
+    def impact_energy_lost(self) -> float:
+        d, st = self.phase("descent"), self.phase("stance")
+        q, vm, vp = d.x[-1, X.q], d.x[-1, X.dq], st.x[0, X.dq]
+        dv = vm - vp
+        return float(0.5 * dv @ np.array(self.robot.f_mass_matrix(q)) @ dv)
 
     def sample(self, n: int = 120) -> dict:
         """The period on a grid of ``n`` points per phase: t [s], the phase's name, x, u, and f_z [N] (0 in
@@ -171,12 +194,23 @@ class HopProblem(LandingProblem):
         return prob
 
     def _hop_stance(self) -> Phase:
-        """The stance (:meth:`~jumpopt.jump.landing.LandingProblem._pinned_stance`, the push's cone) to takeoff."""
-        pr, hp = self.cfg.problem, self.cfg.hop
-        ph = self._pinned_stance("stance", hp.stance_intervals, (hp.stance_duration_min, hp.stance_duration_max),
-                                 pr.friction_safety_factor, "points-but-last")
+        """The stance: the toe pinned at the event's x_toe (the landing's invariant), the push's rows, to
+        takeoff."""
+        r, pr, hp = self.robot, self.cfg.problem, self.cfg.hop
+        dyn, alg, inv, nc = _phase_functions(r, "stance")
+        rows = self._toe_row
+
+        def inv_pinned(x, u, z, p):
+            return inv(x, u, z) - ca.vertcat(p[rows["k"]], self.g0[1], self.g0[2], ca.DM.zeros(nc))
+        ph = self._make_phase("stance", dyn, alg, inv_pinned, hp.stance_intervals,
+                              (hp.stance_duration_min, hp.stance_duration_max), "stance", mesh=None,
+                              w_reg=pr.torque_regularization, rate=pr.stance_torque_rate_weight)
+        self._robot_limits(ph)
+        ph.bound_algebraic(pr.min_normal_force, None, index=Z["stance"]["f_z"])
         for idx, value in C.takeoff_guard():
             ph.bound_at("end", "z", idx, value, value)
+        ph.add_path(C.friction_cone(r.mu * pr.friction_safety_factor), -np.inf, 0.0, name="friction cone",
+                    where="points-but-last")
         return ph
 
     def _cost(self, ph: Phase) -> Phase:
@@ -191,16 +225,33 @@ class HopProblem(LandingProblem):
         return ph
 
     # ------------------------------------------------------------------------------------------
-    DESCENT = 0
-
     def jump_guess(self, js: JumpSolution) -> list[Guess]:
         """Guesses of the three phases from a jump's optimum: its flight reversed (the descent), its push reversed
         then its push (the stance: down into the squat and up again), its flight (the flight up)."""
         st, fl = js.collocation.phases[:2]
-        a, b = phase_guess(st, True), phase_guess(st)
-        stance = Guess(2 * st.T, np.r_[0.5 * a.tau, 0.5 + 0.5 * b.tau[1:]], np.r_[a.x, b.x[1:]],
-                       np.r_[a.u, b.u[1:]], np.r_[a.z, b.z[1:]])
-        return [phase_guess(fl, True), self._stance_guess(stance), phase_guess(fl)]
+
+        def parts(ps, reverse):
+            tau = (ps.t - ps.t0) / ps.T
+            x, u, z = ps.x.copy(), ps.u.copy(), ps.z.copy()
+            if reverse:
+                tau, x, u, z = 1.0 - tau[::-1], x[::-1], u[::-1], z[::-1]
+                x[:, X.dq] *= -1.0
+            return tau, x, u, z
+        down = Guess(fl.T, *parts(fl, True))
+        up = Guess(fl.T, *parts(fl, False))
+        ta, xa, ua, za = parts(st, True)
+        tb, xb, ub, zb = parts(st, False)
+        stance = Guess(2 * st.T, np.r_[0.5 * ta, 0.5 + 0.5 * tb[1:]], np.r_[xa, xb[1:]], np.r_[ua, ub[1:]],
+                       np.r_[za, zb[1:]])
+        fz = Z["stance"]["f_z"]
+        stance.z[:, fz] = np.maximum(stance.z[:, fz], self.cfg.problem.min_normal_force)
+        return [down, stance, up]
+
+    def event_guess(self, guesses: list[Guess]) -> np.ndarray:
+        xe = guesses[0].x[-1]
+        _, lam, _ = self.robot.impact(xe[X.q], xe[X.dq])
+        toe = self.robot.positions(xe[X.q])["toe"]
+        return np.r_[lam, toe[0]]
 
     def solve(self, guess="auto", ipopt_options: dict | None = None, progress=None, from_optimum=None,
               parameters: dict | None = None) -> HopSolution:

@@ -39,7 +39,8 @@ LANDING_SETTLE = 0.3
 #: this long before the plan's touchdown. The plan's torque steps at the touchdown (the impact reverses the knee;
 #: the landing brakes it at once), and the command held from the last flight tick into the landing stance is
 #: the flight's: with it the ground pulls (f_z < 0) right after the impact, a micro-hop of tens of um the
-#: simulator ends as a bounce. The nominal robot touches down ~1.6 ms before the plan (coarse Model A land).
+#: simulator ends as a bounce. The nominal robot touches down a few ms before the plan (coarse Model A land: 2.9
+#: ms; the full-mesh Model A of the README's compare: 3 ms).
 TOUCHDOWN_PRELOAD = 2e-3
 
 

@@ -330,7 +330,7 @@ def _run(cfg: Config, ctrl, t_max: float, solref_timeconst: float | None, landin
 
 # -- the landing (problem.task: jump_and_land) -------------------------------------------------------------------
 #: [s] how long the landing run goes on past the plan's rest (its landing's duration after MuJoCo's own touchdown;
-#: inferred: a tenth of the plan's whole control time, enough for the joints to settle)
+#: inferred: a third of the plan's whole control time, enough for the joints to settle)
 SETTLE_TIME = 0.2
 #: [s] the impact's window: the contact force is integrated from MuJoCo's touchdown over this long (inferred: ten
 #: time constants of the stiff contact, 1 ms, in which its force spike is over; short beside the landing stance,
