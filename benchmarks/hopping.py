@@ -62,13 +62,16 @@ def solve(cfg, start, label):
 
 
 def spring_share(sol) -> float:
-    """The spring's energy stored over the stance (its peak less its value at touchdown) as a share of the
-    kinetic energy the robot brings to the touchdown."""
+    """The share of the landing's energy the spring gives back in the push: what it releases from its peak to the
+    takeoff, over the energy the leg takes up in landing (the kinetic energy just after the impact plus the CoG's
+    fall from the touchdown to its lowest point in the stance, m g dz)."""
     r = sol.robot
-    st, down = sol.phase("stance"), sol.phase("descent")
+    st = sol.phase("stance")
     us = np.array([float(r.f_energy(x[X.q], np.zeros(len(Q)))[2]) for x in st.x])
-    K = float(r.f_energy(down.x[-1, X.q], down.x[-1, X.dq])[0])
-    return float((us.max() - us[0]) / K) if K > 0 else float("nan")
+    k_plus = float(r.f_energy(st.x[0, X.q], st.x[0, X.dq])[0])
+    drop = float(st.x[0, X["z_G"]] - st.x[:, X["z_G"]].min())
+    landing = k_plus + r.total_mass * r.g * drop
+    return float((us.max() - us[-1]) / landing) if landing > 0 else float("nan")
 
 
 def main() -> None:
@@ -154,8 +157,10 @@ def main() -> None:
             ratio = f"{vals[0] / vals[1]:.2f}" if len(vals) == 2 and all(vals) else "–"
             L.append(f"| {1e3 * h:.0f} | " + " | ".join(cells) + f" | {ratio} | " + " | ".join(more) + " |")
         L.append("")
-    L += ["The spring's share: the energy the spring takes up over the stance (its peak less its value at "
-          "touchdown) against the kinetic energy the robot brings to the touchdown.", "",
+    L += ["The spring's share: what the spring gives back in the push (its energy's peak in the stance less its "
+          "value at takeoff) against the landing's energy (the kinetic energy just after the impact plus m g times "
+          "the CoG's fall from the touchdown to its lowest point); Model B has no spring. Over 100 % the motors "
+          "stretched the spring further than the landing alone would.", "",
           "![energy per hop against the apex height](figures/hopping_energy.png)", ""]
     for n in names:
         L += [f"![{n}: one period](figures/hop_{n[-1].lower()}.png)", ""]
@@ -168,8 +173,9 @@ def main() -> None:
         if d:
             L.append(f"| {n}, 450 mm, min positive work | {1e3 * d['height_m']:+.1f} | "
                      + " / ".join(f"{v:+.2f}" for v in d["joint_angles_deg"].values()) + " |")
-    L += ["", "Not yet here (issue 32): a hop series from rest to rest, the hop counter in the simulator and the "
-          "10-hop tracked replay, MuJoCo, hop designs (`jumpopt design`/`sweep` on the hop task), and the highest "
+    L += ["", "The hops run hop after hop by the tracking controller (10 tracked hops, the orbit's Floquet "
+          "multipliers, mismatched robots, MuJoCo): [hop tracking](hop-tracking.md). Not yet here (issue 32): a hop "
+          "series from rest to rest, hop designs (`jumpopt design`/`sweep` on the hop task), and the highest "
           "sustained hop.", ""]
     a.markdown.write_text("\n".join(L))
     print(f"-> {a.markdown}")

@@ -53,6 +53,9 @@ GENERATORS = [
     ("docs/hopping.md", "python benchmarks/hopping.py --markdown docs/hopping.md --figures docs/figures",
      "about 20 min (per model a periodic hop at 4 heights for each of 3 costs, each verified)",
      f"configs/model_a_hop.yaml, configs/model_b_hop.yaml, {CODE}"),
+    ("docs/hop-tracking.md", "python benchmarks/hop_tracking.py --markdown docs/hop-tracking.md --figures docs/figures",
+     "about 15 min (per model the periodic hop solved, 10 tracked hops on the nominal robot and 30 mismatched ones, "
+     "the orbit's multipliers; each leg angle)", f"configs/model_a_hop.yaml, configs/model_b_hop.yaml, {CODE}"),
     ("docs/config-reference.md", "python -m jumpopt.config.reference > docs/config-reference.md", "seconds",
      "src/jumpopt/config/schema.py"),
     ("docs/reliability.md", "python benchmarks/reliability_doc.py --markdown docs/reliability.md", "seconds "

@@ -2,6 +2,7 @@
 a coarse Model A hop whose period, impact, audit and replay hold, each check failing where it should."""
 
 import dataclasses
+import importlib.util
 import json
 import os
 import subprocess
@@ -79,10 +80,21 @@ def test_the_energy_per_hop_on_a_known_case():
     ({"hop": {"objective": "speed"}}, "hop.objective = 'speed'"),
     ({"hop": {"stance_duration_min_s": 0.7}}, "hop.stance_duration_min_s = 0.7"),
     ({"problem": {"task": "hop", "linear_controls": True}, "hop": {"apex_height_mm": 400},
-      "solver": {"name": "fatrop"}}, "solver.name = 'fatrop'")])
+      "solver": {"name": "fatrop"}}, "solver.name = 'fatrop'"),
+    ({"tracking": {"controller": {"hop_leg_angle": "thigh"}}}, "tracking.controller.hop_leg_angle = 'thigh'"),
+    ({"tracking": {"controller": {"phase_source": "sensor"}}}, "tracking.controller.phase_source = 'sensor'"),
+    ({"tracking": {"hops": 0}}, "tracking.hops = 0")])
 def test_bad_hop_keys_are_one_line(tmp_path, keys, expect):
     with pytest.raises(ConfigError, match=expect.replace(".", r"\.")):
         load_config(quick_config(tmp_path, **keys))
+
+
+def test_a_hop_apex_below_the_squat_is_one_line(tmp_path):
+    cfg = quick_config(tmp_path, problem={"task": "hop", "linear_controls": True}, hop={"apex_height_mm": 150})
+    p = subprocess.run([sys.executable, "-m", "jumpopt", "solve", str(cfg), "--out", str(tmp_path / "out")],
+                       capture_output=True, text=True, env={**os.environ, "MPLBACKEND": "Agg"})
+    assert p.returncode == 2 and "hop.apex_height_mm = 150" in p.stderr and "Traceback" not in p.stderr, p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1
 
 
 @pytest.mark.parametrize("command", ["compare", "design", "sweep", "baseline"])
@@ -177,3 +189,78 @@ def test_jumpopt_solve_writes_a_hop_folder(tmp_path):
     assert set(s["hop"]["checks"]) >= {"periodicity_residual", "energy_residual", "replay_apex_height_error"}
     assert (out / "hop.csv").is_file() and (out / "hop.png").is_file()
     assert "hop checks: PASSED" in p.stdout
+    # jumpopt track of the hop folder: a series of hops from its apex, its verdict in hops.json and the exit status
+    p = subprocess.run([sys.executable, "-m", "jumpopt", "track", str(out), "--hops", "3", "--trials", "2"],
+                       capture_output=True, text=True, env={**os.environ, "MPLBACKEND": "Agg"})
+    h = json.loads((out / "tracking" / "hops.json").read_text())
+    assert h["hops"] == 3 and h["trials"]["requested"] == 2 and len(h["nominal"]["hops"]) >= 1
+    assert h["nominal"]["passed"] == all(c["passed"] for c in h["nominal"]["checks"].values())
+    level = h["trust"]["level"]
+    assert p.returncode == {"robust": 0, "verified": 4, "planned": 3}[level], (p.returncode, level, p.stderr[-500:])
+    rows = (out / "tracking" / "hops.csv").read_text().splitlines()
+    assert rows[0].startswith("trial,series_success,series_failures,hop,") and rows[1].startswith("nominal,")
+    assert (out / "tracking" / "hops.png").is_file()
+    # jumpopt mujoco of the hop folder: the series in MuJoCo, each contact, beside the project's
+    if importlib.util.find_spec("mujoco") is not None:
+        p = subprocess.run([sys.executable, "-m", "jumpopt", "mujoco", str(out), "--hops", "2"], capture_output=True,
+                           text=True, env={**os.environ, "MPLBACKEND": "Agg"})
+        m = json.loads((out / "mujoco" / "mujoco.json").read_text())
+        assert p.returncode == (0 if m["passed"] else 3), p.stderr[-500:]
+        stiff = m["mujoco_stiff_contact"]
+        assert m["hops"] == 2 and m["checks"]["stiff_contact_hops_completed"]["passed"] == (stiff["status"] == "hopped")
+        for r in stiff["hops"]:
+            assert r["touchdown_s"] < r["takeoff_s"] < r["apex_s"]
+        assert (out / "mujoco" / "mujoco_hops.png").is_file()
+    # --hops on a jump's folder is one line, exit 2
+    p = subprocess.run([sys.executable, "-m", "jumpopt", "track", str(tmp_path), "--hops", "3"], capture_output=True,
+                       text=True)
+    assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1 and "Traceback" not in p.stderr
+
+
+@pytest.mark.slow
+def test_the_tracked_series_and_its_orbit_on_the_coarse_hop(hopped):
+    cfg, hp, sol = hopped
+    from jumpopt.jump.hop import HopPlan
+    from jumpopt.sim.hopping import HopReference, apex_map, run_series, series_checks
+    plan = HopPlan.from_solution(sol)
+    s = sol.sample(300)
+    table = HopPlan.from_table(s["t"], s["phase"], s["x"], s["u"])
+    # the table's plan (a folder's hop.csv) and the solution's agree to the table's resolution
+    for ph, t in (("descent", 0.1), ("stance", plan.t_touchdown + 0.05), ("flight", plan.t_takeoff + 0.1)):
+        a, b = plan.sample([t], ph), table.sample([t], ph)
+        assert np.allclose(a["q"], b["q"], atol=1e-4) and np.allclose(a["tau"], b["tau"], atol=2e-2 * np.abs(
+            a["tau"]).max() + 1e-3)
+    ref = HopReference.from_plan(plan, cfg.tracking.controller.sample_time, hp.robot, impulse=sol.impulse)
+    assert ref.plan["touchdown_time_s"] == pytest.approx(sol.phase("descent").tf)
+    ser = run_series(cfg, ref, 3)
+    first = ser.row["hops"][0]
+    # the first hop starts on the orbit: its touchdown and impact are the plan's, its apex within 1 % of the plan's
+    assert first["touchdown_s"] == pytest.approx(ref.plan["touchdown_time_s"], abs=1e-3)
+    assert abs(first["impulse_normal_N_s"] - ref.plan["impulse_normal_N_s"]) < 0.02 * ref.plan["touchdown_momentum_N_s"]
+    assert first["apex_height_m"] == pytest.approx(ref.plan["apex_height_m"], rel=0.01)
+    # the controller switched its halves at the contacts, at their instants
+    sw = ser.controller.switches
+    assert sw[0] == (pytest.approx(first["touchdown_s"], abs=1e-12), "stance")
+    assert sw[1] == (pytest.approx(first["takeoff_s"], abs=1e-12), "flight")
+    checks = series_checks(ser.row, ref, cfg.tracking)
+    assert checks["completed"]["passed"] == (ser.row["hops_completed"] == 3 and not ser.row["failures"])
+    # with the hip on the thigh's angle to the vertical in flight (the default) the three hops complete, each apex
+    # within 1 % of the plan's (measured: 10 hops, within 3.5 mm of 450 mm)
+    assert cfg.tracking.controller.hop_leg_angle == "world" and ser.row["success"], ser.row["failures"]
+    assert checks["apex_height_error"]["passed"], checks["apex_height_error"]
+    # the apex map: its height column predicts one hop from a raised start (the linearisation it is); eq. (26) as it
+    # stands in flight (the hip on its angle to the body) leaves the body's rotation free: a larger multiplier
+    m = apex_map(cfg, ref)
+    assert m["spectral_radius"] is not None and len(m["eigenvalues"]) == 7
+    m_body = apex_map(cfg, ref, leg_angle="body")
+    assert m_body["spectral_radius"] > 2 * m["spectral_radius"], (m_body["spectral_radius"], m["spectral_radius"])
+    assert max(m_body["dominant"]["vector"], key=lambda k: abs(m_body["dominant"]["vector"][k])) == "dphi"
+    import dataclasses as dc
+    x0 = ref.start.copy()
+    x0[X["z_G"]] += 1e-3
+    from jumpopt.sim.hopping import start_on_guide
+    q0, dq0 = start_on_guide(hp.robot, x0[:5], x0[5:], keep_hip_height=False)
+    up = run_series(cfg, dc.replace(ref, start=np.r_[q0, dq0]), 1)
+    predicted = np.asarray(m["jacobian"])[0, 0] * 1e-3
+    base = run_series(cfg, ref, 1).row["hops"][0]["apex_height_m"]
+    assert up.row["hops"][0]["apex_height_m"] - base == pytest.approx(predicted, abs=3e-4)

@@ -3,8 +3,15 @@
 The folder holds ``summary.json`` (its ``hop`` section: the period, the impact, each energy per hop and cost of
 transport, the replay and the checks, the verdict as a solve's), ``hop.csv`` (the period, one row per sample of
 each phase: t, phase, the states, the torques, f_z), ``hop.png`` (:func:`jumpopt.plots.hop.plot_hop`) and
-``resolved_config.yaml``. ``track``, ``mujoco`` and ``export`` do not read a hop folder yet (they expect a jump's
-``trajectory.csv``).
+``resolved_config.yaml``.
+
+``jumpopt track`` of a hop folder (:func:`run_track_hops`) runs the tracked hop series of
+:mod:`jumpopt.sim.hopping` from the plan's apex, ``tracking.hops`` hops (``--hops``), on the nominal robot and on
+``tracking.trials`` mismatched ones, and writes ``hops.json`` (the plan, the controller, the nominal series hop by
+hop with its apex drift and checks, the orbit's stability on the nominal robot (:func:`~jumpopt.sim.hopping.apex_map`),
+the mismatched series' success rate and apexes per hop, the trust level), ``hops.csv`` (one row per robot and hop)
+and ``hops.png`` (:func:`jumpopt.plots.hop.plot_hop_series`). ``mujoco`` and ``export`` do not read a hop folder
+yet.
 """
 
 from __future__ import annotations
@@ -21,7 +28,7 @@ from jumpopt.check.trust import trust
 from jumpopt.check.verify import Check, Verification
 from jumpopt.config.schema import Config
 from jumpopt.jump.hop import HopProblem, HopSolution, StartSolveFailed
-from jumpopt.plots.hop import plot_hop
+from jumpopt.plots.hop import plot_hop, plot_hop_series
 from jumpopt.robot.layout import CONTROL_NAMES, JOINTS, STATE_NAMES, U, X
 
 HOP_COLUMNS = ["t", "phase", *STATE_NAMES, *CONTROL_NAMES, "f_z"]
@@ -133,3 +140,196 @@ def print_hop(s: dict, verification) -> None:
               + ", ".join(f"{v:+.2f} deg" for v in d["joint_angles_deg"].values()))
     bad = verification.failed_checks
     print("  hop checks: " + ("PASSED" if not bad else "FAILED: " + ", ".join(bad)))
+
+
+# -- jumpopt track of a hop folder: the tracked series -------------------------------------------------------------
+def is_hop_folder(result_dir) -> bool:
+    """Whether a result folder holds a periodic hop (its ``hop.csv``)."""
+    return (Path(result_dir) / "hop.csv").is_file()
+
+
+def load_hop_plan(result_dir):
+    """(config, :class:`~jumpopt.jump.hop.HopPlan`, the plan's touchdown impulse or None) of a hop folder: the
+    period from its ``hop.csv`` (checked whole: one line naming the row and the column otherwise)."""
+    import csv
+    import json
+
+    from jumpopt.config.schema import ConfigError, load_config
+    from jumpopt.jump.hop import PHASE_NAMES, HopPlan
+    d = Path(result_dir)
+    if not (d / "resolved_config.yaml").is_file():
+        raise ConfigError(f"RESULT_DIR = {str(result_dir)!r}: expected a result folder of jumpopt solve "
+                          "(resolved_config.yaml and hop.csv)")
+    cfg = load_config(d / "resolved_config.yaml")
+    where = f"RESULT_DIR = {str(result_dir)!r}: hop.csv"
+    with open(d / "hop.csv", newline="", encoding="utf-8") as fh:
+        rows = list(csv.reader(fh))
+    if not rows or rows[0] != HOP_COLUMNS:
+        raise ConfigError(f"{where}: expected the header {','.join(HOP_COLUMNS)}")
+    t, ph, x, u = [], [], [], []
+    nx, nu = len(STATE_NAMES), len(CONTROL_NAMES)
+    for i, r in enumerate(rows[1:], start=2):
+        if len(r) != len(HOP_COLUMNS):
+            raise ConfigError(f"{where} row {i}: {len(r)} cells, expected {len(HOP_COLUMNS)}")
+        if r[1] not in PHASE_NAMES:
+            raise ConfigError(f"{where} row {i}, column phase: {r[1]!r}, expected one of {', '.join(PHASE_NAMES)}")
+        try:
+            vals = [float(v) for v in (r[0], *r[2:])]
+        except ValueError:
+            raise ConfigError(f"{where} row {i}: a cell that is not a number") from None
+        if not np.all(np.isfinite(vals)):
+            raise ConfigError(f"{where} row {i}: a cell that is not finite")
+        t.append(vals[0]), ph.append(r[1]), x.append(vals[1:1 + nx]), u.append(vals[1 + nx:1 + nx + nu])
+    try:
+        plan = HopPlan.from_table(t, ph, x, u)
+    except ValueError as e:
+        raise ConfigError(f"{where}: {e}") from None
+    impulse = None
+    try:
+        lam = json.loads((d / "summary.json").read_text())["hop"]["impulse_N_s"]
+        impulse = [float(v) for v in lam] if len(lam) == 3 else None
+    except (OSError, ValueError, KeyError, TypeError):
+        pass
+    return cfg, plan, impulse
+
+
+def track_hops(cfg: Config, plan, hops=None, trials=None, seed=None, workers=None, scheduler=None,
+               progress: bool = True, should_stop=None, impulse=None, verification=None) -> dict:
+    """The tracked series (module docstring) as ``hops.json`` holds it, plus the nominal
+    :class:`~jumpopt.sim.hopping.HopSeries` (``"_nominal"``) and the trials' rows (``"_rows"``)."""
+    import time
+
+    from jumpopt.robot.model import robot_of
+    from jumpopt.sim.hopping import (
+        HOP_FAILURE_MEANING,
+        HopReference,
+        apex_drift,
+        apex_map,
+        run_series,
+        series_checks,
+        series_row,
+        summarize_series,
+    )
+    from jumpopt.sim.trials import trial_gains
+    from jumpopt.workers import run_tasks
+    st = cfg.tracking
+    hops = st.hops if hops is None else hops
+    trials = st.trials if trials is None else trials
+    seed = st.seed if seed is None else seed
+    workers = st.workers if workers is None else workers
+    robot = robot_of(cfg.robot)
+    ref = HopReference.from_plan(plan, st.controller.sample_time, robot, impulse=impulse)
+    t0 = time.perf_counter()
+    if progress:
+        print(f"{cfg.name}: {hops} tracked hops from the plan's {ref.plan['apex_height_m'] * 1e3:.1f} mm apex "
+              f"(eq. 26 at {st.controller.sample_time * 1e3:g} ms, the contact switching the halves)", flush=True)
+    nom = run_series(cfg, ref, hops)
+    checks = series_checks(nom.row, ref, st)
+    body = [float(np.rad2deg(nom.result.state_at(h["apex_s"], "flight")[X["phi"]])) for h in nom.row["hops"]
+             if h["apex_s"] is not None]
+    stability = apex_map(cfg, ref)
+    rows, interrupted = [], False
+    if trials > 0 and not (should_stop is not None and should_stop()):
+        rows, interrupted = run_tasks(
+            series_row, [(cfg, ref, hops, i, seed) for i in range(trials)], workers=workers, scheduler=scheduler,
+            progress=f"{cfg.name}: tracked hop series" if progress else None, unit="robot",
+            postfix=lambda rs: {"all hops": f"{sum(r['success'] for r in rs)}/{len(rs)}"}, should_stop=should_stop)
+    rows.sort(key=lambda r: r["trial"])
+    summary = summarize_series(rows, hops)
+    need = cfg.verification.min_robust_success
+    rate_ok = trials == 0 or (summary["success_rate"] is not None and summary["success_rate"] >= need)
+    nominal_ok = all(c["passed"] for c in checks.values())
+    g = trial_gains(cfg)
+    c = st.controller
+    x0 = ref.start
+    out = {"config": cfg.name, "hops": hops,
+           "plan": {**ref.plan, "apex_body_angle_deg": float(np.rad2deg(x0[X["phi"]]))},
+           "controller": {"law": "eq. (26): tau = tau_ff + Kp (theta_ref - theta) + Kd (dtheta_ref - dtheta), held "
+                                 f"{c.sample_time * 1e3:g} ms, saturated at {100 * c.torque_margin:g} % of the motor "
+                                 "envelope; the plan's stance from each touchdown, its flight up and descent from "
+                                 "each takeoff, each on a clock started by the contact switch at its instant; in "
+                                 "flight the hip on " + ("the thigh's angle to the vertical (phi + theta1)"
+                                                         if c.hop_leg_angle == "world" else "its angle to the body"),
+                          "hop_leg_angle": c.hop_leg_angle,
+                          "sample_time_s": c.sample_time, "measurement_delay_s": c.delay, **g.to_dict()},
+           "nominal": {"passed": nominal_ok, "checks": checks, **{k: v for k, v in nom.row.items() if k != "trial"},
+                       "apex_drift": apex_drift(nom.row["hops"]), "apex_body_angle_deg": body},
+           "stability": {**stability, "note": "the apex-to-apex map's Jacobian on the nominal robot under this "
+                                              "controller, by central differences of one tracked hop; its "
+                                              "eigenvalues are the orbit's Floquet multipliers (reported)"},
+           "trials": {**summary, "requested": trials, "finished": len(rows), "seed": seed, "workers": workers,
+                      "failure_kinds": HOP_FAILURE_MEANING, "min_robust_success": need, "passed": bool(rate_ok),
+                      "success_means": f"all {hops} hops completed with no failure kind"},
+           "passed": bool(nominal_ok and rate_ok and not interrupted), "interrupted": interrupted,
+           "wall_time_s": time.perf_counter() - t0, "_nominal": nom, "_rows": rows}
+    return out
+
+
+#: hops.csv's columns: the robot, its series' verdict, then one hop's record (jumpopt.sim.hopping.HOP_COLUMNS)
+def _series_columns():
+    from jumpopt.sim.hopping import HOP_COLUMNS as HC
+    return ["trial", "series_success", "series_failures", *HC]
+
+
+def track_hops_into(folder: Path, cfg: Config, plan, hops=None, trials=None, seed=None, workers=None, scheduler=None,
+                    progress: bool = True, should_stop=None, impulse=None, verification=None) -> dict:
+    """:func:`track_hops`, its files written into ``folder`` (which exists)."""
+    res = track_hops(cfg, plan, hops, trials, seed, workers, scheduler, progress, should_stop, impulse)
+    res["trust"] = trust(True, verification, res)
+    nom, rows = res.pop("_nominal"), res.pop("_rows")
+    cols = _series_columns()
+    table = [[r["trial"], r["success"], r["failures"], *[h[k] for k in cols[3:]]]
+             for r in [nom.row, *rows] for h in r["hops"]]
+    write_csv(folder / "hops.csv", cols, table)
+    write_json(folder / "hops.json", res)
+    fig, _ = plot_hop_series(res, rows, title=f"{cfg.name}: tracked hops from the plan's apex")
+    save_figure(fig, folder / "hops.png")
+    plt.close(fig)
+    write_config(folder, cfg)
+    if progress:
+        print_hop_series(res)
+    return res
+
+
+def run_track_hops(result_dir, out=None, force: bool = False, hops=None, trials=None, seed=None, workers=None,
+                   scheduler=None, progress: bool = True, should_stop=None) -> dict:
+    """``jumpopt track`` of a hop folder: its series tracked, into ``out`` (default ``result_dir/tracking``)."""
+    from jumpopt.app.result_folder import write_result
+    from jumpopt.app.track import plan_verification
+    cfg, plan, impulse = load_hop_plan(result_dir)
+    out = Path(out) if out else Path(result_dir) / "tracking"
+    verification = plan_verification(result_dir)
+    res = write_result(out, force, lambda folder: track_hops_into(folder, cfg, plan, hops, trials, seed, workers,
+                                                                  scheduler, progress, should_stop, impulse,
+                                                                  verification))
+    if progress:
+        print(f"  -> {out}/hops.json, hops.csv, hops.png")
+    return res
+
+
+def print_hop_series(res: dict) -> None:
+    n, p = res["nominal"], res["plan"]
+    hs = [h["apex_height_m"] for h in n["hops"] if h["apex_height_m"] is not None]
+    print(f"  nominal robot: {n['hops_completed']}/{res['hops']} hops" + (f", ended by {n['failures']}"
+                                                                          if n["failures"] else "")
+          + ("; apexes " + ", ".join(f"{h * 1e3:.1f}" for h in hs) + f" mm (plan {p['apex_height_m'] * 1e3:.1f})"
+             if hs else ""))
+    d = n["apex_drift"]
+    if d["max_abs_error_m"] is not None:
+        print(f"  apex drift: largest |apex - plan| {d['max_abs_error_m'] * 1e3:.1f} mm at hop {d['max_abs_error_hop']}"
+              + (f", mean change {d['mean_change_per_hop_m'] * 1e3:+.2f} mm per hop"
+                 if d["mean_change_per_hop_m"] is not None else ""))
+    s = res["stability"]
+    if s.get("spectral_radius") is not None:
+        dom = s["dominant"]
+        lead = sorted(dom["vector"].items(), key=lambda kv: -abs(kv[1]))[:2]
+        print(f"  the orbit under this controller: largest Floquet multiplier {dom['eigenvalue'][0]:+.2f}"
+              + (f"{dom['eigenvalue'][1]:+.2f}i" if abs(dom["eigenvalue"][1]) > 1e-9 else "")
+              + f" ({'stable' if s['stable'] else 'UNSTABLE'}), along " + ", ".join(k for k, _ in lead))
+    t = res["trials"]
+    if t["finished"]:
+        print(f"  mismatched robots: {100 * t['success_rate']:.0f} % of {t['finished']} complete all {res['hops']} "
+              "hops; still hopping after each hop: "
+              + " ".join(f"{100 * a:.0f}" for a in t["still_hopping_after_hop"]) + " %")
+    bad = [k for k, c in n["checks"].items() if not c["passed"]]
+    print("  nominal series checks: " + ("PASSED" if not bad else "FAILED: " + ", ".join(bad)))

@@ -21,6 +21,13 @@ is judged on what MuJoCo can be trusted for (it lands: no bounce, the toe slips 
 ``mujoco.max_landing_toe_slip_mm``, the lowest CoG within ``mujoco.max_lowest_cog_error_mm`` of the plan's); the
 impulse and the peak force are reported, not judged (:data:`LANDING_NOTE`: a soft contact spreads the plan's
 plastic impulse over milliseconds, so its peak is the contact model's).
+
+A hop folder (``problem.task: hop``, its ``hop.csv``) is run as a series of ``tracking.hops`` hops from its apex
+(:func:`jumpopt.sim.mujoco_runner.hop_in_mujoco`, with each contact; :func:`mujoco_hops_into`): ``mujoco.json`` holds
+each run's hops (touchdown, takeoff, apex, the toe's slide), the project's own tracked series beside them
+(:func:`jumpopt.sim.hopping.run_series`), the models' agreement, and the checks on the stiff contact's series (every
+hop completed, every apex within ``mujoco.max_height_error_percent`` of the plan's, the toe's slide in each stance
+within ``mujoco.max_landing_toe_slip_mm``); ``mujoco_hops.png`` the apexes per hop.
 """
 
 from __future__ import annotations
@@ -419,8 +426,94 @@ def print_landing(la: dict, checks: dict) -> None:
           "zero time), MuJoCo's contact spreads it over ~its time constant, so the peak is the contact model's")
 
 
-def run_mujoco(result_dir, out=None, force: bool = False, video: bool = False, progress: bool = True) -> dict:
-    """``jumpopt mujoco``: into ``out`` (default ``result_dir/mujoco``)."""
+def mujoco_hops_into(folder: Path, cfg: Config, plan, impulse=None, progress: bool = True, hops=None) -> dict:
+    """``jumpopt mujoco`` of a hop folder (module docstring), into ``folder``; ``hops`` (default ``tracking.hops``)."""
+    from jumpopt.sim.hopping import HopReference, run_series
+    from jumpopt.sim.mujoco_runner import hop_in_mujoco
+    mc = cfg.mujoco
+    hops = cfg.tracking.hops if hops is None else hops
+    robot = robot_of(cfg.robot)
+    ref = HopReference.from_plan(plan, cfg.tracking.controller.sample_time, robot, impulse=impulse)
+    gains = trial_gains(cfg)
+    x0 = ref.start
+    agree = agreement(cfg, [robot.initial_q(cfg.initial_posture), x0[: len(Q)]])
+    if progress:
+        print(f"{cfg.name}: {hops} hops from the plan's {ref.plan['apex_height_m'] * 1e3:.1f} mm apex in MuJoCo "
+              "(its default soft contact and the stiff one) and in the project's simulator", flush=True)
+    runs = {k: hop_in_mujoco(cfg, ref, gains, hops, solref_timeconst=tc)
+            for k, tc in (("mujoco_default_contact", mc.contact_timeconst),
+                          ("mujoco_stiff_contact", mc.stiff_contact_timeconst))}
+    project = run_series(cfg, ref, hops).row
+    gated = runs[GATED_RUN]
+    h_plan = ref.plan["apex_height_m"]
+    errs = [abs(h - h_plan) / h_plan for h in gated["apex_heights_m"]]
+    checks = {"mass_matrix": at_most(agree["mass_matrix_rel_error"], mc.max_mass_matrix_rel_error),
+              "gravity": at_most(agree["gravity_rel_error"], mc.max_mass_matrix_rel_error),
+              "stiff_contact_hops_completed": {"value": f"{gated['hops_completed']}/{hops} ({gated['status']})",
+                                               "threshold": f"{hops}/{hops}", "passed": gated["status"] == "hopped"},
+              "stiff_contact_apex_height": at_most(max(errs) if len(errs) == hops else None,
+                                                   mc.max_height_error_percent / 100),
+              "stiff_contact_toe_slide_m": at_most(gated["max_toe_slide_m"], mc.max_landing_toe_slip)}
+    out = {"config": cfg.name, "task": "hop", "hops": hops, "agreement": agree, "checks": checks,
+           "passed": all(c["passed"] for c in checks.values()), "gated_run": GATED_RUN,
+           "plan": ref.plan, **{k: {kk: v for kk, v in r.items() if kk != "trace"} for k, r in runs.items()},
+           "project_tracked": {"status": project["status"], "failures": project["failures"],
+                               "hops_completed": project["hops_completed"],
+                               "apex_heights_m": [h["apex_height_m"] for h in project["hops"]
+                                                  if h["apex_height_m"] is not None]},
+           "contact_timeconst_s": {"mujoco_default_contact": mc.contact_timeconst or 0.02,
+                                   "mujoco_stiff_contact": mc.stiff_contact_timeconst},
+           "controller": {"sample_time_s": cfg.tracking.controller.sample_time, **gains.to_dict(),
+                          "hop_leg_angle": cfg.tracking.controller.hop_leg_angle},
+           "shared_by_construction": list(SHARED_BY_CONSTRUCTION), "independent": list(INDEPENDENT)}
+    atomic_write_text(folder / "model.xml", mjcf(cfg.robot, solref_timeconst=mc.contact_timeconst))
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for (k, r), c in zip(runs.items(), ("C0", "C2")):
+        hs = r["apex_heights_m"]
+        ax.plot(np.arange(1, len(hs) + 1), np.array(hs) * 1e3, "o-", color=c,
+                label=f"MuJoCo, {k.split('_')[1]} contact ({r['hops_completed']}/{hops}, {r['status']})")
+    hs = out["project_tracked"]["apex_heights_m"]
+    ax.plot(np.arange(1, len(hs) + 1), np.array(hs) * 1e3, "s--", color="C3",
+            label=f"project's simulator ({project['hops_completed']}/{hops})")
+    ax.axhline(h_plan * 1e3, color="k", ls=":", lw=1, label=f"plan {h_plan * 1e3:.1f} mm")
+    ax.set(xlabel="hop", ylabel="CoG apex height [mm]", title=f"{cfg.name}: tracked hops, MuJoCo against ours",
+           xlim=(0.5, hops + 0.5))
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    save_figure(fig, folder / "mujoco_hops.png")
+    plt.close(fig)
+    write_json(folder / "mujoco.json", out)
+    write_config(folder, cfg)
+    if progress:
+        for k, r in runs.items():
+            print(f"  {k}: {r['hops_completed']}/{hops} hops ({r['status']}); apexes "
+                  + ", ".join(f"{h * 1e3:.1f}" for h in r["apex_heights_m"]) + " mm")
+        print(f"  project's simulator: {project['hops_completed']}/{hops} hops; apexes "
+              + ", ".join(f"{h * 1e3:.1f}" for h in hs) + " mm")
+        bad = [k for k, c in checks.items() if not c["passed"]]
+        print("  mujoco hop checks: " + ("PASSED" if not bad else "FAILED: " + ", ".join(bad)))
+    return out
+
+
+def run_mujoco(result_dir, out=None, force: bool = False, video: bool = False, progress: bool = True,
+               hops=None) -> dict:
+    """``jumpopt mujoco``: into ``out`` (default ``result_dir/mujoco``); a hop folder's series of ``hops`` hops (module
+    docstring)."""
+    from jumpopt.app.hop import is_hop_folder, load_hop_plan
+    from jumpopt.config.schema import ConfigError
+    if is_hop_folder(result_dir):
+        if video:
+            raise ConfigError("--video: a hop folder's series is not rendered yet (run it without --video)")
+        cfg, plan, impulse = load_hop_plan(result_dir)
+        _mujoco()
+        out = Path(out) if out else Path(result_dir) / "mujoco"
+        res = write_result(out, force, lambda folder: mujoco_hops_into(folder, cfg, plan, impulse, progress, hops))
+        if progress:
+            print(f"  -> {out}/mujoco.json, model.xml, mujoco_hops.png")
+        return res
+    if hops is not None:
+        raise ConfigError(f"--hops = {hops}: a hop series needs a hop folder (problem.task: hop); "
+                          f"{str(result_dir)!r} holds no hop.csv")
     cfg, plan = load_plan(result_dir)
     motion = load_motion(result_dir)[1] if is_landing_folder(result_dir) else None
     _mujoco()                       # fail early, before any work, when mujoco is missing

@@ -12,6 +12,9 @@ Reads a result folder of ``jumpopt solve`` (or one model's folder of ``jumpopt c
 * ``tracking.png`` (plan against tracked joint angles and torques, the nominal trial) and
   ``heights.png`` (the trials' apex heights against the plan and the paper's experiment).
 
+A hop folder (``problem.task: hop``, its ``hop.csv``) is tracked as a series of hops from its apex
+(:func:`jumpopt.app.hop.run_track_hops`: ``hops.json``, ``hops.csv``, ``hops.png``; ``--hops``).
+
 A jump-and-land folder (``problem.task: jump_and_land``, its ``landing.csv``:
 :func:`~jumpopt.app.landing.is_landing_folder`) is tracked as a whole motion, through the touchdown and the
 landing (:func:`~jumpopt.app.landing.load_motion`; the plan's impulse from its ``summary.json``): tracking.json
@@ -128,10 +131,17 @@ def track_into(folder: Path, cfg: Config, plan: JumpTrajectory | MotionTrajector
 
 
 def run_track(result_dir, out=None, force: bool = False, trials=None, seed=None, workers=None, scheduler=None,
-              progress: bool = True, should_stop=None) -> dict:
+              progress: bool = True, should_stop=None, hops=None) -> dict:
     """``jumpopt track``: the plan of ``result_dir`` tracked, into ``out`` (default ``result_dir/tracking``); a
-    jump-and-land folder's whole motion, through its landing."""
+    jump-and-land folder's whole motion, through its landing; a hop folder's series of ``hops`` hops
+    (:func:`jumpopt.app.hop.run_track_hops`)."""
+    from jumpopt.app.hop import is_hop_folder, run_track_hops
     from jumpopt.app.landing import is_landing_folder, load_motion
+    if is_hop_folder(result_dir):
+        return run_track_hops(result_dir, out, force, hops, trials, seed, workers, scheduler, progress, should_stop)
+    if hops is not None:
+        raise ConfigError(f"--hops = {hops}: a hop series needs a hop folder (problem.task: hop); "
+                          f"{str(result_dir)!r} holds no hop.csv")
     impulse = None
     if is_landing_folder(result_dir):
         cfg, plan = load_motion(result_dir)

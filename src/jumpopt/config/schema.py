@@ -572,6 +572,14 @@ class Controller:
     # reverses the knee in time: a contact switch comes up to a period late, into the knee's stop
     phase_source: str = _f("phase_source", default="plan",
                            doc="contact (the plan of the phase the robot is in) or plan (switch at the plan's takeoff)")
+    # a hop series (problem.task: hop) in flight: the hip's PD on the thigh's angle to the vertical (phi + theta1,
+    # the leg's placement for the next touchdown, as Raibert's hoppers place the foot) or on its angle to the body
+    # (theta1, eq. 26 as it stands); measured on the coarse Model A hop: with "body" the orbit's largest Floquet
+    # multiplier is -3.2 (the body's free rotation in flight; the series slips at its 4th touchdown), with "world"
+    # 1.3 and its 10 hops complete (docs/hop-tracking.md)
+    hop_leg_angle: str = _f("hop_leg_angle", default="world",
+                            doc="world (in a hop's flight the hip tracks the thigh's angle to the vertical) or body "
+                                "(its angle to the body, eq. 26)")
     # §IV-C: the plan keeps 20 % of the torque for the feedback; the command saturates at the full envelope
     torque_margin: float = _f("torque_margin", 1.0, "fraction", default=1.0,
                               doc="share of the peak torque the command may use")
@@ -610,6 +618,8 @@ class Tracking:
     controller: Controller = _f("controller", factory=Controller)
     mismatch: Mismatch = _f("mismatch", factory=Mismatch)
     trials: int = _f("trials", check="starts", default=100, doc="mismatched trials")
+    hops: int = _f("hops", check="positive_int", default=10,
+                   doc="hops of a tracked series of a periodic hop (problem.task: hop), from its apex")
     seed: int = _f("seed", check="nonnegative", default=0, doc="seed of the mismatch draws")
     workers: int = _f("workers", check="positive_int", default=2, doc="parallel processes")
     rtol: float = _f("rtol", 1.0, "positive", default=1e-7, doc="integrator tolerance (relative)")
@@ -907,6 +917,11 @@ def _validate(cfg: Config, src: str) -> None:
         fail("problem.objective.kind", p.objective.kind, f"one of {', '.join(OBJECTIVES)}")
     if p.task not in TASKS:
         fail("problem.task", p.task, f"one of {', '.join(TASKS)}")
+    ctl = cfg.tracking.controller
+    if ctl.phase_source not in ("contact", "plan"):
+        fail("tracking.controller.phase_source", ctl.phase_source, "contact or plan")
+    if ctl.hop_leg_angle not in ("world", "body"):
+        fail("tracking.controller.hop_leg_angle", ctl.hop_leg_angle, "world or body")
     hp = cfg.hop
     if hp.objective not in HOP_OBJECTIVES:
         fail("hop.objective", hp.objective, f"one of {', '.join(HOP_OBJECTIVES)}")

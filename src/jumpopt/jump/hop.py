@@ -28,17 +28,18 @@ reversed (a landing to the squat) then its push as the stance, its flight as the
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from typing import ClassVar
 
 import casadi as ca
 import numpy as np
 
-from jumpopt.collocation import Guess, Phase, Solution
+from jumpopt.collocation import Guess, Phase
+from jumpopt.config.schema import ConfigError
 from jumpopt.jump import constraints as C
-from jumpopt.jump.landing import LandingProblem, impact_rows
-from jumpopt.jump.problem import JumpProblem, JumpSolution, _phase_functions
+from jumpopt.jump.landing import LandingProblem, TouchdownSolution, impact_rows, phase_guess
+from jumpopt.jump.problem import JumpProblem, JumpSolution
 from jumpopt.robot.layout import JOINTS, U, X, Z
-from jumpopt.robot.model import Robot
 
 PHASE_NAMES = ("descent", "stance", "flight")
 
@@ -75,29 +76,12 @@ def hop_cost_rate(kind: str, robot_params, x, u, width: float):
 
 
 @dataclass
-class HopSolution:
+class HopSolution(TouchdownSolution):
     """A solved periodic hop: the collocation solution of its three phases and the impact's variables."""
-    collocation: Solution
-    robot: Robot
-    guess: str
-    attempts: list = field(default_factory=list)
     start: JumpSolution | None = None          # the jump's optimum it started from
 
-    @property
-    def success(self) -> bool:
-        return self.collocation.success
-
-    @property
-    def status(self) -> str:
-        return self.collocation.status
-
-    def phase(self, name: str):
-        return self.collocation.phases[PHASE_NAMES.index(name)]
-
-    @property
-    def impulse(self) -> np.ndarray:
-        """[L_x, L_z, L_guide] [N s] of the touchdown."""
-        return np.asarray(self.collocation.parameters["touchdown"], float).ravel()[:3]
+    PHASE_NAMES: ClassVar[tuple] = PHASE_NAMES
+    AFTER_IMPACT: ClassVar[str] = "stance"
 
     @property
     def apex_height_m(self) -> float:
@@ -110,12 +94,6 @@ class HopSolution:
     def periodicity_residual(self) -> float:
         """max |x(end of the flight up) - x(start of the descent)| over the states (SI)."""
         return float(np.abs(self.phase("flight").x[-1, :] - self.phase("descent").x[0, :]).max())
-
-    def impact_energy_lost(self) -> float:
-        d, st = self.phase("descent"), self.phase("stance")
-        q, vm, vp = d.x[-1, X.q], d.x[-1, X.dq], st.x[0, X.dq]
-        dv = vm - vp
-        return float(0.5 * dv @ np.array(self.robot.f_mass_matrix(q)) @ dv)
 
     def sample(self, n: int = 120) -> dict:
         """The period on a grid of ``n`` points per phase: t [s], the phase's name, x, u, and f_z [N] (0 in
@@ -131,6 +109,65 @@ class HopSolution:
     def fall_height_m(self) -> float:
         """The apex height above the CoG at touchdown."""
         return self.apex_height_m - float(self.phase("descent").x[-1, X["z_G"]])
+
+
+@dataclass(frozen=True)
+class HopPlan:
+    """One period of a hop as a controller reads it, on the period's clock (0 at the apex): ``sample(t, phase)`` of
+    the joint-space signals within one of the phases ``"descent"`` [0, t_touchdown], ``"stance"`` [t_touchdown,
+    t_takeoff] and ``"flight"`` [t_takeoff, period] (a time outside its phase is clamped to it). Made from a
+    :class:`HopSolution` (the collocation interpolant) or from a hop folder's table (``hop.csv``, linear between its
+    rows): the two agree to the table's resolution."""
+    t_touchdown: float
+    t_takeoff: float
+    period: float
+    apex_height_m: float
+    _phases: dict           # name -> (t (n,), x (n, nx), u (n, nu)) on a grid, or a sampler
+    _sampler: object = None
+
+    def sample(self, t, phase: str) -> dict:
+        """q (n, 5), dq (n, 5), tau (n, 2) at the times ``t`` of ``phase``."""
+        ts = np.atleast_1d(np.asarray(t, float))
+        lo, hi = {"descent": (0.0, self.t_touchdown), "stance": (self.t_touchdown, self.t_takeoff),
+                  "flight": (self.t_takeoff, self.period)}[phase]
+        ts = np.clip(ts, lo, hi)
+        if self._sampler is not None:
+            x, u = self._sampler(ts, phase)
+        else:
+            tp, xp, up = self._phases[phase]
+            x = np.column_stack([np.interp(ts, tp, xp[:, i]) for i in range(xp.shape[1])])
+            u = np.column_stack([np.interp(ts, tp, up[:, i]) for i in range(up.shape[1])])
+        return {"q": x[:, X.q], "dq": x[:, X.dq], "tau": u}
+
+    def start_state(self) -> np.ndarray:
+        """The state [q, dq] at the apex (the period's start)."""
+        s = self.sample([0.0], "descent")
+        return np.r_[s["q"][0], s["dq"][0]]
+
+    @classmethod
+    def from_solution(cls, sol: HopSolution) -> HopPlan:
+        phases = {n: sol.phase(n) for n in PHASE_NAMES}
+
+        def sampler(ts, phase):
+            ps = phases[phase]
+            xu = [ps.sample(float(t))[:2] for t in ts]
+            return np.array([a for a, _ in xu]), np.array([b for _, b in xu])
+        return cls(float(phases["descent"].tf), float(phases["stance"].tf), float(phases["flight"].tf),
+                   sol.apex_height_m, {}, sampler)
+
+    @classmethod
+    def from_table(cls, t, phase, x, u) -> HopPlan:
+        """From a table's columns: t [s] on the period's clock, the phase's name per row, the states (rows, nx) and
+        the torques (rows, nu), each phase's rows in time order (both sides of a switch present)."""
+        t, phase, x, u = np.asarray(t, float), np.asarray(phase, str), np.asarray(x, float), np.asarray(u, float)
+        parts = {}
+        for n in PHASE_NAMES:
+            m = phase == n
+            if m.sum() < 2:
+                raise ValueError(f"hop table: phase {n!r} has {int(m.sum())} rows (expected at least 2)")
+            parts[n] = (t[m], x[m], u[m])
+        return cls(float(parts["descent"][0][-1]), float(parts["stance"][0][-1]), float(parts["flight"][0][-1]),
+                   float(parts["descent"][1][0, X["z_G"]]), parts)
 
 
 def hop_energy(sol: HopSolution) -> dict:
@@ -194,23 +231,12 @@ class HopProblem(LandingProblem):
         return prob
 
     def _hop_stance(self) -> Phase:
-        """The stance: the toe pinned at the event's x_toe (the landing's invariant), the push's rows, to
-        takeoff."""
-        r, pr, hp = self.robot, self.cfg.problem, self.cfg.hop
-        dyn, alg, inv, nc = _phase_functions(r, "stance")
-        rows = self._toe_row
-
-        def inv_pinned(x, u, z, p):
-            return inv(x, u, z) - ca.vertcat(p[rows["k"]], self.g0[1], self.g0[2], ca.DM.zeros(nc))
-        ph = self._make_phase("stance", dyn, alg, inv_pinned, hp.stance_intervals,
-                              (hp.stance_duration_min, hp.stance_duration_max), "stance", mesh=None,
-                              w_reg=pr.torque_regularization, rate=pr.stance_torque_rate_weight)
-        self._robot_limits(ph)
-        ph.bound_algebraic(pr.min_normal_force, None, index=Z["stance"]["f_z"])
+        """The stance (:meth:`~jumpopt.jump.landing.LandingProblem.pinned_stance`, the push's cone) to takeoff."""
+        pr, hp = self.cfg.problem, self.cfg.hop
+        ph = self.pinned_stance("stance", hp.stance_intervals, (hp.stance_duration_min, hp.stance_duration_max),
+                                 pr.friction_safety_factor, "points-but-last")
         for idx, value in C.takeoff_guard():
             ph.bound_at("end", "z", idx, value, value)
-        ph.add_path(C.friction_cone(r.mu * pr.friction_safety_factor), -np.inf, 0.0, name="friction cone",
-                    where="points-but-last")
         return ph
 
     def _cost(self, ph: Phase) -> Phase:
@@ -219,39 +245,26 @@ class HopProblem(LandingProblem):
         hp, r = self.cfg.hop, self.robot
         x, u, z = ca.SX.sym("x", ph.nx), ca.SX.sym("u", ph.nu), ca.SX.sym("z", ph.nz)
         z0 = float(r.initial_q(self.cfg.initial_posture)[X["z_G"]])
+        if hp.apex_height <= z0:       # no hop repeats an apex below the squat (and the scale would flip the cost)
+            raise ConfigError(f"hop.apex_height_mm = {hp.apex_height * 1e3:g}: expected a height above the "
+                              f"initial posture's CoG ({z0 * 1e3:.1f} mm)")
         mgh = r.total_mass * r.g * (hp.apex_height - z0)
         ph.add_running_cost(ca.Function(f"hop_cost_{ph.name}", [x, u, z],
                                         [hop_cost_rate(hp.objective, r.params, x, u, hp.power_smoothing) / mgh]))
         return ph
 
     # ------------------------------------------------------------------------------------------
+    DESCENT = 0
+
     def jump_guess(self, js: JumpSolution) -> list[Guess]:
         """Guesses of the three phases from a jump's optimum: its flight reversed (the descent), its push reversed
         then its push (the stance: down into the squat and up again), its flight (the flight up)."""
         st, fl = js.collocation.phases[:2]
-
-        def parts(ps, reverse):
-            tau = (ps.t - ps.t0) / ps.T
-            x, u, z = ps.x.copy(), ps.u.copy(), ps.z.copy()
-            if reverse:
-                tau, x, u, z = 1.0 - tau[::-1], x[::-1], u[::-1], z[::-1]
-                x[:, X.dq] *= -1.0
-            return tau, x, u, z
-        down = Guess(fl.T, *parts(fl, True))
-        up = Guess(fl.T, *parts(fl, False))
-        ta, xa, ua, za = parts(st, True)
-        tb, xb, ub, zb = parts(st, False)
-        stance = Guess(2 * st.T, np.r_[0.5 * ta, 0.5 + 0.5 * tb[1:]], np.r_[xa, xb[1:]], np.r_[ua, ub[1:]],
-                       np.r_[za, zb[1:]])
-        fz = Z["stance"]["f_z"]
-        stance.z[:, fz] = np.maximum(stance.z[:, fz], self.cfg.problem.min_normal_force)
-        return [down, stance, up]
-
-    def event_guess(self, guesses: list[Guess]) -> np.ndarray:
-        xe = guesses[0].x[-1]
-        _, lam, _ = self.robot.impact(xe[X.q], xe[X.dq])
-        toe = self.robot.positions(xe[X.q])["toe"]
-        return np.r_[lam, toe[0]]
+        a, b = phase_guess(st, True), phase_guess(st)
+        on = slice(1, None)           # the push's points after its first (the reversed push's last)
+        stance = Guess(2 * st.T, np.r_[0.5 * a.tau, 0.5 + 0.5 * b.tau[on]], np.r_[a.x, b.x[on]],
+                       np.r_[a.u, b.u[on]], np.r_[a.z, b.z[on]])
+        return [phase_guess(fl, True), self._stance_guess(stance), phase_guess(fl)]
 
     def solve(self, guess="auto", ipopt_options: dict | None = None, progress=None, from_optimum=None,
               parameters: dict | None = None) -> HopSolution:

@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import casadi as ca
 import numpy as np
@@ -90,21 +91,36 @@ def impact_rows(robot: Robot, mu: float):
     return fn, lb, ub
 
 
+def impact_loss(robot: Robot, q, v_before, v_after) -> float:
+    """The kinetic energy a plastic impact takes, 1/2 (v- - v+)^T M(q) (v- - v+) [J]."""
+    dv = np.asarray(v_before, float) - np.asarray(v_after, float)
+    return float(0.5 * dv @ np.array(robot.f_mass_matrix(q)) @ dv)
+
+
+def phase_guess(ps, reverse: bool = False) -> Guess:
+    """A :class:`Guess` of a solved phase ``ps``, or of it run backwards in time (``reverse``: the rows reversed,
+    the rates negated). Rigid-body dynamics with conservative springs are time-reversible, so a reversed push is
+    a landing and a reversed flight a descent."""
+    tau = (ps.t - ps.t0) / ps.T
+    x, u, z = ps.x.copy(), ps.u.copy(), ps.z.copy()
+    if reverse:
+        tau, x, u, z = 1.0 - tau[::-1], x[::-1], u[::-1], z[::-1]
+        x[:, X.dq] *= -1.0
+    return Guess(ps.T, tau, x, u, z)
+
+
 @dataclass
-class LandingSolution:
-    """A solved jump-and-land: the collocation solution of the four phases, the jump's part (push and
-    flight up) as a :class:`JumpSolution`, the impact's variables and numbers."""
+class TouchdownSolution:
+    """What a solved motion with a touchdown event holds and says: the collocation solution of its phases
+    (named by ``PHASE_NAMES``, the impact between ``BEFORE_IMPACT`` and ``AFTER_IMPACT``), the robot, the guess."""
     collocation: Solution
-    jump: JumpSolution
     robot: Robot
     guess: str
     attempts: list = field(default_factory=list)
-    #: the apex-only optimum the landing started from (the same robot): the price of the landing is against it
-    apex_only: JumpSolution | None = None
 
-    @property
-    def trajectory(self) -> MotionTrajectory:
-        return MotionTrajectory.from_collocation(self.collocation, self.robot)
+    PHASE_NAMES: ClassVar[tuple] = ()
+    BEFORE_IMPACT: ClassVar[str] = "descent"
+    AFTER_IMPACT: ClassVar[str] = "landing"
 
     @property
     def success(self) -> bool:
@@ -115,23 +131,35 @@ class LandingSolution:
         return self.collocation.status
 
     def phase(self, name: str):
-        return self.collocation.phases[PHASE_NAMES.index(name)]
+        return self.collocation.phases[self.PHASE_NAMES.index(name)]
 
     @property
     def impulse(self) -> np.ndarray:
         """[L_x, L_z, L_guide] [N s] of the touchdown."""
         return np.asarray(self.collocation.parameters["touchdown"], float).ravel()[:3]
 
+    def impact_energy_lost(self) -> float:
+        d, a = self.phase(self.BEFORE_IMPACT), self.phase(self.AFTER_IMPACT)
+        return impact_loss(self.robot, d.x[-1, X.q], d.x[-1, X.dq], a.x[0, X.dq])
+
+
+@dataclass
+class LandingSolution(TouchdownSolution):
+    """A solved jump-and-land: the collocation solution of the four phases, the jump's part (push and
+    flight up) as a :class:`JumpSolution`, the impact's variables and numbers."""
+    jump: JumpSolution | None = None
+    #: the apex-only optimum the landing started from (the same robot): the price of the landing is against it
+    apex_only: JumpSolution | None = None
+
+    PHASE_NAMES: ClassVar[tuple] = PHASE_NAMES
+
+    @property
+    def trajectory(self) -> MotionTrajectory:
+        return MotionTrajectory.from_collocation(self.collocation, self.robot)
+
     @property
     def apex_height_m(self) -> float:
         return float(self.phase("flight").x[-1, X["z_G"]])
-
-    def impact_energy_lost(self) -> float:
-        d, la = self.phase("descent"), self.phase("landing")
-        q, vm, vp = d.x[-1, X.q], d.x[-1, X.dq], la.x[0, X.dq]
-        M = np.array(self.robot.f_mass_matrix(q))
-        dv = vm - vp
-        return float(0.5 * dv @ M @ dv)
 
 
 class LandingProblem(JumpProblem):
@@ -181,13 +209,13 @@ class LandingProblem(JumpProblem):
         return self.cfg.problem.friction_safety_factor if f is None else f
 
     def _objective_of(self, kind: str, index: slice, m: float, g: float):
-        h = self.cfg.landing.apex_height_min or 0.5
         if kind == "height":
             return lambda ends: self._objective(ends[:2])
         if kind == "peak_force":
             k = self._peak
             return lambda ends: ends[0].p[k] / (m * g)
-        if kind == "impulse":
+        if kind == "impulse":          # the schema requires landing.apex_height_min_mm for this objective
+            h = self.cfg.landing.apex_height_min
             return lambda ends: ends[0].p[index.start + 1] / (m * np.sqrt(2 * g * h))
         return lambda ends: 0.0          # force rate, negative work: the landing phase's own cost
 
@@ -209,26 +237,33 @@ class LandingProblem(JumpProblem):
                     where="points-but-last")
         return ph
 
-    def _landing_phase(self) -> Phase:
-        """The landing stance: the toe pinned at the event's x_toe, the push's rows, at rest at its end."""
-        r, pr, la = self.robot, self.cfg.problem, self.cfg.landing
+    def pinned_stance(self, name: str, intervals: int, duration, mu_factor: float, cone_where: str,
+                       negative_work_weight: float = 0.0) -> Phase:
+        """A stance after the touchdown: the toe pinned at the event's x_toe (the invariant's parameter), the
+        push's envelope, ranges, contact margin and a cone of ``mu_factor`` mu held ``cone_where``."""
+        r, pr = self.robot, self.cfg.problem
         dyn, alg, inv, nc = _phase_functions(r, "stance")
         rows = self._toe_row
 
-        def inv_landing(x, u, z, p):
+        def inv_pinned(x, u, z, p):
             return inv(x, u, z) - ca.vertcat(p[rows["k"]], self.g0[1], self.g0[2], ca.DM.zeros(nc))
-        w_neg = 1.0 if la.objective == "negative_work" else 0.0
-        ph = self._make_phase("landing", dyn, alg, inv_landing, la.stance_intervals,
-                              (la.min_duration, la.max_duration), "stance", mesh=None,
+        ph = self._make_phase(name, dyn, alg, inv_pinned, intervals, duration, "stance", mesh=None,
                               w_reg=pr.torque_regularization, rate=pr.stance_torque_rate_weight,
-                              negative_work_weight=w_neg)
+                              negative_work_weight=negative_work_weight)
         self._robot_limits(ph)
+        ph.bound_algebraic(pr.min_normal_force, None, index=Z["stance"]["f_z"])
+        ph.add_path(C.friction_cone(r.mu * mu_factor), -np.inf, 0.0, name="friction cone", where=cone_where)
+        return ph
+
+    def _landing_phase(self) -> Phase:
+        """The landing stance (:meth:`pinned_stance`), at rest at its end."""
+        r, la = self.robot, self.cfg.landing
+        ph = self.pinned_stance("landing", la.stance_intervals, (la.min_duration, la.max_duration),
+                                 self.landing_friction_factor, "points",
+                                 negative_work_weight=1.0 if la.objective == "negative_work" else 0.0)
         if la.objective == "force_rate":
             mg = r.total_mass * r.g
             ph.add_rate_cost(lambda x, u, z: z[Z["stance"]["f_z"]] / mg, FORCE_RATE_WEIGHT_S, name="df_z/dt")
-        ph.bound_algebraic(pr.min_normal_force, None, index=Z["stance"]["f_z"])
-        ph.add_path(C.friction_cone(r.mu * self.landing_friction_factor), -np.inf, 0.0, name="friction cone",
-                    where="points")
         rates = list(range(len(X)))[X.joint_rates]
         ph.bound_at("end", "x", rates, 0.0, 0.0)                         # at rest
         zs = Z["stance"]
@@ -243,7 +278,7 @@ class LandingProblem(JumpProblem):
         cost = w_reg * ca.sumsqr(u)
         if negative_work_weight > 0:
             m, g = self.robot.total_mass, self.robot.g
-            h = self.cfg.landing.apex_height_min or 0.5
+            h = self.cfg.landing.apex_height_min      # required by the schema for landing.objective negative_work
             w = NEGATIVE_WORK_SMOOTHING_W
             for j, tq in zip(JOINTS, CONTROL_NAMES):
                 power = u[U[tq]] * x[X[f"d{j}"]]
@@ -258,29 +293,28 @@ class LandingProblem(JumpProblem):
                      algebraic_names=list(Z[kind]))
 
     # ------------------------------------------------------------------------------------------
+    #: the index of the descent among the guesses (its last state is the touchdown's)
+    DESCENT = 2
+
     def reversed_guess(self, js: JumpSolution) -> list[Guess]:
         """Guesses of the four phases from a jump's optimum ``js``: its push and flight, then the flight and the
-        push reversed in time (rates negated) as the descent and the landing."""
+        push reversed in time (:func:`phase_guess`) as the descent and the landing."""
         st, fl = js.collocation.phases[:2]
-
-        def guess(ps, reverse: bool) -> Guess:
-            tau = (ps.t - ps.t0) / ps.T
-            x, u, z = ps.x.copy(), ps.u.copy(), ps.z.copy()
-            if reverse:
-                tau, x, u, z = 1.0 - tau[::-1], x[::-1], u[::-1], z[::-1]
-                x[:, X.dq] *= -1.0
-            return Guess(ps.T, tau, x, u, z)
-        landing = guess(st, True)
-        fz = Z["stance"]["f_z"]
-        landing.z[:, fz] = np.maximum(landing.z[:, fz], self.cfg.problem.min_normal_force)
+        landing = self._stance_guess(phase_guess(st, True))
         zs = Z["stance"]
         landing.z[-1, [zs[f"dd{j}"] for j in JOINTS]] = 0.0      # the landing ends at rest (its bound)
-        return [guess(st, False), guess(fl, False), guess(fl, True), landing]
+        return [phase_guess(st), phase_guess(fl), phase_guess(fl, True), landing]
+
+    def _stance_guess(self, g: Guess) -> Guess:
+        """``g`` with f_z at least the stance's contact margin (its bound)."""
+        fz = Z["stance"]["f_z"]
+        g.z[:, fz] = np.maximum(g.z[:, fz], self.cfg.problem.min_normal_force)
+        return g
 
     def event_guess(self, guesses: list[Guess]) -> np.ndarray:
         """The touchdown's variables for ``guesses``: the impulse of the impact at the descent's last state, and
         the toe's x there."""
-        xe = guesses[2].x[-1]
+        xe = guesses[self.DESCENT].x[-1]
         _, lam, _ = self.robot.impact(xe[X.q], xe[X.dq])
         toe = self.robot.positions(xe[X.q])["toe"]
         return np.r_[lam, toe[0]]
@@ -320,5 +354,5 @@ class LandingProblem(JumpProblem):
                              n_constraints=sol.n_constraints, info=dict(sol.info), parameters=dict(sol.parameters),
                              p=sol.p)
         js2 = JumpSolution(jump_part, JumpTrajectory.from_collocation(jump_part, self.robot), name, [attempt])
-        return LandingSolution(sol, js2, self.robot, name, [attempt],
+        return LandingSolution(sol, self.robot, name, [attempt], jump=js2,
                                apex_only=None if isinstance(guess, LandingSolution) else js)

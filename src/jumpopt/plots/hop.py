@@ -96,3 +96,37 @@ def plot_hop(sol: HopSolution, energy: dict, title: str = ""):
     plot_energy_per_hop(energy, ax=fig.add_subplot(gs[1, 2]))
     fig.tight_layout()
     return fig, fig.axes
+
+
+def plot_hop_series(res: dict, rows: list, title: str = ""):
+    """A tracked hop series (``jumpopt track`` of a hop folder): the apex height per hop of the nominal robot, the
+    mismatched robots' (each a thin line, ending where its series failed) and their median, against the plan's apex;
+    right, the nominal robot's body angle at each apex against the plan's (the orbit's unstable direction, when it
+    is)."""
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 4), gridspec_kw={"width_ratios": [2, 1]})
+    plan = res["plan"]["apex_height_m"] * 1e3
+    for r in rows:
+        hs = [h["apex_height_m"] for h in r["hops"] if h["apex_height_m"] is not None]
+        if hs:
+            ax.plot(np.arange(1, len(hs) + 1), np.array(hs) * 1e3, color="0.75", lw=0.7)
+    med = [(p["hop"], p["median_apex_m"]) for p in (res["trials"].get("apex_per_hop") or []) if p["median_apex_m"]]
+    if med:
+        ax.plot(*np.array(med).T * [[1], [1e3]], color="C0", lw=1.5, marker=".",
+                label=f"mismatched robots' median ({res['trials']['finished']} robots; grey: each)")
+    nom = [h for h in res["nominal"]["hops"] if h["apex_height_m"] is not None]
+    if nom:
+        ax.plot([h["hop"] for h in nom], [h["apex_height_m"] * 1e3 for h in nom], color="C3", lw=2, marker="o",
+                label=f"nominal robot ({res['nominal']['hops_completed']}/{res['hops']} hops"
+                      + (f", {res['nominal']['failures']}" if res["nominal"]["failures"] else "") + ")")
+    ax.axhline(plan, color="k", ls="--", lw=1, label=f"plan's apex {plan:.1f} mm")
+    ax.set(xlabel="hop", ylabel="CoG apex height [mm]", xlim=(0.5, res["hops"] + 0.5),
+           title=title or "tracked hops, apex after apex")
+    ax.legend(fontsize=7)
+    body = res["nominal"].get("apex_body_angle_deg") or []
+    if body:
+        bx.plot(np.arange(1, len(body) + 1), body, color="C3", marker="o", label="nominal robot")
+        bx.axhline(res["plan"]["apex_body_angle_deg"], color="k", ls="--", lw=1, label="plan")
+        bx.legend(fontsize=7)
+    bx.set(xlabel="hop", ylabel="body angle phi at the apex [deg]", title="the body angle (not actuated)")
+    fig.tight_layout()
+    return fig, (ax, bx)

@@ -526,3 +526,101 @@ def _longest_run(flags) -> int:
         cur = cur + 1 if v else 0
         best = max(best, cur)
     return best
+
+
+# -- the hop series (problem.task: hop) ----------------------------------------------------------------------------
+#: a contact change counts only after this share of the plan's stance (a takeoff) or of its flight (a touchdown) has
+#: passed since the last one (inferred: MuJoCo's soft contact opens and closes within microns for a step or two as
+#: the force rides near zero; half the plan's phase is far beyond that and far below a real phase)
+HOP_DEBOUNCE = 0.5
+#: [m] the hip this near the ground ends a hop series (the project's simulator's fall height)
+FALL_HEIGHT = 0.03
+
+
+def hop_in_mujoco(cfg: Config, ref, gains, hops: int, solref_timeconst: float | None = None,
+                  leg_angle: str | None = None) -> dict:
+    """A periodic hop's series in MuJoCo (``ref``: a :class:`jumpopt.sim.hopping.HopReference`): the robot put at the
+    plan's apex state, the hop controller of :mod:`jumpopt.sim.hopping` (eq. 26 by the contact's clock, the hip in
+    flight on ``leg_angle``, default ``tracking.controller.hop_leg_angle``) on MuJoCo's physics, each control period
+    held over its physics steps (as :func:`track_in_mujoco`), and called at once at each contact change MuJoCo shows
+    (a touchdown: the toe's first contact after :data:`HOP_DEBOUNCE` of the plan's flight; a takeoff: the toe's
+    contact gone after that share of the plan's stance). Each hop's touchdown, takeoff and apex (the CoG's highest
+    after the takeoff) are recorded, with the toe's slide in its stance; the run ends at the ``hops``-th apex
+    (``"hopped"``), when the hip comes within :data:`FALL_HEIGHT` of the ground (``"fell"``), when a stance outlasts
+    :data:`~jumpopt.sim.hopping.STUCK_FACTOR` times the plan's (``"stuck"``) or at the plan's ``hops`` periods and
+    margins (``"timeout"``)."""
+    from jumpopt.sim.hopping import HOP_MARGIN, STUCK_FACTOR, HopController
+    st = cfg.tracking
+    leg = MujocoLeg(cfg.robot, guide=True, solref_timeconst=solref_timeconst)
+    mj, m, d = leg.mj, leg.model, leg.data
+    x0 = np.asarray(ref.start, float)
+    leg.set_state(x0[: len(Q)], x0[len(Q):])
+    ctrl = HopController(ref, gains, st.controller.hop_leg_angle if leg_angle is None else leg_angle)
+    envelope = dataclasses.replace(cfg.robot.motor, torque_margin=st.controller.torque_margin)
+    dt = st.controller.sample_time
+    n_sub = max(1, int(round(dt / TIMESTEP)))
+    p = ref.plan
+    t_max = hops * (p["period_s"] + HOP_MARGIN) + HOP_MARGIN
+    hip, knee, phi = leg.vadr["hip"], leg.vadr["knee"], leg.vadr["phi"]
+    flight_s = p["period_s"] - p["stance_s"]
+
+    def measured() -> np.ndarray:
+        x = np.zeros(len(X))
+        x[X.joints], x[X.joint_rates] = leg.joints()
+        x[X["phi"]], x[X["dphi"]] = d.qpos[leg.qadr["phi"]], d.qvel[phi]
+        return x
+
+    records: list = []
+    airborne, since, last_contact, toe_x0, com_prev = True, 0.0, 0.0, 0.0, None
+    status, step = "timeout", 0
+    ts, zs, contact = [], [], []
+    cmd = ctrl(0.0, measured(), "flight")
+    while d.time < t_max:
+        if step and step % n_sub == 0:
+            cmd = ctrl(float(d.time), measured(), "flight" if airborne else "landing")
+        tau = saturate(envelope, cmd, leg.joints()[1])
+        d.ctrl[:] = tau
+        d.qfrc_applied[:] = 0
+        th = leg.joints()[0]
+        d.qfrc_applied[hip], d.qfrc_applied[knee] = pretension_force(cfg.robot, th[0], th[1])
+        mj.mj_step(m, d)
+        step += 1
+        t = float(d.time)
+        touching, _ = leg.toe_contact()
+        toe = d.site("toe").xpos
+        if airborne and touching and t - since > HOP_DEBOUNCE * flight_s:
+            airborne, since, toe_x0 = False, t, float(toe[0])
+            records.append({"touchdown_s": t, "takeoff_s": None, "apex_s": None, "apex_height_m": None,
+                            "toe_slide_m": 0.0})
+            cmd = ctrl(t, measured(), "landing")
+        elif not airborne:
+            if touching:
+                last_contact = t
+                records[-1]["toe_slide_m"] = max(records[-1]["toe_slide_m"], abs(float(toe[0]) - toe_x0))
+            elif t - since > HOP_DEBOUNCE * p["stance_s"]:
+                airborne, since = True, t
+                records[-1]["takeoff_s"] = last_contact
+                cmd = ctrl(t, measured(), "flight")
+        com = d.subtree_com[leg.body_id].copy()
+        if (airborne and records and records[-1]["takeoff_s"] is not None and records[-1]["apex_s"] is None
+                and com_prev is not None and com[2] < com_prev[2]):
+            records[-1].update(apex_s=t - TIMESTEP, apex_height_m=float(com_prev[2]))
+            if len(records) >= hops:
+                status = "hopped"
+                break
+        com_prev = com
+        if d.qpos[leg.qadr["z"]] < FALL_HEIGHT:          # MuJoCo's z: the hip's height
+            status = "fell"
+            break
+        if not airborne and t - records[-1]["touchdown_s"] > STUCK_FACTOR * p["stance_s"]:
+            status = "stuck"
+            break
+        if step % 10 == 0:
+            ts.append(t), zs.append(float(com[2])), contact.append(not airborne)
+    done = [r for r in records if r["apex_height_m"] is not None]
+    return {"status": status, "hops_requested": hops, "hops_completed": len(done), "hops": records,
+            "apex_heights_m": [r["apex_height_m"] for r in done],
+            "max_toe_slide_m": max((r["toe_slide_m"] for r in records), default=None),
+            "trace": {"t": ts, "cog_z": zs, "stance": contact}, "physics_timestep_s": TIMESTEP,
+            "debounce": HOP_DEBOUNCE}
+

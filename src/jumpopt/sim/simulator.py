@@ -23,6 +23,15 @@ until one of
 
 or ``t_max``, status ``"landed"``.
 
+With ``hops=k`` (issue 32, a hopping run; implies ``land``) the toe leaving the ground in the landing stance is a
+**takeoff** (not a bounce): the run goes on in flight to the next apex and the next touchdown, and counts the hops.
+Hop i is touchdown i, its stance (``"landing"``), takeoff i and apex i; the run ends at the k-th hop's apex, status
+``"hopped"``, or earlier with a failure status: ``"bounce"`` (the toe pulled at the impact itself: the stance took
+no load), ``"slip"``, ``"fell"`` (the hip near the ground, or a touchdown before the flight's apex), ``"stuck"`` (a
+stance longer than ``max_stance``: no takeoff) or ``"timeout"`` (``t_max``, or the integrator gave up).
+:attr:`SimResult.hops` holds one record per hop (its times, the impact's impulse and loss, the apex height), the hop
+that failed included.
+
 The right-hand side is one compiled CasADi Function per phase (KKT solve of eqs 32-34 inside), so
 no symbolic work happens per call. Defaults mirror the paper's ode45 settings (RK45, rtol 1e-3,
 atol 1e-3); the same code verifies optimal controls at tight tolerances.
@@ -45,7 +54,7 @@ from jumpopt.robot.motor import saturate
 
 FX, FZ = FORCES["f_x"], FORCES["f_z"]
 
-STATUSES = ("apex", "slip", "timeout", "fell", "bounce", "landed")     #: SimResult.status values
+STATUSES = ("apex", "slip", "timeout", "fell", "bounce", "landed", "hopped", "stuck")     #: SimResult.status values
 #: the phases a run passes through; "landing" has the stance dynamics (toe pinned where it landed)
 SIM_PHASES = ("stance", "flight", "landing")
 
@@ -81,6 +90,10 @@ class SimResult:
     With ``land=True``: ``touchdown_velocity`` is dq just before the touchdown (the flight's last sample;
     the landing's first holds dq+), ``impact_impulse`` the impulse [L_x, L_z, L_guide] [N s] of the
     plastic impact and ``impact_energy_lost`` [J] the kinetic energy it took (all None without touchdown).
+
+    With ``hops`` (a hopping run): ``hops`` is one dict per hop, in order, with ``touchdown_s``, ``impulse_N_s``
+    ([L_x, L_z, L_guide]), ``impact_energy_lost_J``, ``takeoff_s``, ``apex_s`` and ``apex_height_m`` (None each
+    where the hop ended before it); the impact fields above are the first hop's.
     """
     t: np.ndarray
     q: np.ndarray
@@ -96,6 +109,7 @@ class SimResult:
     touchdown_velocity: np.ndarray | None = None
     impact_impulse: np.ndarray | None = None
     impact_energy_lost: float | None = None
+    hops: list = field(default_factory=list)
     _dense: list = field(default_factory=list, repr=False)
 
     @property
@@ -181,40 +195,54 @@ class Simulator:
 
     def run_phased(self, tau_of: Callable[[float, str], np.ndarray], q0, dq0=None, t_max: float = 1.0,
                    max_step: float = np.inf, max_rhs: int | None = -1, land: bool = False,
-                   start_phase: str = "stance") -> SimResult:
+                   start_phase: str = "stance", hops: int | None = None) -> SimResult:
         """As :meth:`run`, open loop, under per-phase torques ``tau_of(t, phase)``: the phase is the one the
         simulated robot is in, switched at its own takeoff event (not at a plan's takeoff time), and with
-        ``land`` at its touchdown event (to ``"landing"``)."""
+        ``land`` at its touchdown event (to ``"landing"``); ``hops``: a hopping run (module docstring)."""
         def command(t, x_meas, phase):
             return lambda s: tau_of(s, phase)
         return self._simulate(command, q0, dq0, t_max, None, 0.0, max_step, max_rhs, switch_at_events=True,
-                              land=land, start_phase=start_phase)
+                              land=land, start_phase=start_phase, hops=hops)
 
     def run_sampled(self, policy: Callable, q0, dq0=None, t_max: float = 1.0, sample_time: float = 2e-3,
                     delay: float = 0.0, max_step: float = np.inf, max_rhs: int | None = -1, land: bool = False,
-                    start_phase: str = "stance") -> SimResult:
+                    start_phase: str = "stance", hops: int | None = None,
+                    contact_update: bool = False, max_stance: float | None = None) -> SimResult:
         """Simulate under a sampled controller: at each tick t_k = k ``sample_time``, ``policy(t_k,
         x_measured, phase)`` returns the joint-torque command, held (zero-order hold) until the next
         tick. ``x_measured`` is the state ``delay`` seconds before the tick (the initial state before
         t = 0); ``phase`` is the phase the robot is in at the tick (``"landing"`` after a touchdown, with
         ``land``). Between ticks the phase dynamics are integrated with the same events as :meth:`run`
-        (takeoff, slip, fall, apex, touchdown, bounce): the phase switches when the physics says so.
+        (takeoff, slip, fall, apex, touchdown, bounce): the phase switches when the physics says so. ``hops``: a
+        hopping run of that many hops (module docstring). ``contact_update``: the controller is also called at each
+        contact change (a takeoff, a touchdown), at its instant, with the phase entered and the state measured
+        ``delay`` before it (a contact switch that interrupts the control loop); the ticks go on on their grid.
+        ``max_stance`` [s] (a hopping run): a stance lasting longer ends the run at a tick, status ``"stuck"``.
         """
         def command(t, x_meas, phase):
             tau = np.asarray(policy(t, x_meas, phase), float).ravel()
             return lambda _t: tau
         return self._simulate(command, q0, dq0, t_max, float(sample_time), float(delay), max_step, max_rhs,
-                              land=land, start_phase=start_phase)
+                              switch_at_events=contact_update, land=land, start_phase=start_phase, hops=hops,
+                              max_stance=max_stance)
 
     def _simulate(self, command, q0, dq0, t_max, sample_time, delay, max_step, max_rhs,
-                  switch_at_events: bool = False, land: bool = False, start_phase: str = "stance") -> SimResult:
+                  switch_at_events: bool = False, land: bool = False, start_phase: str = "stance",
+                  hops: int | None = None, max_stance: float | None = None) -> SimResult:
         """The event-driven run; ``command(t_k, x_measured, phase)`` gives the torque function of each
         control period (one period over the whole run when ``sample_time`` is None); with
         ``switch_at_events`` a new one at each phase switch too, for the phase entered. ``land``: the
         apex is not terminal, a touchdown after it is an impact and the start of the ``"landing"`` phase.
-        ``start_phase``: the phase at t = 0 (``"stance"`` or ``"flight"``)."""
+        ``start_phase``: the phase at t = 0 (``"stance"`` or ``"flight"``). ``hops``: count that many hops (module
+        docstring; implies ``land``)."""
         if start_phase not in ("stance", "flight"):
             raise ValueError(f"start_phase must be 'stance' or 'flight', not {start_phase!r}")
+        if hops is not None:
+            if int(hops) < 1:
+                raise ValueError(f"hops must be a positive count, not {hops!r}")
+            land = True
+        hop_log: list = []             # one record per hop (a touchdown on), see SimResult.hops
+        flight_apex = [False]          # the current flight has passed its apex
         budget = self.max_rhs if max_rhs == -1 else max_rhs
         q0 = np.asarray(q0, float)
         x0 = np.concatenate([q0, np.zeros_like(q0) if dq0 is None else np.asarray(dq0, float), [0.0]])
@@ -291,11 +319,22 @@ class Simulator:
                 return x0[: len(X)].copy()
             return _state_at(dense, min(t, dense[-1][2]))
 
+        def at_event(te, xe):
+            """The state a command at an event reads: the event's own, just after it (open loop; a contact update
+            with no measurement delay: the rates after the impact), or the measurement ``delay`` before it."""
+            return xe[: len(X)] if sample_time is None or delay <= 0 else measured(te - delay)
+
         def touch_down(te, ye):
             """The plastic impact at the touchdown state ``ye``: the state just after it."""
             q, dq_minus = ye[X.q], ye[X.dq]
             dq_plus, impulse, lost = self.robot.impact(q, dq_minus)
-            impact.update(touchdown_velocity=np.array(dq_minus), impact_impulse=impulse, impact_energy_lost=lost)
+            if not impact:               # the first impact's (a hopping run logs each in its hop's record)
+                impact.update(touchdown_velocity=np.array(dq_minus), impact_impulse=impulse,
+                              impact_energy_lost=lost)
+            if hops is not None:
+                hop_log.append({"touchdown_s": float(te), "impulse_N_s": np.asarray(impulse, float).tolist(),
+                                "impact_energy_lost_J": float(lost), "takeoff_s": None, "apex_s": None,
+                                "apex_height_m": None})
             return np.concatenate([q, dq_plus, ye[len(X):]])
 
         def landing_outcome(te, x):
@@ -316,8 +355,20 @@ class Simulator:
             sol = integrate("landing", te, x, te)        # the post-impact state as the landing's one sample
             segs.append(("landing", sol, cur[0], (te, x)))
             dense.append(("landing", te, te, sol.sol))
-            events[kind] = te
+            events.setdefault(kind, te)
             return kind
+
+        def hop_takeoff(t):
+            """A hopping run's takeoff from the landing stance: the hop's record and the new flight."""
+            hop_log[-1]["takeoff_s"] = float(t)
+            flight_apex[0] = False
+
+        def hop_apex(t, x):
+            """A hopping run's apex (not terminal for a jump's run): True when it ends the run (the last hop's)."""
+            flight_apex[0] = True
+            if hop_log:
+                hop_log[-1].update(apex_s=float(t), apex_height_m=float(x[X["z_G"]]))
+            return len(hop_log) >= hops
 
         def body():
             phase, t, x = start_phase, 0.0, x0
@@ -332,11 +383,16 @@ class Simulator:
                     return "slip"
             elif x0[X["dz_G"]] <= 0:          # started in the air past the apex (e.g. dropped from rest)
                 events["apex"] = 0.0
+                flight_apex[0] = True
                 if not land:
                     segs.append(("flight", integrate("flight", 0.0, x0, 0.0), cur[0], (0.0, x0)))   # one sample
                     return "apex"
             for k, tk in enumerate(ticks):
                 if k > 0:
+                    if (max_stance is not None and hops is not None and phase == "landing"
+                            and tk - hop_log[-1]["touchdown_s"] > max_stance):
+                        events.setdefault("stuck", tk)
+                        return "stuck"
                     cur[0] = command(tk, measured(tk - delay), phase)
                     memo.clear()
                     if phase in ("stance", "landing"):
@@ -344,15 +400,23 @@ class Simulator:
                         # by the step itself leaves (slips) at the tick, with no crossing to locate
                         f = evaluate(phase, tk, x)[1]
                         if f[FZ] < 0:
-                            if phase == "landing":
+                            if phase == "landing" and hops is None:
                                 events["bounce"] = tk
                                 return "bounce"
-                            events["takeoff"] = tk
-                            if x[X["dz_G"]] <= 0:
-                                events["apex"] = tk
+                            if phase == "landing":       # a hop's takeoff at the tick
+                                hop_takeoff(tk)
+                            events.setdefault("takeoff", tk)
+                            if x[X["dz_G"]] <= 0:        # left the ground descending: its apex is here
+                                events.setdefault("apex", tk)
                                 if not land:
                                     return "apex"
+                                if hops is not None and hop_apex(tk, x):
+                                    return "hopped"
+                                flight_apex[0] = True
                             phase = "flight"
+                            if switch_at_events:         # the takeoff seen at once: the flight's command
+                                cur[0] = command(tk, measured(tk - delay), phase)
+                                memo.clear()
                         elif f[FZ] >= self.slip_force_min and abs(f[FX]) > mu * f[FZ]:
                             events["slip"] = tk
                             return "slip"
@@ -361,8 +425,14 @@ class Simulator:
                     sol = integrate(phase, t, x, t_next)
                     segs.append((phase, sol, cur[0], None))
                     dense.append((phase, float(sol.t[0]), float(sol.t[-1]), sol.sol))
-                    if land and phase == "flight" and len(sol.t_events[0]) and "apex" not in events:
-                        events["apex"] = float(sol.t_events[0][0])      # recorded, not terminal
+                    if land and phase == "flight" and len(sol.t_events[0]) and not flight_apex[0]:
+                        ta = float(sol.t_events[0][0])          # recorded, not terminal
+                        events.setdefault("apex", ta)
+                        if hops is not None and hop_apex(ta, sol.y_events[0][0]):
+                            segs[-1] = (phase, sol, cur[0], (ta, sol.y_events[0][0]))
+                            dense[-1] = (phase, float(sol.t[0]), ta, sol.sol)
+                            return "hopped"
+                        flight_apex[0] = True
                     if sol.status == 1:
                         i = next(i for i, (te, ev) in enumerate(zip(sol.t_events, events_of[phase]))
                                  if len(te) and ev.terminal)
@@ -370,23 +440,32 @@ class Simulator:
                         segs[-1] = (phase, sol, cur[0], (te, ye))
                         dense[-1] = (phase, float(sol.t[0]), te, sol.sol)
                         kind = outcome_of[phase][i]
-                        if kind == "touchdown" and "apex" not in events:
+                        if kind == "touchdown" and not flight_apex[0]:
                             kind = "fell"                  # down again before the apex
-                        events[kind] = te
+                        if hops is not None and phase == "landing" and kind == "bounce":
+                            kind = "takeoff"               # a hopping run: the stance ends in the next takeoff
+                            hop_takeoff(te)
+                        if hops is None:
+                            events[kind] = te
+                        else:
+                            events.setdefault(kind, te)
                         if kind == "takeoff":
                             if ye[X["dz_G"]] <= 0:     # left the ground descending: apex already passed
-                                events["apex"] = te
+                                events.setdefault("apex", te)
                                 if not land:
                                     return "apex"
+                                if hops is not None and hop_apex(te, ye):
+                                    return "hopped"
+                                flight_apex[0] = True
                             phase, t, x = "flight", te, ye
                             if switch_at_events:
-                                cur[0] = command(te, ye[: len(X)], phase)
+                                cur[0] = command(te, at_event(te, ye), phase)
                                 memo.clear()
                             continue
                         if kind == "touchdown":
                             phase, t, x = "landing", te, touch_down(te, ye)
                             if switch_at_events:
-                                cur[0] = command(te, x[: len(X)], phase)
+                                cur[0] = command(te, at_event(te, x), phase)
                             memo.clear()
                             kind = landing_outcome(te, x)
                             if kind is not None:
@@ -397,7 +476,7 @@ class Simulator:
                         events["integration_failed"] = float(sol.t[-1])
                         return "timeout"
                     t, x = t_next, sol.y[:, -1]
-            return "landed" if phase == "landing" else "timeout"
+            return "landed" if phase == "landing" and hops is None else "timeout"
 
         try:
             status = body()
@@ -406,7 +485,9 @@ class Simulator:
                              tau=np.zeros((1, self.robot.B.shape[1])), f=np.zeros((1, len(FORCES))),
                              phase=np.array([start_phase]), status="timeout",
                              events={"budget": nfev[0]}, nfev=nfev[0])
-        return self._collect(segs, events, status, nfev[0], closed_loop=sample_time is not None, impact=impact)
+        res = self._collect(segs, events, status, nfev[0], closed_loop=sample_time is not None, impact=impact)
+        res.hops = hop_log
+        return res
 
     def run_phase(self, phase: str, tau_fn, x0, t_end: float, t_eval=None):
         """Integrate one phase from t = 0 to ``t_end`` with no events (for checks and tests)."""
