@@ -6,10 +6,11 @@ Per model (configs/model_a_hop.yaml, configs/model_b_hop.yaml, full mesh, their 
 hop is solved and verified into a result folder (``jumpopt solve``'s code), then tracked by ``jumpopt track``'s code
 (:func:`jumpopt.app.hop.run_track_hops`, read back from the folder's ``hop.csv``): ``tracking.hops`` hops from the
 plan's apex on the nominal robot and the orbit's stability there (the apex-to-apex map's Floquet multipliers,
-:func:`jumpopt.sim.hopping.apex_map`), once with each value of ``tracking.controller.hop_leg_angle`` (in flight the
+:func:`jumpopt.sim.hopping.touchdown_map`), once with each value of ``tracking.controller.hop_leg_angle`` (in flight the
 hip on the thigh's angle to the vertical, or on its angle to the body: eq. 26 as it stands); and with the default
 (``world``) the series on ``--trials`` mismatched robots (the bands of ``tracking.mismatch``, seed
-``tracking.seed``). Every number below is computed by this script.
+``tracking.seed``), and in MuJoCo (``jumpopt mujoco``'s code: :func:`jumpopt.app.mujoco.run_mujoco`, its default soft
+contact and the stiff one). Every number below is computed by this script.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ matplotlib.use("Agg")
 from jumpopt import load_config  # noqa: E402
 from jumpopt.app.hop import run_track_hops, solve_hop_into  # noqa: E402
 from jumpopt.app.jump_files import write_config  # noqa: E402
+from jumpopt.app.mujoco import mujoco_available, run_mujoco  # noqa: E402
 from jumpopt.sim.hopping import HOP_FAILURES, LEG_ANGLES  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -48,6 +50,36 @@ def mm(v, fmt="{:.1f}"):
     return "–" if v is None else fmt.format(1e3 * v)
 
 
+def drift_text(res: dict) -> str:
+    """The drift's cause, in words read from the numbers: each model's multipliers under both controllers."""
+    parts = []
+    for (name, leg), r in res.items():
+        dom = r["stability"].get("dominant")
+        if not dom:
+            continue
+        lead = sorted(dom["vector"].items(), key=lambda kv: -abs(kv[1]))[:2]
+        parts.append(f"{name}, hip on {LEG_TEXT[leg]}: multiplier {dom['eigenvalue'][0]:+.2f} along "
+                     + " and ".join(f"{k} ({v:+.2f})" for k, v in lead))
+    text = "; ".join(parts) + "."
+    doms = {k: r["stability"]["dominant"] for k, r in res.items() if r["stability"].get("dominant")}
+    if any(abs(complex(*d["eigenvalue"])) > 1 for d in doms.values()):
+        text += (" A multiplier above 1 in magnitude means the orbit is unstable under that controller: an error at "
+                 "one touchdown returns larger at the next (flipping sign when the multiplier is negative), and a "
+                 "series lasts only as long as its errors stay small.")
+    tops = {frozenset(k for k, _ in sorted(d["vector"].items(), key=lambda kv: -abs(kv[1]))[:2]) for d in doms.values()}
+    if tops == {frozenset({"dphi", "dtheta1"})}:
+        text += (" In every case the dominant direction is the body's rate against the hip's: the body angle phi "
+                 "is not actuated and free in flight.")
+    for name in {n for n, _ in doms}:
+        w, b = doms.get((name, "world")), doms.get((name, "body"))
+        if w and b:
+            rw, rb = abs(complex(*w["eigenvalue"])), abs(complex(*b["eigenvalue"]))
+            verdict = ("slows that growth" if 1 < rw < rb else "makes the orbit stable" if rw < 1 <= rb else
+                       "does not slow it" if rw >= rb else "keeps it stable")
+            text += f" {name}: the hip on the thigh's angle to the vertical {verdict} (|{rw:.2f}| against |{rb:.2f}|)."
+    return text
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--markdown", type=Path, required=True)
@@ -57,7 +89,7 @@ def main() -> None:
     a.figures.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     work = Path(tempfile.mkdtemp(prefix="hop_tracking_"))
-    res, plans = {}, {}
+    res, plans, mj = {}, {}, {}
     try:
         for name, path in CONFIGS.items():
             cfg = load_config(path)
@@ -80,6 +112,8 @@ def main() -> None:
                 if leg == "world":
                     shutil.copy(out / "hops.png", a.figures / f"hop_tracking_{name[-1].lower()}.png")
             write_config(folder, cfg)
+            if mujoco_available():
+                mj[name] = run_mujoco(folder, work / f"{name[-1].lower()}_mujoco", progress=True)
     finally:
         shutil.rmtree(work, ignore_errors=True)
     wall = time.perf_counter() - t0
@@ -121,14 +155,18 @@ def main() -> None:
                  + (f" ({n['failures']})" if n["failures"] else "") + f" | {hs} | "
                  f"{mm(n['apex_drift']['max_abs_error_m'])} | {'passed' if not bad else 'failed: ' + ', '.join(bad)} | "
                  f"{ev_text} | {', '.join(f'{k} {v:+.2f}' for k, v in lead) or '–'} |")
-    L += ["", "The multiplier is the largest eigenvalue of the apex-to-apex map's Jacobian on the apex section "
-          "(z_G, phi, the joint angles and the three rates; central differences of one tracked hop from the plan's "
-          "apex moved by each coordinate's step): below 1 in magnitude an apex error shrinks hop by hop, above 1 it "
-          "grows along the dominant eigenvector (its two largest components listed, the largest 1), alternating in "
-          "sign when the multiplier is negative. The nominal checks: every hop completed, every apex within "
-          "`tracking.max_height_error_percent` of the plan's, every touchdown impulse within "
+    L += ["", "The multiplier is the largest eigenvalue of the touchdown-to-touchdown map's Jacobian on the "
+          "touchdown section (the state just before the impact: phi, the joint angles, dz_G and the three angular "
+          "rates; the toe at the ground, the hip on its guide), by central differences of one tracked hop from the "
+          "plan's touchdown state moved by each coordinate's step both ways. The controller's clocks restart at each "
+          "touchdown, so the section holds the loop's whole state but the phase of the 2 ms tick grid, which each hop "
+          "meets anew: a small forcing the map leaves out. Below 1 in magnitude an error shrinks hop by hop (the orbit "
+          "is stable); above 1 it grows along the dominant eigenvector (its two largest components listed, the "
+          "largest 1), alternating in sign when the multiplier is negative. The nominal checks: every hop completed, "
+          "every apex within `tracking.max_height_error_percent` of the plan's, every touchdown impulse within "
           "`tracking.max_impulse_error_percent` of the plan's (per the touchdown momentum), the joint stops' energy "
-          "within `tracking.max_stop_energy_mJ` over the series.", "",
+          "within `tracking.max_stop_energy_mJ` per hop.", "",
+          "**Why the apexes drift.** " + drift_text(res), "",
           "## Mismatched robots", "",
           "| model | hip in flight on | all hops completed | still hopping after hop 1, 2, 3, 5, 10 | "
           "median apex of hop 1 [mm] | failures (robots) | wall time |", "|---|---|---|---|---|---|---|"]
@@ -144,6 +182,21 @@ def main() -> None:
         L.append(f"| {name} | {leg} | {'–' if rate is None else f'{100 * rate:.0f} %'} of {t['finished']} | "
                  + " / ".join(f"{100 * v:.0f} %" for v in pick) + f" | {mm(first)} | {fails or 'none'} | "
                  f"{r['wall_s']:.0f} s |")
+    if mj:
+        L += ["", "## In MuJoCo", "",
+              "The same plan and controller (hip on the thigh's angle to the vertical) on MuJoCo's physics: its soft "
+              "contact, its joint limits, RK4 at 0.1 ms (`jumpopt mujoco RESULT_DIR`); the checks judge the stiff "
+              "contact's series.", "",
+              "| model | contact | hops completed | apex per hop [mm] | largest toe slide in a stance [mm] | "
+              "checks |", "|---|---|---|---|---|---|"]
+        for name, m in mj.items():
+            bad = [k for k, c in m["checks"].items() if not c["passed"]]
+            for key in ("mujoco_default_contact", "mujoco_stiff_contact"):
+                r = m[key]
+                L.append(f"| {name} | {key.split('_')[1]} | {r['hops_completed']}/{m['hops']} ({r['status']}) | "
+                         + ", ".join(mm(h) for h in r["apex_heights_m"]) + f" | {mm(r['max_toe_slide_m'], '{:.2f}')} | "
+                         + ("passed" if key.endswith("stiff_contact") and not bad else
+                            "failed: " + ", ".join(bad) if key.endswith("stiff_contact") else "reported") + " |")
     L += ["", "What each failure kind means:", ""]
     meaning = next(iter(res.values()))["trials"]["failure_kinds"] if res else {}
     L += [f"- **{k}**: {v}" for k, v in meaning.items()]
@@ -157,8 +210,7 @@ def main() -> None:
           "its series failed), against the plan's; right: the nominal robot's body angle at each apex (hip on the "
           "thigh's angle to the vertical).", "",
           "## Not here", "",
-          "- A series from rest to rest (a standing start, k hops, a landing), and MuJoCo's run of the series: not "
-          "built yet (issue 32).",
+          "- A series from rest to rest (a standing start, k hops, a landing): not built yet (issue 32).",
           "- A controller made for the mismatched robots (an energy or a touchdown-speed feedback, a re-planned stance "
           "per touchdown): the one here runs the nominal plan by the contact's clock and nothing more.", ""]
     a.markdown.write_text("\n".join(L))

@@ -194,7 +194,7 @@ def test_jumpopt_solve_writes_a_hop_folder(tmp_path):
                        capture_output=True, text=True, env={**os.environ, "MPLBACKEND": "Agg"})
     h = json.loads((out / "tracking" / "hops.json").read_text())
     assert h["hops"] == 3 and h["trials"]["requested"] == 2 and len(h["nominal"]["hops"]) >= 1
-    assert h["nominal"]["passed"] == all(c["passed"] for c in h["nominal"]["checks"].values())
+    assert h["stability"]["section"] == ["phi", "theta1", "theta2", "dz_G", "dphi", "dtheta1", "dtheta2"]
     level = h["trust"]["level"]
     assert p.returncode == {"robust": 0, "verified": 4, "planned": 3}[level], (p.returncode, level, p.stderr[-500:])
     rows = (out / "tracking" / "hops.csv").read_text().splitlines()
@@ -207,21 +207,29 @@ def test_jumpopt_solve_writes_a_hop_folder(tmp_path):
         m = json.loads((out / "mujoco" / "mujoco.json").read_text())
         assert p.returncode == (0 if m["passed"] else 3), p.stderr[-500:]
         stiff = m["mujoco_stiff_contact"]
-        assert m["hops"] == 2 and m["checks"]["stiff_contact_hops_completed"]["passed"] == (stiff["status"] == "hopped")
+        assert m["hops"] == 2 and len(stiff["hops"]) >= 1
         for r in stiff["hops"]:
-            assert r["touchdown_s"] < r["takeoff_s"] < r["apex_s"]
+            assert r["touchdown_s"] < (r["takeoff_s"] or np.inf)
+            assert r["apex_s"] is None or r["takeoff_s"] < r["apex_s"]
+        # MuJoCo's first touchdown is the plan's, to a few physics steps (the contact's onset)
+        assert abs(stiff["hops"][0]["touchdown_s"] - m["plan"]["touchdown_time_s"]) < 5e-3
         assert (out / "mujoco" / "mujoco_hops.png").is_file()
     # --hops on a jump's folder is one line, exit 2
     p = subprocess.run([sys.executable, "-m", "jumpopt", "track", str(tmp_path), "--hops", "3"], capture_output=True,
                        text=True)
     assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1 and "Traceback" not in p.stderr
+    assert "--hops = 3" in p.stderr, p.stderr
+    p = subprocess.run([sys.executable, "-m", "jumpopt", "track", str(out), "--hops", "ten"], capture_output=True,
+                       text=True)
+    assert p.returncode == 2 and "--hops = 'ten': expected an integer in 1 ... 1000" in p.stderr, p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1
 
 
 @pytest.mark.slow
 def test_the_tracked_series_and_its_orbit_on_the_coarse_hop(hopped):
     cfg, hp, sol = hopped
     from jumpopt.jump.hop import HopPlan
-    from jumpopt.sim.hopping import HopReference, apex_map, run_series, series_checks
+    from jumpopt.sim.hopping import HopReference, run_series, series_checks
     plan = HopPlan.from_solution(sol)
     s = sol.sample(300)
     table = HopPlan.from_table(s["t"], s["phase"], s["x"], s["u"])
@@ -242,25 +250,64 @@ def test_the_tracked_series_and_its_orbit_on_the_coarse_hop(hopped):
     sw = ser.controller.switches
     assert sw[0] == (pytest.approx(first["touchdown_s"], abs=1e-12), "stance")
     assert sw[1] == (pytest.approx(first["takeoff_s"], abs=1e-12), "flight")
+    # the series' verdict: every hop completed (the default controller, the hip on the thigh's angle to the vertical
+    # in flight), each apex within tracking.max_height_error_percent of the plan's
     checks = series_checks(ser.row, ref, cfg.tracking)
-    assert checks["completed"]["passed"] == (ser.row["hops_completed"] == 3 and not ser.row["failures"])
-    # with the hip on the thigh's angle to the vertical in flight (the default) the three hops complete, each apex
-    # within 1 % of the plan's (measured: 10 hops, within 3.5 mm of 450 mm)
-    assert cfg.tracking.controller.hop_leg_angle == "world" and ser.row["success"], ser.row["failures"]
+    assert cfg.tracking.controller.hop_leg_angle == "world"
+    assert ser.row["success"] and checks["completed"]["passed"], ser.row["failures"]
     assert checks["apex_height_error"]["passed"], checks["apex_height_error"]
-    # the apex map: its height column predicts one hop from a raised start (the linearisation it is); eq. (26) as it
-    # stands in flight (the hip on its angle to the body) leaves the body's rotation free: a larger multiplier
-    m = apex_map(cfg, ref)
-    assert m["spectral_radius"] is not None and len(m["eigenvalues"]) == 7
-    m_body = apex_map(cfg, ref, leg_angle="body")
-    assert m_body["spectral_radius"] > 2 * m["spectral_radius"], (m_body["spectral_radius"], m["spectral_radius"])
-    assert max(m_body["dominant"]["vector"], key=lambda k: abs(m_body["dominant"]["vector"][k])) == "dphi"
-    import dataclasses as dc
-    x0 = ref.start.copy()
-    x0[X["z_G"]] += 1e-3
-    from jumpopt.sim.hopping import start_on_guide
-    q0, dq0 = start_on_guide(hp.robot, x0[:5], x0[5:], keep_hip_height=False)
-    up = run_series(cfg, dc.replace(ref, start=np.r_[q0, dq0]), 1)
-    predicted = np.asarray(m["jacobian"])[0, 0] * 1e-3
-    base = run_series(cfg, ref, 1).row["hops"][0]["apex_height_m"]
-    assert up.row["hops"][0]["apex_height_m"] - base == pytest.approx(predicted, abs=3e-4)
+    # the orbit's multipliers on the touchdown section (the state just before the impact): a start on the plan's own
+    # touchdown state is the plan's hop again (its next touchdown within the section's steps of the plan's); and eq.
+    # (26) as it stands in flight (the hip on its angle to the body) leaves the body's free rotation to place the leg:
+    # its largest multiplier is larger than the default's, along the body's rate against the hip's
+    from jumpopt.sim.hopping import SECTION, before_touchdown, touchdown_map
+    x = before_touchdown(hp.robot, [ref.touchdown[X[n]] for n, _ in SECTION])
+    assert np.abs(x - ref.touchdown).max() < 1e-9
+    again = run_series(cfg, ref, 1, start=np.r_[x[X.q], hp.robot.impact(x[X.q], x[X.dq])[0]])
+    xt = again.result.state_at(again.row["hops"][0]["touchdown_s"], "flight")
+    assert all(abs(xt[X[n]] - ref.touchdown[X[n]]) < st for n, st in SECTION)
+    m, m_body = touchdown_map(cfg, ref), touchdown_map(cfg, ref, leg_angle="body")
+    assert len(m["eigenvalues"]) == len(SECTION) and m["spectral_radius"] < m_body["spectral_radius"]
+    vec = m_body["dominant"]["vector"]
+    assert {k for k in vec if abs(vec[k]) > 0.5} == {"dphi", "dtheta1"}, vec
+
+
+def _row(n=2, **kw):
+    recs = [{"hop": k + 1, "apex_height_m": 0.45, "apex_error_m": 0.0, "impulse_normal_N_s": 0.2} for k in range(n)]
+    return {"hops_requested": n, "hops_completed": n, "success": True, "failures": "", "stop_energy_J": 0.0,
+            "hops": recs, **kw}
+
+
+def test_each_series_check_passes_on_the_plan_and_fails_where_it_should():
+    from types import SimpleNamespace
+
+    from jumpopt.sim.hopping import series_checks
+    st = load_config(CONFIGS / "model_a_hop.yaml").tracking
+    ref = SimpleNamespace(plan={"apex_height_m": 0.45, "impulse_normal_N_s": 0.2, "touchdown_momentum_N_s": 2.0})
+    assert all(c["passed"] for c in series_checks(_row(), ref, st).values())
+    assert not series_checks(_row(success=False, failures="slip"), ref, st)["completed"]["passed"]
+    off = _row()
+    off["hops"][1].update(apex_height_m=0.45 * 1.02, apex_error_m=0.45 * 0.02)          # 2 % against 1 %
+    c = series_checks(off, ref, st)
+    assert not c["apex_height_error"]["passed"] and c["impulse_error"]["passed"]
+    hard = _row()
+    hard["hops"][0]["impulse_normal_N_s"] = 0.2 + 0.05 * 2.0                             # 5 % of the momentum
+    assert not series_checks(hard, ref, st)["impulse_error"]["passed"]
+    loud = _row(stop_energy_J=2 * 2 * st.max_stop_energy)                              # twice the budget per hop
+    assert not series_checks(loud, ref, st)["stop_energy_per_hop_J"]["passed"]
+    short = _row(hops_completed=1)
+    short["hops"][1].update(apex_height_m=None, apex_error_m=None)
+    assert not series_checks(short, ref, st)["apex_height_error"]["passed"]
+
+
+def test_each_mujoco_hop_check_fails_where_it_should():
+    from jumpopt.app.mujoco import hop_series_checks
+    mc = load_config(CONFIGS / "model_a_hop.yaml").mujoco
+    run = {"hops_requested": 2, "hops_completed": 2, "status": "hopped", "apex_heights_m": [0.45, 0.451],
+           "max_toe_slide_m": 1e-4}
+    assert all(c["passed"] for c in hop_series_checks(run, 0.45, mc).values())
+    assert not hop_series_checks({**run, "status": "fell", "hops_completed": 1, "apex_heights_m": [0.45]}, 0.45,
+                                 mc)["hops_completed"]["passed"]
+    assert not hop_series_checks({**run, "apex_heights_m": [0.45, 0.45 * 1.1]}, 0.45, mc)["apex_height"]["passed"]
+    assert not hop_series_checks({**run, "max_toe_slide_m": 2 * mc.max_landing_toe_slip}, 0.45, mc)["toe_slide_m"][
+        "passed"]

@@ -132,9 +132,9 @@ def cmd_track(args, stop) -> int:
     _count("workers", args.workers, hi=256)
     _count("seed", args.seed, lo=0, hi=2 ** 32 - 1)
     refuse_over_input(args.out, args.result_dir)
-    _count("hops", args.hops, lo=1, hi=1000)
+    hops = _integer("hops", args.hops, lo=1, hi=1000)
     res = run_track(args.result_dir, out=args.out, force=args.force, trials=args.trials, seed=args.seed,
-                    workers=args.workers, scheduler=args.scheduler, should_stop=stop, hops=args.hops)
+                    workers=args.workers, scheduler=args.scheduler, should_stop=stop, hops=hops)
     if res["interrupted"]:
         return EXIT["interrupted"]
     t = res["trust"]
@@ -162,9 +162,9 @@ def cmd_export(args, stop) -> int:
 def cmd_mujoco(args, stop) -> int:
     if args.video and "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
         os.environ["MUJOCO_GL"] = "egl"          # offscreen rendering without a display (the CLI owns the process)
-    _count("hops", args.hops, lo=1, hi=1000)
+    hops = _integer("hops", args.hops, lo=1, hi=1000)
     refuse_over_input(args.out, args.result_dir)
-    res = run_mujoco(args.result_dir, out=args.out, force=args.force, video=args.video, hops=args.hops)
+    res = run_mujoco(args.result_dir, out=args.out, force=args.force, video=args.video, hops=hops)
     if not res["passed"]:
         bad = [k for k, c in res["checks"].items() if not c["passed"]]
         print(f"jumpopt: the MuJoCo checks failed: {', '.join(bad)}", file=sys.stderr)
@@ -314,7 +314,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--trials", type=int, metavar="N", help="mismatched trials (default: tracking.trials)")
     s.add_argument("--seed", type=int, metavar="S", help="seed of the mismatch draws (default: tracking.seed)")
     s.add_argument("--workers", type=int, metavar="W", help="parallel processes (default: tracking.workers)")
-    s.add_argument("--hops", type=int, metavar="N",
+    s.add_argument("--hops", metavar="N",
                    help="a hop folder's series: hops from its apex (default: tracking.hops)")
     s.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler address (pip install -e '.[dask]')")
     out_force(s, "RESULT_DIR/tracking")
@@ -322,7 +322,7 @@ def build_parser() -> argparse.ArgumentParser:
     s = command("mujoco", "a solved jump tracked in MuJoCo (an independent engine), against the plan", cmd_mujoco)
     s.add_argument("result_dir", metavar="RESULT_DIR", help="a result folder of jumpopt solve")
     s.add_argument("--video", action="store_true", help="also render mujoco.gif offscreen (needs OpenGL)")
-    s.add_argument("--hops", type=int, metavar="N",
+    s.add_argument("--hops", metavar="N",
                    help="a hop folder's series: hops from its apex (default: tracking.hops)")
     out_force(s, "RESULT_DIR/mujoco")
 

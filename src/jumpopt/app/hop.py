@@ -8,10 +8,11 @@ each phase: t, phase, the states, the torques, f_z), ``hop.png`` (:func:`jumpopt
 ``jumpopt track`` of a hop folder (:func:`run_track_hops`) runs the tracked hop series of
 :mod:`jumpopt.sim.hopping` from the plan's apex, ``tracking.hops`` hops (``--hops``), on the nominal robot and on
 ``tracking.trials`` mismatched ones, and writes ``hops.json`` (the plan, the controller, the nominal series hop by
-hop with its apex drift and checks, the orbit's stability on the nominal robot (:func:`~jumpopt.sim.hopping.apex_map`),
-the mismatched series' success rate and apexes per hop, the trust level), ``hops.csv`` (one row per robot and hop)
-and ``hops.png`` (:func:`jumpopt.plots.hop.plot_hop_series`). ``mujoco`` and ``export`` do not read a hop folder
-yet.
+hop with its apex drift and checks, the orbit's stability on the nominal robot
+(:func:`~jumpopt.sim.hopping.touchdown_map`), the mismatched series' success rate and apexes per hop, the trust
+level), ``hops.csv`` (one row per robot and hop) and ``hops.png`` (:func:`jumpopt.plots.hop.plot_hop_series`).
+``jumpopt mujoco`` of a hop folder: :func:`jumpopt.app.mujoco.mujoco_hops_into`; ``export`` does not read a hop
+folder yet.
 """
 
 from __future__ import annotations
@@ -194,7 +195,7 @@ def load_hop_plan(result_dir):
 
 
 def track_hops(cfg: Config, plan, hops=None, trials=None, seed=None, workers=None, scheduler=None,
-               progress: bool = True, should_stop=None, impulse=None, verification=None) -> dict:
+               progress: bool = True, should_stop=None, impulse=None) -> dict:
     """The tracked series (module docstring) as ``hops.json`` holds it, plus the nominal
     :class:`~jumpopt.sim.hopping.HopSeries` (``"_nominal"``) and the trials' rows (``"_rows"``)."""
     import time
@@ -202,13 +203,15 @@ def track_hops(cfg: Config, plan, hops=None, trials=None, seed=None, workers=Non
     from jumpopt.robot.model import robot_of
     from jumpopt.sim.hopping import (
         HOP_FAILURE_MEANING,
+        SECTION,
         HopReference,
         apex_drift,
-        apex_map,
+        apex_state,
         run_series,
         series_checks,
         series_row,
         summarize_series,
+        touchdown_map,
     )
     from jumpopt.sim.trials import trial_gains
     from jumpopt.workers import run_tasks
@@ -225,9 +228,12 @@ def track_hops(cfg: Config, plan, hops=None, trials=None, seed=None, workers=Non
               f"(eq. 26 at {st.controller.sample_time * 1e3:g} ms, the contact switching the halves)", flush=True)
     nom = run_series(cfg, ref, hops)
     checks = series_checks(nom.row, ref, st)
-    body = [float(np.rad2deg(nom.result.state_at(h["apex_s"], "flight")[X["phi"]])) for h in nom.row["hops"]
-             if h["apex_s"] is not None]
-    stability = apex_map(cfg, ref)
+    body = [float(np.rad2deg(apex_state(nom.result, h["apex_s"])[X["phi"]])) for h in nom.row["hops"]
+            if h["apex_s"] is not None]
+    if progress:
+        print(f"  the orbit's multipliers: {2 * len(SECTION)} one-hop runs from the plan's touchdown state, each "
+              "coordinate moved both ways", flush=True)
+    stability = touchdown_map(cfg, ref)
     rows, interrupted = [], False
     if trials > 0 and not (should_stop is not None and should_stop()):
         rows, interrupted = run_tasks(
@@ -254,8 +260,8 @@ def track_hops(cfg: Config, plan, hops=None, trials=None, seed=None, workers=Non
                           "sample_time_s": c.sample_time, "measurement_delay_s": c.delay, **g.to_dict()},
            "nominal": {"passed": nominal_ok, "checks": checks, **{k: v for k, v in nom.row.items() if k != "trial"},
                        "apex_drift": apex_drift(nom.row["hops"]), "apex_body_angle_deg": body},
-           "stability": {**stability, "note": "the apex-to-apex map's Jacobian on the nominal robot under this "
-                                              "controller, by central differences of one tracked hop; its "
+           "stability": {**stability, "note": "the touchdown-to-touchdown map's Jacobian on the nominal robot under "
+                                              "this controller, by central differences of one tracked hop; its "
                                               "eigenvalues are the orbit's Floquet multipliers (reported)"},
            "trials": {**summary, "requested": trials, "finished": len(rows), "seed": seed, "workers": workers,
                       "failure_kinds": HOP_FAILURE_MEANING, "min_robust_success": need, "passed": bool(rate_ok),
@@ -265,9 +271,10 @@ def track_hops(cfg: Config, plan, hops=None, trials=None, seed=None, workers=Non
     return out
 
 
-#: hops.csv's columns: the robot, its series' verdict, then one hop's record (jumpopt.sim.hopping.HOP_COLUMNS)
 def _series_columns():
-    from jumpopt.sim.hopping import HOP_COLUMNS as HC
+    """hops.csv's columns: the robot, its series' verdict, then one hop's record
+    (:data:`jumpopt.sim.hopping.SERIES_RECORD_COLUMNS`)."""
+    from jumpopt.sim.hopping import SERIES_RECORD_COLUMNS as HC
     return ["trial", "series_success", "series_failures", *HC]
 
 

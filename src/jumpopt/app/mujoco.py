@@ -426,6 +426,18 @@ def print_landing(la: dict, checks: dict) -> None:
           "zero time), MuJoCo's contact spreads it over ~its time constant, so the peak is the contact model's")
 
 
+def hop_series_checks(run: dict, plan_apex_height: float, mc) -> dict:
+    """A MuJoCo hop series (:func:`~jumpopt.sim.mujoco_runner.hop_in_mujoco`) against the plan: every hop completed;
+    every apex within ``mc.max_height_error_percent`` of the plan's; the toe's slide in each stance within
+    ``mc.max_landing_toe_slip_mm`` (each stance begins as a landing), each {"value", "threshold", "passed"}."""
+    n = run["hops_requested"]
+    errs = [abs(h - plan_apex_height) / plan_apex_height for h in run["apex_heights_m"]]
+    return {"hops_completed": {"value": f"{run['hops_completed']}/{n} ({run['status']})", "threshold": f"{n}/{n}",
+                               "passed": run["status"] == "hopped" and run["hops_completed"] == n},
+            "apex_height": at_most(max(errs) if len(errs) == n else None, mc.max_height_error_percent / 100),
+            "toe_slide_m": at_most(run["max_toe_slide_m"], mc.max_landing_toe_slip)}
+
+
 def mujoco_hops_into(folder: Path, cfg: Config, plan, impulse=None, progress: bool = True, hops=None) -> dict:
     """``jumpopt mujoco`` of a hop folder (module docstring), into ``folder``; ``hops`` (default ``tracking.hops``)."""
     from jumpopt.sim.hopping import HopReference, run_series
@@ -444,16 +456,10 @@ def mujoco_hops_into(folder: Path, cfg: Config, plan, impulse=None, progress: bo
             for k, tc in (("mujoco_default_contact", mc.contact_timeconst),
                           ("mujoco_stiff_contact", mc.stiff_contact_timeconst))}
     project = run_series(cfg, ref, hops).row
-    gated = runs[GATED_RUN]
     h_plan = ref.plan["apex_height_m"]
-    errs = [abs(h - h_plan) / h_plan for h in gated["apex_heights_m"]]
     checks = {"mass_matrix": at_most(agree["mass_matrix_rel_error"], mc.max_mass_matrix_rel_error),
               "gravity": at_most(agree["gravity_rel_error"], mc.max_mass_matrix_rel_error),
-              "stiff_contact_hops_completed": {"value": f"{gated['hops_completed']}/{hops} ({gated['status']})",
-                                               "threshold": f"{hops}/{hops}", "passed": gated["status"] == "hopped"},
-              "stiff_contact_apex_height": at_most(max(errs) if len(errs) == hops else None,
-                                                   mc.max_height_error_percent / 100),
-              "stiff_contact_toe_slide_m": at_most(gated["max_toe_slide_m"], mc.max_landing_toe_slip)}
+              **{f"stiff_contact_{k}": c for k, c in hop_series_checks(runs[GATED_RUN], h_plan, mc).items()}}
     out = {"config": cfg.name, "task": "hop", "hops": hops, "agreement": agree, "checks": checks,
            "passed": all(c["passed"] for c in checks.values()), "gated_run": GATED_RUN,
            "plan": ref.plan, **{k: {kk: v for kk, v in r.items() if kk != "trace"} for k, r in runs.items()},

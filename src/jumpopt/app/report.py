@@ -28,6 +28,8 @@ def compare_flags(result: dict) -> str:
     b = next((m["baseline"] for m in models if "baseline" in m), None)
     if b:
         flags += f" --baseline-starts {b['starts']}" + (f" --baseline-budget {b['budget']}" if b.get("budget") else "")
+    if any("landing" in m for m in models):
+        flags += " --land"
     return flags
 
 

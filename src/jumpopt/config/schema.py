@@ -574,9 +574,8 @@ class Controller:
                            doc="contact (the plan of the phase the robot is in) or plan (switch at the plan's takeoff)")
     # a hop series (problem.task: hop) in flight: the hip's PD on the thigh's angle to the vertical (phi + theta1,
     # the leg's placement for the next touchdown, as Raibert's hoppers place the foot) or on its angle to the body
-    # (theta1, eq. 26 as it stands); measured on the coarse Model A hop: with "body" the orbit's largest Floquet
-    # multiplier is -3.2 (the body's free rotation in flight; the series slips at its 4th touchdown), with "world"
-    # 1.3 and its 10 hops complete (docs/hop-tracking.md)
+    # (theta1, eq. 26 as it stands, which leaves the body's free rotation in flight to place the leg); what each
+    # does to the orbit and to a series: docs/hop-tracking.md
     hop_leg_angle: str = _f("hop_leg_angle", default="world",
                             doc="world (in a hop's flight the hip tracks the thigh's angle to the vertical) or body "
                                 "(its angle to the body, eq. 26)")
@@ -620,6 +619,11 @@ class Tracking:
     trials: int = _f("trials", check="starts", default=100, doc="mismatched trials")
     hops: int = _f("hops", check="positive_int", default=10,
                    doc="hops of a tracked series of a periodic hop (problem.task: hop), from its apex")
+    # inferred: far beyond a late takeoff's few ms, short beside the simulated time a robot resting on the ground
+    # would take to end its series
+    hop_max_stance_factor: float = _f("hop_max_stance_factor", 1.0, "positive", default=2.0,
+                                      doc="a tracked hop's stance longer than this times the plan's fails the series "
+                                          "(stuck: no takeoff)")
     seed: int = _f("seed", check="nonnegative", default=0, doc="seed of the mismatch draws")
     workers: int = _f("workers", check="positive_int", default=2, doc="parallel processes")
     rtol: float = _f("rtol", 1.0, "positive", default=1e-7, doc="integrator tolerance (relative)")

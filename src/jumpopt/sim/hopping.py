@@ -16,22 +16,21 @@ cannot run ten periods on one clock, since each hop's errors shift its next touc
 In flight the hip's PD tracks, by default (``tracking.controller.hop_leg_angle: world``), the thigh's angle to the
 vertical (phi + theta1), not its angle to the body: the body angle phi is not actuated and in flight it is free (in
 stance it follows from the joints, the toe pinned and the hip on the guide), so eq. (26) as it stands (``body``)
-leaves the leg's placement for the next touchdown to the body's rotation. Measured on the coarse Model A hop: with
-``body`` the orbit's largest Floquet multiplier (:func:`apex_map`) is -3.2, along the body's rate against the hip's,
-and the series slips at its 4th touchdown; with ``world`` it is 1.3 and the 10 hops complete.
+leaves the leg's placement for the next touchdown to the body's rotation. What each does to the orbit (its Floquet
+multipliers, :func:`takeoff_map`) and to ten hops: docs/hop-tracking.md.
 
 The contact is a switch that interrupts the control loop (``run_sampled(..., contact_update=True)``): at the
 touchdown and at the takeoff the controller is called at once, with the phase entered, and the half's clock starts
 there; the 2 ms ticks go on on their grid, each reading its half at its own time since that start (linear between
-the half's rows). A controller that learned of the contact only at its next tick applies the flight's torque into
-the stance for up to a period: measured on the coarse Model A hop, its first hop flies (apex 1.1 mm low) but its
-flight clock starts up to 2 ms late and the second touchdown, 4 ms before that clock's, bounces off the descent's
-torque. (The landing's reference instead preloads the stance's first torque 2 ms before the plan's touchdown,
-:data:`~jumpopt.sim.controller.TOUCHDOWN_PRELOAD`; on the hop that torque in the air spins the joints up, 14 rad/s
-at the hip, and the first touchdown slips.)
+the half's rows). Why not the next tick, or the landing's preload (:data:`~jumpopt.sim.controller.TOUCHDOWN_PRELOAD`):
+a controller that learns of the touchdown only at its next tick holds the flight's torque into the stance for up
+to a period and starts the flight's clock up to a period late, so the next touchdown meets the descent's torque
+(measured on the coarse Model A hop: the second touchdown bounces); the preload's stance torque applied in the air
+spins the joints up before the touchdown (there the first touchdown slips).
 
 A series (:func:`run_series`) starts at the plan's apex state (on a mismatched robot: the plan's joint angles plus
-the draw's posture offsets, the hip put on the guide at the plan's hip height and speed) and runs
+the draw's posture offsets, the hip put on the guide at the plan's hip height and speed, :func:`start_on_guide`) and
+runs
 :meth:`~jumpopt.sim.simulator.Simulator.run_sampled` with ``hops``: each hop's touchdown, impact, stance, takeoff
 and apex are the physics', located by root finding. The series succeeds when all its hops are completed
 (status ``"hopped"``) with none of the failure kinds :data:`HOP_FAILURES`.
@@ -54,31 +53,33 @@ from jumpopt.sim.simulator import SimResult, Simulator, range_excursion_deg
 #: what the hip's PD tracks in a hop's flight (:class:`HopController`)
 LEG_ANGLES = ("world", "body")
 
-#: [s] each half of a hop's reference runs this long past the plan's end of it (a late touchdown or takeoff)
+#: [s] each half of a hop's reference runs this long past the plan's end of it (a late touchdown or takeoff), and a
+#: series is simulated this much longer per hop than the plan's period (inferred: a third of a period, far beyond a
+#: late event's few ms)
 HOP_MARGIN = 0.2
 
 #: failure kinds of a tracked hop series, in the order they are reported
-HOP_FAILURES = ("bounce", "slip", "fall", "stuck", "stop_impact", "timeout", "short")
-#: a stance lasting this many times the plan's ends a series (``"stuck"``: the robot did not take off; inferred: far
-#: beyond a late takeoff's few ms, short beside the simulated time a robot resting on the ground would take)
-STUCK_FACTOR = 2.0
+HOP_FAILURES = ("bounce", "slip", "fall", "stuck", "no_rise", "stop_impact", "timeout", "short")
 
 #: what each means (hops.json carries it)
 HOP_FAILURE_MEANING = {
     "bounce": "the toe pulled at a touchdown's impact itself: the stance took no load",
     "slip": "|f_x| > mu f_z in a stance while f_z >= the slip-detection force, or a touchdown impulse outside the "
             "friction cone (|L_x| > mu L_z)",
-    "fall": "the hip came near the ground in a stance, or the toe touched down before the flight's apex",
-    "stuck": f"a stance lasted more than {STUCK_FACTOR:g} times the plan's: the robot did not take off",
-    "stop_impact": "the joint stops (eq. 31) absorbed more than tracking.stop_impact_energy_mJ over the series",
+    "fall": "the hip came near the ground in a stance, the toe touched down before the flight's apex, or the toe "
+            "cleared the ground by less than tracking.min_toe_clearance_mm at an apex",
+    "stuck": "a stance lasted more than tracking.hop_max_stance_factor times the plan's: the robot did not take off",
+    "no_rise": "the toe left the ground with the CoG descending: the hop did not rise",
+    "stop_impact": "the joint stops (eq. 31) absorbed more than tracking.stop_impact_energy_mJ per hop, on average "
+                   "over the series",
     "timeout": "the hops were not all completed within the simulated time, or the integrator gave up",
     "short": "a hop's apex rose less than tracking.min_height_fraction of the plan's rise from its touchdown CoG "
              "height (0 by default: never)",
 }
 
 #: the columns of one hop's record in a series' rows (hops.csv), in order
-HOP_COLUMNS = ("hop", "touchdown_s", "takeoff_s", "apex_s", "apex_height_m", "apex_error_m", "stance_s",
-               "impulse_normal_N_s", "impact_energy_lost_J")
+SERIES_RECORD_COLUMNS = ("hop", "touchdown_s", "takeoff_s", "apex_s", "apex_height_m", "apex_error_m", "stance_s",
+               "impulse_normal_N_s", "impact_energy_lost_J", "apex_toe_clearance_m")
 
 
 @dataclass(frozen=True)
@@ -92,7 +93,8 @@ class HopReference:
     tau_ff: dict
     plan: dict
     start: np.ndarray            # the plan's apex state [q, dq]
-    body: dict | None = None     # half -> (n, 2): the plan's body angle phi and its rate at the ticks
+    body: dict                   # half -> (n, 2): the plan's body angle phi and its rate at the ticks
+    touchdown: np.ndarray        # the plan's state [q, dq] just before its touchdown
 
     @property
     def rows(self) -> int:
@@ -127,7 +129,8 @@ class HopReference:
                    "apex_height_m": float(plan.apex_height_m), "touchdown_time_s": float(t_td),
                    "takeoff_time_s": float(t_to), "period_s": float(T), "stance_s": float(t_to - t_td),
                    "touchdown_cog_height_m": z_td}
-        return cls(float(sample_time), theta, dtheta, tau, figures, np.asarray(plan.start_state(), float), body)
+        return cls(float(sample_time), theta, dtheta, tau, figures, np.asarray(plan.start_state(), float), body,
+                   np.r_[before["q"][0], before["dq"][0]])
 
 
 def _along(plan, pieces, s):
@@ -160,7 +163,8 @@ class HopController:
     def __init__(self, reference: HopReference, gains: Gains, leg_angle: str = "world"):
         """``leg_angle``: in flight the hip's PD on the thigh's angle to the vertical, phi + theta1 (``"world"``),
         or on its angle to the body, theta1 (``"body"``: eq. 26 as it stands); in stance phi follows from the
-        joints (the toe pinned, the hip on the guide), and eq. (26) as it stands holds either way."""
+        joints (the toe pinned, the hip on the guide), and eq. (26) as it stands holds either way. A run that starts
+        in the air follows the ``"first"`` half from t = 0; one that starts on the ground, the stance's."""
         if leg_angle not in LEG_ANGLES:
             raise ValueError(f"leg_angle = {leg_angle!r}: expected one of {', '.join(LEG_ANGLES)}")
         self.ref = reference
@@ -197,14 +201,16 @@ class HopController:
         return tau
 
 
-def start_on_guide(robot: Robot, q, dq, hip_offsets=(0.0, 0.0), keep_hip_height: bool = True
+def start_on_guide(robot: Robot, q, dq, hip_offsets=(0.0, 0.0), plan_robot: Robot | None = None
                    ) -> tuple[np.ndarray, np.ndarray]:
-    """A flight state of ``robot`` from a plan's (of another robot, perhaps): the plan's body and joint angles (the
-    joints shifted by ``hip_offsets`` = (hip, knee) [rad]) and rates, the CoG placed so that the hip is on the guide
-    (x = 0, at rest along it), at the plan's hip height and vertical speed (``keep_hip_height``; else at the
-    given CoG height and speed)."""
+    """A flight state of ``robot`` from a plan's state (q, dq) of ``plan_robot`` (the model the plan was solved on):
+    the plan's body and joint angles (the joints shifted by ``hip_offsets`` = (hip, knee) [rad]) and rates, the CoG
+    placed so that the hip is on the guide (x = 0, at rest along it) at the plan's hip height and vertical speed (the
+    plan's hip by ``plan_robot``'s geometry). Without ``plan_robot``: at the given CoG height and vertical speed
+    (the hip only put back on the guide)."""
     q, dq = np.asarray(q, float).copy(), np.asarray(dq, float).copy()
-    plan_hip, plan_hip_v = _hip(robot, q, dq)
+    keep_hip_height = plan_robot is not None
+    plan_hip, plan_hip_v = _hip(plan_robot, q, dq) if keep_hip_height else (None, None)
     q2 = q.copy()
     q2[Q.joints] += np.asarray(hip_offsets, float)
     hip, hip_v = _hip(robot, q2, dq)
@@ -242,11 +248,12 @@ class HopSeries:
 
 def run_series(cfg: Config, ref: HopReference, hops: int, index: int | None = None, seed: int = 0,
                real: RealRobot | None = None, gains: Gains | None = None,
-               leg_angle: str | None = None) -> HopSeries:
+               leg_angle: str | None = None, start=None) -> HopSeries:
     """``hops`` hops tracked from the plan's apex on the nominal robot (``index`` None), on trial ``index``'s draw
     for ``seed``, or on ``real``; the simulator's and the controller's settings those of ``cfg.tracking`` (as a
     jump's trial: :func:`jumpopt.sim.trials.run_trial`); ``leg_angle``: the controller's (default
-    ``tracking.controller.hop_leg_angle``)."""
+    ``tracking.controller.hop_leg_angle``). ``start``: a state [q, dq] just after a touchdown's impact to start from
+    instead, in stance (the controller on the stance's half from t = 0; the hops counted from the next touchdown)."""
     from jumpopt.sim.trials import trial_gains
     st = cfg.tracking
     if real is None:
@@ -257,13 +264,17 @@ def run_series(cfg: Config, ref: HopReference, hops: int, index: int | None = No
     sim = Simulator(robot, rtol=st.rtol, atol=st.atol, saturating=True, torque_gain=real.torque_gain,
                     motor=envelope, slip_force_min=cfg.baseline.slip_force_min)
     offsets = (real.initial_posture.hip - cfg.initial_posture.hip, real.initial_posture.knee - cfg.initial_posture.knee)
-    x0 = ref.start
-    q0, dq0 = start_on_guide(robot, x0[: len(Q)], x0[len(Q):], offsets)
+    if start is None:
+        x0 = ref.start
+        q0, dq0 = start_on_guide(robot, x0[: len(Q)], x0[len(Q):], offsets, plan_robot=robot_of(cfg.robot))
+    else:
+        q0, dq0 = np.asarray(start, float)[: len(Q)], np.asarray(start, float)[len(Q):]
     ctrl = HopController(ref, gains, st.controller.hop_leg_angle if leg_angle is None else leg_angle)
-    t_max = hops * (ref.plan["period_s"] + HOP_MARGIN) + HOP_MARGIN
+    t_max = (hops + (start is not None)) * (ref.plan["period_s"] + HOP_MARGIN) + HOP_MARGIN
     res = sim.run_sampled(ctrl, q0, dq0, t_max=t_max, sample_time=st.controller.sample_time,
-                          delay=st.controller.delay, start_phase="flight", hops=hops, contact_update=True,
-                          max_stance=STUCK_FACTOR * ref.plan["stance_s"])
+                          delay=st.controller.delay, start_phase="flight" if start is None else "stance", hops=hops,
+                          contact_update=True,
+                          max_stance=st.hop_max_stance_factor * ref.plan["stance_s"])
     row = {"trial": "nominal" if index is None else index, **classify_series(res, robot, ref, st, hops)}
     row.update({k: real.factors[k] for k in sorted(real.factors)})
     return HopSeries(index, real, res, ctrl, row)
@@ -271,23 +282,30 @@ def run_series(cfg: Config, ref: HopReference, hops: int, index: int | None = No
 
 def classify_series(res: SimResult, robot: Robot, ref: HopReference, st, hops: int) -> dict:
     """A tracked series' outcome: its failure kinds (:data:`HOP_FAILURES`), the hops completed, and one record per
-    hop (:data:`HOP_COLUMNS`)."""
+    hop (:data:`SERIES_RECORD_COLUMNS`)."""
     p = ref.plan
     kinds = []
     status_kind = {"bounce": "bounce", "slip": "slip", "fell": "fall", "stuck": "stuck", "timeout": "timeout"}
     if res.status != "hopped":
         kinds.append(status_kind.get(res.status, "timeout"))
-    if res.stop_energy > st.stop_impact_energy:
+    if res.stop_energy > st.stop_impact_energy * hops:
         kinds.append("stop_impact")
     records = []
     rise = p["apex_height_m"] - p["touchdown_cog_height_m"]
     for i, h in enumerate(res.hops):
+        xa = apex_state(res, h["apex_s"])
+        toe = None if xa is None else float(robot.positions(xa[X.q])["toe"][1])
         rec = {"hop": i + 1, "touchdown_s": h["touchdown_s"], "takeoff_s": h["takeoff_s"], "apex_s": h["apex_s"],
                "apex_height_m": h["apex_height_m"],
                "apex_error_m": None if h["apex_height_m"] is None else h["apex_height_m"] - p["apex_height_m"],
                "stance_s": None if h["takeoff_s"] is None else h["takeoff_s"] - h["touchdown_s"],
-               "impulse_normal_N_s": h["impulse_N_s"][1], "impact_energy_lost_J": h["impact_energy_lost_J"]}
+               "impulse_normal_N_s": h["impulse_N_s"][1], "impact_energy_lost_J": h["impact_energy_lost_J"],
+               "apex_toe_clearance_m": toe}
         records.append(rec)
+        if h["apex_s"] is not None and h["apex_s"] == h["takeoff_s"]:       # it left the ground descending
+            kinds.append("no_rise")
+        if toe is not None and toe < st.min_toe_clearance:
+            kinds.append("fall")
         if (st.min_height_fraction > 0 and rec["apex_height_m"] is not None and rise > 0
                 and (rec["apex_height_m"] - p["touchdown_cog_height_m"]) / rise < st.min_height_fraction):
             kinds.append("short")
@@ -300,6 +318,18 @@ def classify_series(res: SimResult, robot: Robot, ref: HopReference, st, hops: i
             "lowest_apex_height_m": min(apexes) if apexes else None,
             "stop_energy_J": float(res.stop_energy), "range_excursion_deg": range_excursion_deg(res, robot),
             "hops": records}
+
+
+def apex_state(res: SimResult, t_apex: float | None):
+    """The state [q, dq] at an apex of a run: from its dense output (the flight's side), else its last sample up to
+    it (an apex taken at a takeoff has no flight segment yet); None without an apex."""
+    if t_apex is None:
+        return None
+    try:
+        return res.state_at(t_apex, "flight")
+    except ValueError:
+        i = max(int(np.searchsorted(res.t, t_apex, side="right")) - 1, 0)
+        return np.r_[res.q[i], res.dq[i]]
 
 
 def apex_drift(records: list) -> dict:
@@ -322,14 +352,14 @@ def series_checks(row: dict, ref: HopReference, st) -> dict:
     """The nominal series against the plan, each number with its threshold and verdict: every hop completed with no
     failure kind; every hop's apex within ``tracking.max_height_error_percent`` of the plan's; every touchdown's
     normal impulse within ``tracking.max_impulse_error_percent`` of the plan's, per the touchdown momentum; the stops
-    quiet (``tracking.max_stop_energy_mJ``) over the series."""
+    quiet (``tracking.max_stop_energy_mJ`` per hop, on average over the series)."""
     from jumpopt.sim.trials import at_most
     p = ref.plan
     recs = row["hops"]
     done = [r for r in recs if r["apex_height_m"] is not None]
     h_err = max((abs(r["apex_error_m"]) / p["apex_height_m"] for r in done), default=None)
     imp = [abs(r["impulse_normal_N_s"] - p["impulse_normal_N_s"]) / max(p["touchdown_momentum_N_s"], 1e-9)
-           for r in recs] if "impulse_normal_N_s" in p else []
+           for r in recs]
     return {"completed": {"value": f"{row['hops_completed']}/{row['hops_requested']} hops"
                                    + (f" ({row['failures']})" if row["failures"] else ""),
                           "threshold": f"{row['hops_requested']}/{row['hops_requested']} hops, no failure",
@@ -338,7 +368,7 @@ def series_checks(row: dict, ref: HopReference, st) -> dict:
                                          st.max_height_error_percent / 100),
             "impulse_error": at_most(max(imp) if imp and len(done) == row["hops_requested"] else None,
                                      st.max_impulse_error_percent / 100),
-            "stop_energy_J": at_most(row["stop_energy_J"], st.max_stop_energy)}
+            "stop_energy_per_hop_J": at_most(row["stop_energy_J"] / row["hops_requested"], st.max_stop_energy)}
 
 
 def summarize_series(rows: list, hops: int) -> dict:
@@ -366,52 +396,70 @@ def series_row(cfg: Config, ref: HopReference, hops: int, index: int, seed: int)
     return run_series(cfg, ref, hops, index, seed).row
 
 
-#: the apex section's coordinates of :func:`apex_map` (x_G and its rate are the guide's, dz_G is 0 at an apex) and
-#: the perturbation of each (inferred: well above the integrator's tolerance, small against the orbit's scale)
-SECTION = (("z_G", 1e-3), ("phi", 5e-3), ("theta1", 5e-3), ("theta2", 5e-3), ("dphi", 5e-2), ("dtheta1", 5e-2),
+#: the touchdown section's coordinates of :func:`touchdown_map` and the perturbation of each (inferred: well above the
+#: integrator's tolerance, small against the orbit's scale). Just before a touchdown the toe is at the ground and the
+#: hip on its guide: the rest of the state (the CoG's position, its rate along the guide) follows from these by
+#: :func:`before_touchdown`.
+SECTION = (("phi", 5e-3), ("theta1", 5e-3), ("theta2", 5e-3), ("dz_G", 2e-2), ("dphi", 5e-2), ("dtheta1", 5e-2),
            ("dtheta2", 5e-2))
 
 
-def apex_map(cfg: Config, ref: HopReference, gains: Gains | None = None, scale: float = 1.0,
-             leg_angle: str | None = None) -> dict:
-    """The stability of the tracked orbit on the nominal robot: the Jacobian of the apex-to-apex (Poincare) map on
-    the apex section (:data:`SECTION`), by central differences of one tracked hop from the plan's apex state moved
-    by +- each coordinate's step (times ``scale``), the hip put back on its guide; its eigenvalues (the orbit's
-    Floquet multipliers under this controller). The spectral radius < 1: the orbit is stable, an apex error shrinks
-    hop by hop; > 1: it grows along the dominant eigenvector (alternating in sign when that eigenvalue is
-    negative)."""
-    names = [n for n, _ in SECTION]
-    idx = [X[n] for n in names]
-    base = ref.start
+def before_touchdown(robot: Robot, coords) -> np.ndarray:
+    """The state [q, dq] just before a touchdown with the section's coordinates ``coords`` (:data:`SECTION`'s order):
+    the body and the joints at their angles and rates, the CoG at its vertical rate, placed so that the toe is at the
+    ground (height 0) and the hip on the guide (x = 0, at rest along it: dx_G from the hip's Jacobian by central
+    differences)."""
+    c = dict(zip((n for n, _ in SECTION), coords))
+    q, dq = np.zeros(len(Q)), np.zeros(len(Q))
+    for n in ("phi", "theta1", "theta2"):
+        q[Q[n]], dq[Q[n]] = c[n], c["d" + n]
+    dq[Q["z_G"]] = c["dz_G"]
+    pos = robot.positions(q)
+    q[Q["x_G"]] -= float(pos["hip"][0])
+    q[Q["z_G"]] -= float(pos["toe"][1])
+    dq[Q["x_G"]] -= float(_hip(robot, q, dq)[1][0])
+    return np.r_[q, dq]
+
+
+def touchdown_map(cfg: Config, ref: HopReference, gains: Gains | None = None, scale: float = 1.0,
+                  leg_angle: str | None = None) -> dict:
+    """The stability of the tracked orbit on the nominal robot: the Jacobian of the touchdown-to-touchdown (Poincare)
+    map on the touchdown section (:data:`SECTION`; the state just before the impact), by central differences of one
+    tracked hop from the plan's touchdown state moved by +- each coordinate's step (times ``scale``): the impact, the
+    controller on its stance half from the touchdown and on its flight half from the takeoff (as in every hop of a
+    series: the controller's clocks restart at the section, so its coordinates are the loop's whole state but the
+    tick grid's phase), to the next touchdown. Its eigenvalues are the orbit's Floquet multipliers under this
+    controller: the spectral radius < 1, an error shrinks hop by hop (the orbit is stable); > 1, it grows along the
+    dominant eigenvector (alternating in sign when that eigenvalue is negative). A takeoff a control tick causes (the
+    command's step unloads the toe) makes the map piecewise smooth: :attr:`scale` shows how far the slopes hold."""
     robot = robot_of(cfg.robot)
+    names = [n for n, _ in SECTION]
+    base = np.array([ref.touchdown[X[n]] for n in names])
     J = np.full((len(names), len(names)), np.nan)
-    for j, (n, step) in enumerate(SECTION):
+    for j, (_, step) in enumerate(SECTION):
         ends = []
         for sign in (1, -1):
-            x0 = base.copy()
-            x0[X[n]] += sign * step * scale
-            q0, dq0 = start_on_guide(robot, x0[: len(Q)], x0[len(Q):], keep_hip_height=False)
-            ser = run_series(cfg, dataclasses.replace(ref, start=np.r_[q0, dq0]), 1, gains=gains,
-                             leg_angle=leg_angle)
-            xa = _apex_state(ser)
-            ends.append(None if xa is None else xa[idx])
+            c = base.copy()
+            c[j] += sign * step * scale
+            x = before_touchdown(robot, c)
+            dq_plus = robot.impact(x[X.q], x[X.dq])[0]
+            ser = run_series(cfg, ref, 1, gains=gains, leg_angle=leg_angle, start=np.r_[x[X.q], dq_plus])
+            h = ser.row["hops"][0] if ser.row["hops"] else None
+            if h is None:
+                ends.append(None)
+                continue
+            xt = ser.result.state_at(h["touchdown_s"], "flight")
+            ends.append(np.array([xt[X[n]] for n in names]))
         if ends[0] is not None and ends[1] is not None:
             J[:, j] = (ends[0] - ends[1]) / (2 * step * scale)
+    out = {"section": names, "steps": {n: st * scale for n, st in SECTION}}
     if np.isnan(J).any():
-        return {"section": names, "jacobian": None, "eigenvalues": None, "spectral_radius": None, "stable": None,
-                "dominant": None, "note": "a perturbed hop did not reach its apex"}
+        return {**out, "jacobian": None, "eigenvalues": None, "spectral_radius": None, "stable": None,
+                "dominant": None, "note": "a perturbed hop did not touch down again"}
     w, v = np.linalg.eig(J)
     k = int(np.argmax(np.abs(w)))
     vec = np.real_if_close(v[:, k] / v[np.argmax(np.abs(v[:, k])), k])
-    return {"section": names, "steps": {n: st * scale for n, st in SECTION}, "jacobian": J.tolist(),
-            "eigenvalues": [[float(np.real(e)), float(np.imag(e))] for e in w],
+    return {**out, "jacobian": J.tolist(), "eigenvalues": [[float(np.real(e)), float(np.imag(e))] for e in w],
             "spectral_radius": float(np.abs(w[k])), "stable": bool(np.abs(w[k]) < 1),
             "dominant": {"eigenvalue": [float(np.real(w[k])), float(np.imag(w[k]))],
                          "vector": {n: float(np.real(c)) for n, c in zip(names, vec)}}}
-
-
-def _apex_state(ser: HopSeries):
-    h = ser.row["hops"][0] if ser.row["hops"] else None
-    if h is None or h["apex_s"] is None:
-        return None
-    return ser.result.state_at(h["apex_s"], "flight")

@@ -533,8 +533,6 @@ def _longest_run(flags) -> int:
 #: passed since the last one (inferred: MuJoCo's soft contact opens and closes within microns for a step or two as
 #: the force rides near zero; half the plan's phase is far beyond that and far below a real phase)
 HOP_DEBOUNCE = 0.5
-#: [m] the hip this near the ground ends a hop series (the project's simulator's fall height)
-FALL_HEIGHT = 0.03
 
 
 def hop_in_mujoco(cfg: Config, ref, gains, hops: int, solref_timeconst: float | None = None,
@@ -546,10 +544,12 @@ def hop_in_mujoco(cfg: Config, ref, gains, hops: int, solref_timeconst: float | 
     (a touchdown: the toe's first contact after :data:`HOP_DEBOUNCE` of the plan's flight; a takeoff: the toe's
     contact gone after that share of the plan's stance). Each hop's touchdown, takeoff and apex (the CoG's highest
     after the takeoff) are recorded, with the toe's slide in its stance; the run ends at the ``hops``-th apex
-    (``"hopped"``), when the hip comes within :data:`FALL_HEIGHT` of the ground (``"fell"``), when a stance outlasts
-    :data:`~jumpopt.sim.hopping.STUCK_FACTOR` times the plan's (``"stuck"``) or at the plan's ``hops`` periods and
+    (``"hopped"``), when the hip comes within the simulator's :data:`~jumpopt.sim.simulator.FALL_HEIGHT` of the ground
+    (``"fell"``), when a stance outlasts
+    ``tracking.hop_max_stance_factor`` times the plan's (``"stuck"``) or at the plan's ``hops`` periods and
     margins (``"timeout"``)."""
-    from jumpopt.sim.hopping import HOP_MARGIN, STUCK_FACTOR, HopController
+    from jumpopt.sim.hopping import HOP_MARGIN, HopController
+    from jumpopt.sim.simulator import FALL_HEIGHT
     st = cfg.tracking
     leg = MujocoLeg(cfg.robot, guide=True, solref_timeconst=solref_timeconst)
     mj, m, d = leg.mj, leg.model, leg.data
@@ -571,7 +571,8 @@ def hop_in_mujoco(cfg: Config, ref, gains, hops: int, solref_timeconst: float | 
         return x
 
     records: list = []
-    airborne, since, last_contact, toe_x0, com_prev = True, 0.0, 0.0, 0.0, None
+    # the run starts at the apex: the flight began the plan's flight up before it (the first touchdown's debounce)
+    airborne, since, last_contact, toe_x0, com_prev = True, -(p["period_s"] - p["takeoff_time_s"]), 0.0, 0.0, None
     status, step = "timeout", 0
     ts, zs, contact = [], [], []
     cmd = ctrl(0.0, measured(), "flight")
@@ -612,7 +613,7 @@ def hop_in_mujoco(cfg: Config, ref, gains, hops: int, solref_timeconst: float | 
         if d.qpos[leg.qadr["z"]] < FALL_HEIGHT:          # MuJoCo's z: the hip's height
             status = "fell"
             break
-        if not airborne and t - records[-1]["touchdown_s"] > STUCK_FACTOR * p["stance_s"]:
+        if not airborne and t - records[-1]["touchdown_s"] > st.hop_max_stance_factor * p["stance_s"]:
             status = "stuck"
             break
         if step % 10 == 0:

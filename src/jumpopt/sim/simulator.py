@@ -54,6 +54,7 @@ from jumpopt.robot.motor import saturate
 
 FX, FZ = FORCES["f_x"], FORCES["f_z"]
 
+FALL_HEIGHT = 0.03     #: [m] the hip this near the ground has fallen (the default of Simulator's fall_height)
 STATUSES = ("apex", "slip", "timeout", "fell", "bounce", "landed", "hopped", "stuck")     #: SimResult.status values
 #: the phases a run passes through; "landing" has the stance dynamics (toe pinned where it landed)
 SIM_PHASES = ("stance", "flight", "landing")
@@ -158,7 +159,7 @@ class Simulator:
     """
 
     def __init__(self, robot: Robot, rtol: float = 1e-3, atol: float = 1e-3, method: str = "RK45",
-                 slip_force_min: float = 5.0, fall_height: float = 0.03, saturating: bool = True,
+                 slip_force_min: float = 5.0, fall_height: float = FALL_HEIGHT, saturating: bool = True,
                  max_rhs: int | None = None, torque_gain: float = 1.0, motor=None):
         """``max_rhs``: default budget of rhs evaluations per run (past it: status "timeout")."""
         self.robot = robot
@@ -313,6 +314,7 @@ class Simulator:
         dense: list = []
         events: dict = {}
         impact: dict = {}
+        last_impulse: list = [None]          # the latest impact's [L_x, L_z, L_guide] (a hopping run has several)
 
         def measured(t):
             if t <= 0 or not dense:
@@ -328,6 +330,7 @@ class Simulator:
             """The plastic impact at the touchdown state ``ye``: the state just after it."""
             q, dq_minus = ye[X.q], ye[X.dq]
             dq_plus, impulse, lost = self.robot.impact(q, dq_minus)
+            last_impulse[0] = impulse
             if not impact:               # the first impact's (a hopping run logs each in its hop's record)
                 impact.update(touchdown_velocity=np.array(dq_minus), impact_impulse=impulse,
                               impact_energy_lost=lost)
@@ -340,7 +343,7 @@ class Simulator:
         def landing_outcome(te, x):
             """At the touchdown: a status if the landing ends at once (impulse or force out of the cone, the
             toe pulled at once, the hip on the ground), else None."""
-            impulse = impact["impact_impulse"]
+            impulse = last_impulse[0]
             _, f, h, _ = evaluate("landing", te, x)
             if abs(impulse[FX]) > mu * impulse[FZ]:        # no sticking impact: the toe slides
                 kind = "slip"
