@@ -319,8 +319,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler address (pip install -e '.[dask]')")
     out_force(s, "RESULT_DIR/tracking")
 
-    s = command("mujoco", "a solved jump tracked in MuJoCo (an independent engine), against the plan", cmd_mujoco)
-    s.add_argument("result_dir", metavar="RESULT_DIR", help="a result folder of jumpopt solve")
+    s = command("mujoco", "a solved jump tracked in MuJoCo (an independent engine), against the plan (a hop folder: "
+                          "a series of hops)", cmd_mujoco)
+    s.add_argument("result_dir", metavar="RESULT_DIR", help="a result folder of jumpopt solve (a jump, a landing or "
+                                                            "a hop)")
     s.add_argument("--video", action="store_true", help="also render mujoco.gif offscreen (needs OpenGL)")
     s.add_argument("--hops", metavar="N",
                    help="a hop folder's series: hops from its apex (default: tracking.hops)")

@@ -25,7 +25,7 @@ import numpy as np
 from jumpopt.app.atomic_files import save_figure, write_csv, write_json
 from jumpopt.app.jump_files import write_config
 from jumpopt.check.hop import hop_checks
-from jumpopt.check.trust import trust
+from jumpopt.check.trust import level_text, trust
 from jumpopt.check.verify import Check, Verification
 from jumpopt.config.schema import Config
 from jumpopt.jump.hop import HopProblem, HopSolution, StartSolveFailed
@@ -339,4 +339,11 @@ def print_hop_series(res: dict) -> None:
               "hops; still hopping after each hop: "
               + " ".join(f"{100 * a:.0f}" for a in t["still_hopping_after_hop"]) + " %")
     bad = [k for k, c in n["checks"].items() if not c["passed"]]
-    print("  nominal series checks: " + ("PASSED" if not bad else "FAILED: " + ", ".join(bad)))
+    print("  nominal series checks: " + ("PASSED" if not bad else "FAILED: " + ", ".join(
+        f"{k} ({_fmt(n['checks'][k]['value'])} against {_fmt(n['checks'][k]['threshold'])})" for k in bad)))
+    if "trust" in res:
+        print(f"  trust: {level_text(res['trust'])}")
+
+
+def _fmt(v) -> str:
+    return f"{v:.4g}" if isinstance(v, float) else str(v)
