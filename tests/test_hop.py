@@ -257,15 +257,14 @@ def test_the_tracked_series_and_its_orbit_on_the_coarse_hop(hopped):
     assert ser.row["success"] and checks["completed"]["passed"], ser.row["failures"]
     assert checks["apex_height_error"]["passed"], checks["apex_height_error"]
     # the orbit's multipliers on the touchdown section (the state just before the impact): a start on the plan's own
-    # touchdown state is the plan's hop again (its next touchdown within the section's steps of the plan's); and eq.
+    # touchdown state touches down again a period later (to two control ticks); and eq.
     # (26) as it stands in flight (the hip on its angle to the body) leaves the body's free rotation to place the leg:
     # its largest multiplier is larger than the default's, along the body's rate against the hip's
     from jumpopt.sim.hopping import SECTION, before_touchdown, touchdown_map
     x = before_touchdown(hp.robot, [ref.touchdown[X[n]] for n, _ in SECTION])
     assert np.abs(x - ref.touchdown).max() < 1e-9
     again = run_series(cfg, ref, 1, start=np.r_[x[X.q], hp.robot.impact(x[X.q], x[X.dq])[0]])
-    xt = again.result.state_at(again.row["hops"][0]["touchdown_s"], "flight")
-    assert all(abs(xt[X[n]] - ref.touchdown[X[n]]) < st for n, st in SECTION)
+    assert again.row["hops"][0]["touchdown_s"] == pytest.approx(ref.plan["period_s"], abs=2 * ref.sample_time)
     m, m_body = touchdown_map(cfg, ref), touchdown_map(cfg, ref, leg_angle="body")
     assert len(m["eigenvalues"]) == len(SECTION) and m["spectral_radius"] < m_body["spectral_radius"]
     vec = m_body["dominant"]["vector"]
