@@ -5,7 +5,7 @@
 Per model (configs/model_a_hop.yaml, configs/model_b_hop.yaml, full mesh, their apex height and cost) the periodic
 hop is solved and verified into a result folder (``jumpopt solve``'s code), then tracked by ``jumpopt track``'s code
 (:func:`jumpopt.app.hop.run_track_hops`, read back from the folder's ``hop.csv``): ``tracking.hops`` hops from the
-plan's apex on the nominal robot and the orbit's stability there (the apex-to-apex map's Floquet multipliers,
+plan's apex on the nominal robot and the orbit's stability there (the touchdown-to-touchdown map's Floquet multipliers,
 :func:`jumpopt.sim.hopping.touchdown_map`), once with each value of ``tracking.controller.hop_leg_angle`` (in flight the
 hip on the thigh's angle to the vertical, or on its angle to the body: eq. 26 as it stands); and with the default
 (``world``) the series on ``--trials`` mismatched robots (the bands of ``tracking.mismatch``, seed

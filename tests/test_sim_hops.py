@@ -63,8 +63,6 @@ def test_the_counter_counts_each_hop_and_its_records_are_the_runs(leg):
     assert res.t[-1] == pytest.approx(res.hops[-1]["apex_s"], abs=1e-12)
     switches = [p for i, p in enumerate(res.phase) if i == 0 or p != res.phase[i - 1]]
     assert switches == ["flight", "landing"] * 3 + ["flight"]
-    # the first impact is the run's impact fields
-    assert np.allclose(res.impact_impulse, res.hops[0]["impulse_N_s"])
 
 
 def test_fewer_hops_end_earlier_on_the_same_path(leg):

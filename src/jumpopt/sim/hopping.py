@@ -17,7 +17,7 @@ In flight the hip's PD tracks, by default (``tracking.controller.hop_leg_angle: 
 vertical (phi + theta1), not its angle to the body: the body angle phi is not actuated and in flight it is free (in
 stance it follows from the joints, the toe pinned and the hip on the guide), so eq. (26) as it stands (``body``)
 leaves the leg's placement for the next touchdown to the body's rotation. What each does to the orbit (its Floquet
-multipliers, :func:`takeoff_map`) and to ten hops: docs/hop-tracking.md.
+multipliers, :func:`touchdown_map`) and to ten hops: docs/hop-tracking.md.
 
 The contact is a switch that interrupts the control loop (``run_sampled(..., contact_update=True)``): at the
 touchdown and at the takeoff the controller is called at once, with the phase entered, and the half's clock starts
